@@ -95,6 +95,7 @@ def main(argv=None) -> int:
 
     def sensor_alone():
         lidar = SimulatedLidar(scene)
+        lidar.reserve(pilot.size + s2.size)  # the sampler reserves its frame's samples too
         lidar.measure(pilot, stage="pilot")
         lidar.measure(s2, stage="refinement")
 

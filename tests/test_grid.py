@@ -139,3 +139,12 @@ def test_grid_pattern_is_kept_read_only_and_equals_a_fresh_one():
             array[0] = 1
     with pytest.raises(ValueError, match="phase"):
         grid_pattern((37, 53), 0.2, phase="sideways")
+    # Other spellings of the same arguments find the same pattern; bad ones are still refused.
+    assert grid_pattern([37, 53], np.float64(0.2), minimum=2, phase="origin")[2].tolist() == indices.tolist()
+    for _ in range(2):
+        with pytest.raises(ValueError, match="ratio"):
+            grid_pattern((37, 53), 1.5)
+    # Only the last 16 computed are kept.
+    for n in range(20):
+        grid_pattern((37 + n, 53), 0.2)
+    assert grid_pattern((37, 53), 0.2, minimum=2, phase="origin")[2] is not indices

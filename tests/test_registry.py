@@ -200,3 +200,28 @@ def test_option_errors_are_both_value_and_type_errors():
     with pytest.raises(OptionError, match="needs ratio"):
         SAMPLERS["grid"].options_from({})
     assert issubclass(OptionError, ValueError) and issubclass(OptionError, TypeError)
+
+
+def test_the_same_plain_options_share_one_checked_record_and_bad_ones_are_always_refused():
+    entry = SAMPLERS["knn"]
+    first = entry.options_from({"ratio": 0.2, "k": 8})
+    assert entry.options_from({"ratio": 0.2, "k": 8}) is first  # checked once per frame loop
+    assert entry.options_from({"ratio": 0.3, "k": 8}) is not first
+    kwargs = first.as_kwargs()
+    kwargs["ratio"] = 0.9  # the caller's dict is its own
+    assert first.as_kwargs()["ratio"] == 0.2
+    # True == 1 and hashes alike: told apart by type, so a cached record never lets a bool in.
+    entry.options_from({"ratio": 0.2, "iterations": 1})
+    with pytest.raises(ValueError, match="iterations"):
+        entry.options_from({"ratio": 0.2, "iterations": True})
+    for _ in range(2):
+        with pytest.raises(ValueError, match="ratio"):
+            entry.options_from({"ratio": 1.5})
+
+
+def test_a_deprecated_option_name_warns_on_every_call_not_only_the_first():
+    entry = SAMPLERS["knn"]
+    for _ in range(2):
+        with pytest.warns(DeprecationWarning, match="representatives= is deprecated"):
+            record = entry.options_from({"ratio": 0.2, "representatives": "deterministic"})
+        assert record.draw == "deterministic"

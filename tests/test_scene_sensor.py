@@ -216,3 +216,70 @@ def test_the_kernel_path_takes_any_integer_dtype_and_refuses_floats_like_numpy()
         lidar.measure(np.array([[2]]))
     with pytest.raises(ValueError, match=r"must be in \[0, 20\)"):
         lidar.measure(np.array([2**64 - 1], dtype=np.uint64))
+
+
+# --- the record: one buffer of every index and value, the stages views of it ---------------
+
+@settings(max_examples=100, deadline=None)
+@given(calls=calls, reserve=st.one_of(st.none(), st.integers(0, 40)))
+def test_the_record_is_the_stages_end_to_end_whether_reserved_or_grown(calls, reserve):
+    lidar = SimulatedLidar(make_scene())
+    if reserve is not None:
+        lidar.reserve(reserve)
+    returned = []
+    for indices in calls:
+        try:
+            returned.append(lidar.measure(np.asarray(indices, dtype=np.int64)))
+        except ValueError:
+            pass
+    record = lidar.measured_indices
+    stages = [s.indices for s in lidar.stages]
+    assert record.tolist() == [i for s in stages for i in s.tolist()]
+    truth = make_scene().depth.ravel()
+    np.testing.assert_array_equal(lidar.measured_values, truth[record])
+    # Values handed out before the record grew still hold what was measured.
+    np.testing.assert_array_equal(np.concatenate([np.zeros(0)] + returned), lidar.measured_values)
+    for array in [record, lidar.measured_values, *stages, *returned]:
+        assert not array.flags.writeable
+    # After any growth, the stages are views of the one record the frame keeps.
+    assert all(np.shares_memory(s, record) for s in stages if s.size)
+
+
+def test_a_reserved_record_is_allocated_once():
+    lidar = SimulatedLidar(make_scene())
+    lidar.reserve(6)
+    first = lidar.measure([1, 2, 3])
+    lidar.measure([7, 8, 9])
+    assert np.shares_memory(first, lidar.measured_values)  # no growth copied the record away
+    lidar.reserve(10**9)  # capped at the scene's 20 pixels
+    lidar.measure(list(range(10, 20)))
+    assert lidar.measured_indices.size == 16
+
+
+@pytest.mark.parametrize("samples", [-1, 2.5, True, "4", None])
+def test_reserve_refuses_what_is_not_a_count(samples):
+    with pytest.raises(ValueError, match="samples must be an integer >= 0"):
+        SimulatedLidar(make_scene()).reserve(samples)
+
+
+def test_an_acquisition_measured_by_the_sensor_holds_its_record_without_a_copy():
+    from sparsescan.acquisition import Acquisition
+
+    lidar = SimulatedLidar(make_scene())
+    lidar.measure([4, 2], stage="pilot")
+    lidar.measure([9], stage="refinement")
+    acquisition = Acquisition.measured_by(lidar, sampler="test", ratio_target=0.15)
+    assert acquisition.indices.tolist() == [4, 2, 9] and acquisition.pilot_samples == 2
+    assert np.shares_memory(acquisition.indices, lidar.measured_indices)
+    assert [s.name for s in acquisition.stages] == ["pilot", "refinement"]
+
+
+def test_the_kernel_refuses_a_record_of_the_wrong_length():
+    import sparsescan.sensor as sensor
+    if sensor._native_measure is None:
+        pytest.skip("the Rust kernel is not built")
+    depth = np.zeros(10)
+    with pytest.raises(ValueError, match="record_indices and record_values must have len\\(indices\\) = 2"):
+        sensor._native_measure(np.array([1, 2]), depth, np.zeros(10, bool), np.empty(3, np.int64), np.empty(2))
+    with pytest.raises(ValueError, match="measured must have len\\(depth\\) = 10"):
+        sensor._native_measure(np.array([1, 2]), depth, np.zeros(9, bool), np.empty(2, np.int64), np.empty(2))

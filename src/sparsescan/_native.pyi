@@ -89,8 +89,12 @@ def biharmonic_fill(
     edge: float | None = 0.01,
 ) -> tuple[NDArray[np.float64], int, float]: ...
 def sensor_measure(
-    indices: NDArray[np.int64], depth: NDArray[np.float64], measured: NDArray[np.bool_]
-) -> tuple[NDArray[np.int64], NDArray[np.float64]] | None: ...
+    indices: NDArray[np.int64],
+    depth: NDArray[np.float64],
+    measured: NDArray[np.bool_],
+    record_indices: NDArray[np.int64],
+    record_values: NDArray[np.float64],
+) -> bool: ...
 @final
 class Streamer:
     """The streaming refinement one pilot row at a time (the kernel's ``Streamer``)."""

@@ -22,7 +22,8 @@ _T = TypeVar("_T")
 
 def check_fraction(value: object, *, name: str, closed_low: bool = False, closed_high: bool = False) -> float:
     """A real number inside (0, 1), with either end closed on request."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+    # The exact-type test first: the ABC check is slow, and this runs on every sample().
+    if type(value) is not float and (isinstance(value, bool) or not isinstance(value, numbers.Real)):
         raise TypeError(f"{name} must be a real number in {_interval(closed_low, closed_high)}; got {value!r}")
     value = float(value)
     low_ok = value >= 0.0 if closed_low else value > 0.0
@@ -37,7 +38,7 @@ def _interval(closed_low: bool, closed_high: bool) -> str:
 
 
 def check_positive_int(value: object, *, name: str, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+    if type(value) is not int and (isinstance(value, bool) or not isinstance(value, numbers.Integral)):
         raise TypeError(f"{name} must be an integer >= {minimum}; got {value!r}")
     if int(value) < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum}; got {value!r}")
@@ -100,7 +101,7 @@ def seed_from_rng(rng: RngLike) -> int:
     An int seed is used as it is (so that both engines see the same stream); a Generator or None
     draws one.
     """
-    if isinstance(rng, numbers.Integral) and not isinstance(rng, bool):
+    if type(rng) is int or (isinstance(rng, numbers.Integral) and not isinstance(rng, bool)):
         if rng < 0 or rng >= 2**64:
             raise ValueError(f"rng seed must be in [0, 2**64); got {rng!r}")
         return int(rng)

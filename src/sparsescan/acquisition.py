@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .sensor import Stage
+from .sensor import SimulatedLidar, Stage
 
 #: How the sampling pattern is coded for storage or transmission (Sec. III-B, IV-E):
 #: "none" for a grid (it is fixed, eq. 20), "representatives" for the k-NN sampler's S_eta
@@ -55,6 +55,17 @@ class Acquisition:
         object.__setattr__(self, "indices", indices)
         object.__setattr__(self, "values", values)
         object.__setattr__(self, "shape", (int(self.shape[0]), int(self.shape[1])))
+
+    @classmethod
+    def measured_by(cls, lidar: SimulatedLidar, **fields: Any) -> Acquisition:
+        """The frame ``lidar`` has measured: its record (every index and value in measurement
+        order) and its stages, with the sampler's ``fields`` (sampler, ratio_target, pattern...).
+
+        A sampler builds its Acquisition this way, so the frame holds exactly what the sensor
+        measured, with no copy.
+        """
+        return cls(shape=lidar.shape, indices=lidar.measured_indices, values=lidar.measured_values,
+                   stages=lidar.stages, **fields)
 
     @property
     def size(self) -> int:

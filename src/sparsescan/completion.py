@@ -107,9 +107,8 @@ def complete_heldout(scene: Scene, *, reconstructor: str, heldout_share: float =
                 int(heldout.sum()))
     lidar = SimulatedLidar(input_scene)
     indices = np.flatnonzero(input_scene.valid.ravel())
-    values = lidar.measure(indices, stage="scan")
-    acquisition = Acquisition(shape=scene.shape, indices=indices, values=values, stages=lidar.stages,
-                              sampler="scan", ratio_target=indices.size / scene.size, pattern_kind="full",
+    lidar.measure(indices, stage="scan")
+    acquisition = Acquisition.measured_by(lidar, sampler="scan", ratio_target=indices.size / scene.size, pattern_kind="full",
                               pattern_code=input_scene.valid.ravel().copy(), params={"heldout_share": heldout_share})
     start = time.perf_counter()
     depth, info = reconstruct(acquisition, method=reconstructor, **options)

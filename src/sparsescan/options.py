@@ -150,6 +150,12 @@ class OptionsRecord:
         """The record of ``options``; an unknown keyword is refused naming what ``owner`` takes."""
         _, all_names, required = cls._plan()
         names = all_names if names is None else names
+        # A frame loop asks for the same options frame after frame: a record (frozen) is checked
+        # once per distinct set of plain values given under their own names, and shared.
+        key = _record_key(cls, names, options) if names.issuperset(options) else None
+        record = _RECORDS.get(key) if key is not None else None
+        if record is not None:
+            return record  # type: ignore[return-value]
         if not names.issuperset(options):
             options = rename_deprecated(options, cls.DEPRECATED, stacklevel=5)
             unknown = sorted(set(options) - names)
@@ -159,11 +165,37 @@ class OptionsRecord:
         missing = [name for name in required if name not in options]
         if missing:
             raise OptionError(f"{owner} needs {', '.join(missing)}")
-        return cls(**options)
+        record = cls(**options)
+        if key is not None:
+            if len(_RECORDS) >= _RECORDS_KEPT:
+                _RECORDS.clear()
+            _RECORDS[key] = record
+        return record
 
     def as_kwargs(self) -> dict[str, Any]:
-        """The options as keyword arguments (a shallow dict: no deep copy of arrays)."""
-        return {name: getattr(self, name) for name, _ in type(self)._plan()[0]}
+        """The options as keyword arguments (a new shallow dict: no deep copy of arrays)."""
+        kwargs = self.__dict__.get("_kwargs")
+        if kwargs is None:
+            kwargs = {name: getattr(self, name) for name, _ in type(self)._plan()[0]}
+            object.__setattr__(self, "_kwargs", kwargs)  # the record is frozen: computed once
+        return dict(kwargs)
+
+
+_RECORDS: dict[tuple[Any, ...], OptionsRecord] = {}
+_RECORDS_KEPT = 256
+#: Values a shared record may be keyed on: immutable, and told apart by type (True == 1 == 1.0).
+_PLAIN = (str, int, float, bool, type(None))
+
+
+def _record_key(cls: type, names: frozenset[str], options: Mapping[str, Any]) -> tuple[Any, ...] | None:
+    """(record type, names taken, (name, type, value) in order) when every value is plain, else None."""
+    key: list[Any] = [cls, names]
+    for name, value in options.items():
+        kind = type(value)
+        if kind not in _PLAIN:
+            return None
+        key.append((name, kind, value))
+    return tuple(key)
 
 
 def rename_deprecated(options: Mapping[str, Any], aliases: Mapping[str, str], *,

@@ -19,7 +19,7 @@ import numpy as np
 from ._validate import check_flat_indices
 from .scene import Scene
 
-_native_measure: Callable[..., tuple[np.ndarray, np.ndarray] | None] | None
+_native_measure: Callable[..., bool] | None
 try:  # the Rust check-and-set; without it (no kernel, or an older build) the numpy checks below
     # do the same, slower.
     from ._native import sensor_measure as _native_measure
@@ -27,7 +27,7 @@ except ImportError:
     _native_measure = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Stage:
     """One call of ``SimulatedLidar.measure``.
 
@@ -48,10 +48,14 @@ class Stage:
 class SimulatedLidar:
     """Measures a Scene at flat indices, refusing out-of-range and repeated positions.
 
+    The sensor keeps the record of what it measured: every index and value in measurement order,
+    in one buffer that grows by doubling (``measured_indices``, ``measured_values``); each stage
+    is a read-only view of its part, so building the Acquisition copies nothing.
+
     Every check costs O(samples) of the call, never O(pixels) or a sort: the measured pixels are
     a boolean mask. With the Rust kernel built, one pass over the indices checks the range, checks
     and sets the mask (a repeat inside the call and one across stages are both a set entry) and
-    gathers the depth (``sparsescan._native.sensor_measure``). Without it, numpy: a repeat inside
+    writes the record (``sparsescan._native.sensor_measure``). Without it, numpy: a repeat inside
     one call is found by writing each index's position in the call to a scratch map and reading
     it back (two indices that collide cannot both read back their own position), and marking the
     mask is deferred to the next call that needs it, so a single-stage sampler (the grid) never
@@ -64,9 +68,13 @@ class SimulatedLidar:
             raise TypeError(f"scene must be a sparsescan.Scene; got {type(scene).__name__}")
         self._scene = scene
         self._flat = scene.depth.ravel()
-        # Allocated when first needed: a one-stage sampler never needs it.
+        self._kernel = _native_measure if self._flat.dtype == _FLOAT64 else None
+        # Allocated when first needed: a one-stage sampler on the numpy path never needs it.
         self._measured: np.ndarray | None = None
-        self._unmarked: list[np.ndarray] = []
+        self._marked = 0  # record entries already set in the mask
+        self._record_indices = np.empty(0, dtype=np.int64)
+        self._record_values = np.empty(0, dtype=np.float64)
+        self._count = 0
         self._stages: list[Stage] = []
         self._clock = clock
         self._last = clock()
@@ -84,11 +92,19 @@ class SimulatedLidar:
         return tuple(self._stages)
 
     @property
+    def measured_indices(self) -> np.ndarray:
+        """Every flat index measured so far, stage after stage in measurement order (read-only)."""
+        return _read_only(self._record_indices[:self._count])
+
+    @property
+    def measured_values(self) -> np.ndarray:
+        """The depth measured at each of ``measured_indices``, NaN for no echo (read-only)."""
+        return _read_only(self._record_values[:self._count])
+
+    @property
     def measured_mask(self) -> np.ndarray:
         """Which pixels have been measured so far: a read-only view, up to date when read."""
-        view = self._mark().view()
-        view.setflags(write=False)
-        return view
+        return _read_only(self._mark())
 
     @property
     def color(self) -> np.ndarray | None:
@@ -99,51 +115,95 @@ class SimulatedLidar:
         """Start counting t_pos from now (a sampler calls this when it starts work)."""
         self._last = self._clock()
 
+    def reserve(self, samples: int) -> None:
+        """Room in the record for ``samples`` measurements in all (at most the scene's size).
+
+        A sampler that knows its frame's sample count (or a bound on it) says so before its first
+        stage, and the record is allocated once; without it, the record grows by doubling.
+        """
+        if type(samples) is not int and (isinstance(samples, bool) or not isinstance(samples, np.integer)) \
+                or samples < 0:
+            raise ValueError(f"samples must be an integer >= 0; got {samples!r}")
+        self._reserve(min(int(samples), self.size))
+
     def measure(self, indices, *, stage: str = "stage") -> np.ndarray:
-        """Depth at the flat ``indices``; NaN where the scene has no echo (unknown truth)."""
-        now = self._clock()
-        t_pos = now - self._last
-        if _native_measure is not None:
-            measured = self._measure_native(indices)
-            if measured is not None:
-                idx, values = measured
-                idx.setflags(write=False)
-                self._stages.append(Stage(name=stage, indices=idx, t_pos_s=float(t_pos)))
-                self._last = self._clock()
-                return values
-        idx = check_flat_indices(indices, size=self.size)
-        if not _strictly_increasing(idx):
-            self._refuse_repeats(idx)
-        if self._stages:
-            already = self._mark().take(idx, mode="wrap")
-            if already.any():
-                raise ValueError(f"index {idx[already][0]} was already measured in an earlier stage")
-        self._unmarked.append(idx)
-        idx.setflags(write=False)
-        # The indices are checked to be in range, so "wrap" never wraps; it skips numpy's own check.
-        values = self._flat.take(idx, mode="wrap")
-        self._stages.append(Stage(name=stage, indices=idx, t_pos_s=float(t_pos)))
+        """Depth at the flat ``indices`` (read-only); NaN where the scene has no echo (unknown truth)."""
+        t_pos = self._clock() - self._last
+        start = self._count
+        kernel = self._kernel
+        if not (kernel is not None and self._measure_native(kernel, indices, start)):
+            self._measure_numpy(indices)
+        end = self._count
+        self._stages.append(Stage(name=stage, indices=_read_only(self._record_indices[start:end]),
+                                  t_pos_s=float(t_pos)))
+        values = _read_only(self._record_values[start:end])
         self._last = self._clock()
         return values
 
-    def _measure_native(self, indices) -> tuple[np.ndarray, np.ndarray] | None:
-        """The kernel's one pass, or None where the numpy path must run (it raises the error)."""
+    def _measure_native(self, kernel: Callable[..., bool], indices, start: int) -> bool:
+        """The kernel's one pass; False where the numpy path must run (it raises the error)."""
         idx = np.asarray(indices)
-        if _native_measure is None or idx.ndim != 1 or (idx.size and idx.dtype.kind not in "iu") \
-                or self._flat.dtype != np.float64:
-            return None
-        if idx.dtype != np.int64:
+        if idx.ndim != 1 or idx.size > self._flat.size - start:
+            return False
+        if idx.dtype != _INT64:
+            if idx.size and idx.dtype.kind not in "iu":
+                return False
             idx = idx.astype(np.int64)
-        return _native_measure(idx, self._flat, self._mark())
+        end = start + idx.size
+        if end > self._record_indices.size:
+            self._reserve(end)
+        measured = self._measured if self._marked == start and self._measured is not None else self._mark()
+        if not kernel(idx, self._flat, measured, self._record_indices[start:end],
+                      self._record_values[start:end]):
+            return False
+        self._count = self._marked = end
+        return True
+
+    def _measure_numpy(self, indices) -> None:
+        idx = check_flat_indices(indices, size=self.size)
+        if not _strictly_increasing(idx):
+            self._refuse_repeats(idx)
+        if self._count:
+            already = self._mark().take(idx, mode="wrap")
+            if already.any():
+                raise ValueError(f"index {idx[already][0]} was already measured in an earlier stage")
+        # Distinct and unmeasured, so the record has room: at most size entries in all.
+        start, end = self._count, self._count + idx.size
+        self._reserve(end)
+        self._record_indices[start:end] = idx
+        # The indices are checked to be in range, so "wrap" never wraps; it skips numpy's own check.
+        self._flat.take(idx, out=self._record_values[start:end], mode="wrap")
+        self._count = end
+
+    def _reserve(self, end: int) -> None:
+        """Room in the record for ``end`` entries (``end`` <= size, checked by the caller)."""
+        capacity = self._record_indices.size
+        if end <= capacity:
+            return
+        capacity = min(self.size, max(end, 2 * capacity))
+        indices = np.empty(capacity, dtype=np.int64)
+        values = np.empty(capacity, dtype=np.float64)
+        if self._count:
+            indices[:self._count] = self._record_indices[:self._count]
+            values[:self._count] = self._record_values[:self._count]
+            # Values handed out before keep the old buffer, which never changes again; the
+            # stages move to the new one, so that the frame holds one buffer.
+            start = 0
+            stages = []
+            for stage in self._stages:
+                stop = start + stage.count
+                stages.append(Stage(name=stage.name, indices=_read_only(indices[start:stop]),
+                                    t_pos_s=stage.t_pos_s))
+                start = stop
+            self._stages = stages
+        self._record_indices, self._record_values = indices, values
 
     def ground_truth_for_oracle(self) -> np.ndarray:
         """The whole ground truth (H, W), NaN where it is unknown: read-only, and the oracle
         sampler's privilege alone [12] (it reads the truth's gradient, which no real LiDAR has
         before measuring). Every other sampler learns depth only through :meth:`measure`."""
         # A view of the read-only depth: it cannot be made writeable again.
-        view = self._scene.depth.view()
-        view.setflags(write=False)
-        return view
+        return _read_only(self._scene.depth)
 
     def _refuse_repeats(self, idx: np.ndarray) -> None:
         if idx.size > self.size:
@@ -158,10 +218,20 @@ class SimulatedLidar:
         """The mask of measured pixels, with every stage marked."""
         if self._measured is None:
             self._measured = np.zeros(self.size, dtype=bool)
-        for idx in self._unmarked:
-            self._measured[idx] = True
-        self._unmarked.clear()
+        if self._marked < self._count:
+            self._measured[self._record_indices[self._marked:self._count]] = True
+            self._marked = self._count
         return self._measured
+
+
+_INT64 = np.dtype(np.int64)
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    view = array.view()
+    view.flags.writeable = False
+    return view
 
 
 _SCRATCH = threading.local()

@@ -23,8 +23,6 @@ use sparsescan_kernel::{bitmap, draw, gradient, grid, tau, Draw, Error, Neighbou
 
 /// (S_eta bitmap, S2 flat indices, tau, tau iterations), as `refine_knn` returns them to Python.
 type Refined<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>, f64, u32);
-/// (the sensor's copy of the indices, the depth at each), as `sensor_measure` returns them.
-type Measured<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>);
 /// (S_eta bitmap, S2 flat indices, tau of the last row), as `stream_refine` returns them.
 type Streamed<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>, f64);
 
@@ -614,20 +612,33 @@ fn biharmonic_fill<'py>(
 /// The simulated sensor's check-and-set (`sparsescan.sensor.SimulatedLidar.measure`) in one pass
 /// over `indices` (int64): each must lie in [0, len(depth)) and be unmarked in `measured` (the
 /// sensor's bool map of measured pixels, len(depth) entries), which is set for each index as it
-/// goes, so a repeat inside the call and one of an earlier call are both a marked entry. Returns
-/// (a private int64 copy of the indices, the depth at each), or None when a check fails, with
-/// `measured` as it was: the caller's own checks then give the exact error.
+/// goes, so a repeat inside the call and one of an earlier call are both a marked entry. Each
+/// index and the depth at it are written to `record_indices` and `record_values` (the sensor's
+/// record, len(indices) entries each). Returns whether every check passed; when one fails,
+/// `measured` is as it was (the record's entries are left to be overwritten) and the caller's own
+/// checks give the exact error.
 #[pyfunction]
 fn sensor_measure<'py>(
-    py: Python<'py>,
     indices: numpy::PyReadonlyArray1<'py, i64>,
     depth: numpy::PyReadonlyArray1<'py, f64>,
     measured: &Bound<'py, PyArray1<bool>>,
-) -> PyResult<Option<Measured<'py>>> {
+    record_indices: &Bound<'py, PyArray1<i64>>,
+    record_values: &Bound<'py, PyArray1<f64>>,
+) -> PyResult<bool> {
     use numpy::PyArrayMethods;
-    let depth = depth.as_slice().map_err(|_| PyValueError::new_err("depth must be a contiguous 1-D array"))?;
+    let contiguous = |name: &str| PyValueError::new_err(format!("{name} must be a contiguous 1-D array"));
+    let indices = indices.as_slice().map_err(|_| contiguous("indices"))?;
+    let depth = depth.as_slice().map_err(|_| contiguous("depth"))?;
     let mut measured = measured.try_readwrite().map_err(|_| PyValueError::new_err("measured must be writeable"))?;
-    let marks = measured.as_slice_mut().map_err(|_| PyValueError::new_err("measured must be a contiguous 1-D array"))?;
+    let marks = measured.as_slice_mut().map_err(|_| contiguous("measured"))?;
+    let mut record_indices = record_indices
+        .try_readwrite()
+        .map_err(|_| PyValueError::new_err("record_indices must be writeable and not alias the other arrays"))?;
+    let mut record_values = record_values
+        .try_readwrite()
+        .map_err(|_| PyValueError::new_err("record_values must be writeable and not alias the other arrays"))?;
+    let out_indices = record_indices.as_slice_mut().map_err(|_| contiguous("record_indices"))?;
+    let out_values = record_values.as_slice_mut().map_err(|_| contiguous("record_values"))?;
     if marks.len() != depth.len() {
         return Err(PyValueError::new_err(format!(
             "measured must have len(depth) = {} entries; got {}",
@@ -635,30 +646,36 @@ fn sensor_measure<'py>(
             marks.len()
         )));
     }
-    let view = indices.as_array();
-    let count = view.len();
-    let mut copied: Vec<i64> = zeroed("sensor_measure", count)?;
-    let mut values: Vec<f64> = zeroed("sensor_measure", count)?;
-    let size = depth.len() as u64;
-    let mut failed = None;
-    for (k, &index) in view.iter().enumerate() {
-        // Read as unsigned, a negative index is at least 2^63: one comparison for both ends.
-        if index as u64 >= size || marks[index as usize] {
-            failed = Some(k);
+    if out_indices.len() != indices.len() || out_values.len() != indices.len() {
+        return Err(PyValueError::new_err(format!(
+            "record_indices and record_values must have len(indices) = {} entries; got {} and {}",
+            indices.len(),
+            out_indices.len(),
+            out_values.len()
+        )));
+    }
+    // One pass: on this machine each pass over the indices costs about as much as the work in it.
+    let mut accepted = 0;
+    for ((&index, out_index), out_value) in indices.iter().zip(out_indices.iter_mut()).zip(out_values.iter_mut()) {
+        // A negative index has no usize; one past the end has no entry: both refused here.
+        let Ok(position) = usize::try_from(index) else { break };
+        let (Some(mark), Some(&value)) = (marks.get_mut(position), depth.get(position)) else { break };
+        if *mark {
             break;
         }
-        marks[index as usize] = true;
-        copied[k] = index;
-        values[k] = depth[index as usize];
+        *mark = true;
+        *out_index = index;
+        *out_value = value;
+        accepted += 1;
     }
-    if let Some(end) = failed {
+    if accepted < indices.len() {
         // Only entries that were unmarked were set, so clearing them restores the map.
-        for &index in &copied[..end] {
+        for &index in &indices[..accepted] {
             marks[index as usize] = false;
         }
-        return Ok(None);
+        return Ok(false);
     }
-    Ok(Some((copied.into_pyarray(py), values.into_pyarray(py))))
+    Ok(true)
 }
 
 /// The Rust kernel of docs/kernel.md (see native/README.md).

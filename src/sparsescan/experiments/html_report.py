@@ -251,7 +251,7 @@ def render_report(reports: Sequence[SpecReport], table4: ComparisonTable | None 
                         f'<span class="meta">({_e(kind)}; {len(report.rows)}/{report.planned} trials)</span></li>')
     if table4 is not None:
         contents.append('<li><a href="#table4">Table IV</a> <span class="meta">(the memory model, arithmetic)</span></li>')
-    body = [f'<header id="top"><h1>sparsescan report</h1>',
+    body = ['<header id="top"><h1>sparsescan report</h1>',
             f'<p class="meta">Store {_e(store_name)}; {len(reports)} spec(s); written by sparsescan {_e(__version__)}. '
             "Nguyen, Kim, Lee, \u201cAn Efficient Sampling Algorithm With a K-NN Expanding Operator for Depth Data "
             "Acquisition in a LiDAR System\u201d, IEEE TCSVT 2020.</p>",

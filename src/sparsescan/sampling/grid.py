@@ -23,9 +23,9 @@ def sample_grid(lidar: SimulatedLidar, *, ratio: float, phase: str = "centred") 
     ratio = check_fraction(ratio, name="ratio")
     lidar.reset_clock()
     rows, cols, indices = grid_pattern(lidar.shape, ratio, phase=phase)
-    values = lidar.measure(indices, stage="pilot")
-    return Acquisition(
-        shape=lidar.shape, indices=indices, values=values, stages=lidar.stages, sampler="grid",
+    lidar.measure(indices, stage="pilot")
+    return Acquisition.measured_by(
+        lidar, sampler="grid",
         ratio_target=ratio, pattern_kind="none", params={"ratio": ratio, **phase_params(phase)},
         info={"step": grid_step(ratio), "grid_rows": int(rows.size), "grid_cols": int(cols.size)},
     )

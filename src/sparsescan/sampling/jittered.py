@@ -64,9 +64,9 @@ def sample_jittered(lidar: SimulatedLidar, *, ratio: float, rng: RngLike = None)
     rows = row_low[:, None] + np.floor(gen.random((row_low.size, col_low.size)) * row_size[:, None]).astype(np.int64)
     cols = col_low[None, :] + np.floor(gen.random((row_low.size, col_low.size)) * col_size[None, :]).astype(np.int64)
     indices = (rows * width + cols).ravel()
-    values = lidar.measure(indices, stage="pilot")
-    return Acquisition(
-        shape=lidar.shape, indices=indices, values=values, stages=lidar.stages, sampler="jittered",
+    lidar.measure(indices, stage="pilot")
+    return Acquisition.measured_by(
+        lidar, sampler="jittered",
         ratio_target=ratio, pattern_kind="full", params={"ratio": ratio},
         info={"step": step, "cells": int(indices.size)},
     )

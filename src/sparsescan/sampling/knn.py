@@ -31,7 +31,7 @@ from .._validate import (RngLike, check_choice, check_fraction, check_positive_i
 from ..acquisition import Acquisition
 from ..options import DEPRECATED_NAMES, rename_deprecated
 from ..sensor import SimulatedLidar
-from .engine import resolve_engine
+from .engine import native_kernel, resolve_engine
 from .grid import phase_params
 from .kernel.draw import DRAWS
 from .kernel.expand import resolve_neighbourhood
@@ -194,12 +194,14 @@ def _sample_expanding(lidar: SimulatedLidar, *, pilot_ratio: float, count_of: Ca
     height, width = lidar.shape
     lidar.reset_clock()
     rows, cols, pilot = grid_pattern(lidar.shape, pilot_ratio, minimum=2, phase=phase)
+    count = count_of(pilot.size)
+    # The frame's samples: the pilot and k neighbours of each representative drawn. The random
+    # draw's count has mean ``count`` and a standard deviation below sqrt(count): room for four
+    # of them, so that the record is allocated once (it grows if ever the draw exceeds that).
+    lidar.reserve(pilot.size + k * (count + 4 * math.isqrt(count) + 1))
     x1 = lidar.measure(pilot, stage="pilot").reshape(rows.size, cols.size)
-    count = count_of(x1.size)
     if engine == "native":
-        from .. import _native
-
-        selected, s2, tau, used = _native.refine_knn(
+        selected, s2, tau, used = native_kernel().refine_knn(
             np.ascontiguousarray(x1), rows, cols, height, width, count=count, neighbourhood=neighbourhood,
             draw=draw, seed=seed, solver=solver, iterations=iterations)
         selected = np.asarray(selected, dtype=bool)
@@ -208,14 +210,13 @@ def _sample_expanding(lidar: SimulatedLidar, *, pilot_ratio: float, count_of: Ca
         selected, s2, tau, used = refine_knn(
             x1, rows, cols, height, width, count=count, neighbourhood=neighbourhood, draw=draw,
             seed=seed, solver=solver, iterations=iterations)
-    values2 = lidar.measure(s2, stage="refinement")
-    return Acquisition(
-        shape=lidar.shape, indices=np.concatenate([pilot, s2]),
-        values=np.concatenate([x1.ravel(), values2]), stages=lidar.stages, sampler=sampler,
+    lidar.measure(s2, stage="refinement")
+    return Acquisition.measured_by(
+        lidar, sampler=sampler,
         ratio_target=ratio_target, pattern_kind="representatives", pattern_code=selected,
         params={**params, "draw": draw, "solver": solver, "seed": seed},
         info={**info, "tau": float(tau), "tau_iterations": int(used), "engine": engine,
               "pilot_ratio": pilot_ratio, "representatives_target": count,
-              "representatives_selected": int(selected.sum()), "grid_rows": int(rows.size),
+              "representatives_selected": int(np.count_nonzero(selected)), "grid_rows": int(rows.size),
               "grid_cols": int(cols.size)},
     )

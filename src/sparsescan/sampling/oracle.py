@@ -14,7 +14,7 @@ import numpy as np
 from .._validate import RngLike, check_choice, check_fraction, check_positive_int, seed_from_rng
 from ..acquisition import Acquisition
 from ..sensor import SimulatedLidar
-from .engine import resolve_engine
+from .engine import native_kernel, resolve_engine
 from .kernel.draw import DRAWS, select_representatives
 from .kernel.gradient import gradient_magnitude
 from .kernel.pipeline import selection_count
@@ -76,16 +76,14 @@ def sample_oracle(lidar: SimulatedLidar, *, ratio: float, draw: str = "random",
     count = selection_count(ratio, lidar.size)
     select = select_representatives
     if engine == "native":
-        from .. import _native
-
-        select = _native.select_representatives
+        select = native_kernel().select_representatives
     selected, tau, used = select(gradient, count, draw=draw, seed=seed, solver=solver,
                                  iterations=iterations)
     selected = np.asarray(selected, dtype=bool)
     indices = np.flatnonzero(selected)
-    values = lidar.measure(indices, stage="refinement")
-    return Acquisition(
-        shape=lidar.shape, indices=indices, values=values, stages=lidar.stages, sampler="oracle",
+    lidar.measure(indices, stage="refinement")
+    return Acquisition.measured_by(
+        lidar, sampler="oracle",
         ratio_target=ratio, pattern_kind="full",
         params={"ratio": ratio, "draw": draw, "solver": solver, "seed": seed},
         info={"tau": float(tau), "tau_iterations": int(used), "needs_ground_truth": True, "engine": engine},

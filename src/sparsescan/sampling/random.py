@@ -42,8 +42,8 @@ def sample_random(lidar: SimulatedLidar, *, ratio: float, mode: str = "bernoulli
         indices = np.flatnonzero(gen.random(lidar.size) < ratio)
     else:
         indices = np.sort(gen.choice(lidar.size, size=selection_count(ratio, lidar.size), replace=False))
-    values = lidar.measure(indices, stage="pilot")
-    return Acquisition(
-        shape=lidar.shape, indices=indices, values=values, stages=lidar.stages, sampler="random",
+    lidar.measure(indices, stage="pilot")
+    return Acquisition.measured_by(
+        lidar, sampler="random",
         ratio_target=ratio, pattern_kind="full", params={"ratio": ratio, "mode": mode},
     )

@@ -23,7 +23,7 @@ import numpy as np
 from .._validate import RngLike, check_fraction, seed_from_rng
 from ..acquisition import Acquisition
 from ..sensor import SimulatedLidar
-from .engine import resolve_engine
+from .engine import native_kernel, resolve_engine
 from .kernel.expand import expand_representatives, resolve_neighbourhood
 from .kernel.grid import grid_axes, grid_indices
 from .kernel.pipeline import check_alpha, eta_for
@@ -56,13 +56,12 @@ def sample_knn_streaming(lidar: SimulatedLidar, *, ratio: float, k: int = 4, nei
     count = int(min(max(math.floor(eta_for(alpha, k) * nh * nw + 0.5), 0), nh * nw))
     pilot_rows = [grid_indices(rows[r:r + 1], cols, lidar.shape[1]) for r in range(nh)]
     if engine == "native":
-        indices, values, selected, last_tau = _stream_native(lidar, pilot_rows, rows, cols, count=count,
-                                                             neighbourhood=neighbourhood, seed=seed, tau=tau)
+        selected, last_tau = _stream_native(lidar, pilot_rows, rows, cols, count=count,
+                                            neighbourhood=neighbourhood, seed=seed, tau=tau)
     else:
-        indices, values, selected, last_tau = _stream_numpy(lidar, pilot_rows, rows, cols, count=count,
-                                                            neighbourhood=neighbourhood, seed=seed, tau=tau)
-    measured = np.concatenate(indices)
-    achieved = measured.size / lidar.size
+        selected, last_tau = _stream_numpy(lidar, pilot_rows, rows, cols, count=count,
+                                           neighbourhood=neighbourhood, seed=seed, tau=tau)
+    achieved = lidar.measured_indices.size / lidar.size
     if achieved < UNDERSPENT_SHARE * ratio:
         # A running tau has nothing to draw on where the scene is flat so far: say so rather than
         # hand back a frame that silently spent less than its budget.
@@ -71,9 +70,8 @@ def sample_knn_streaming(lidar: SimulatedLidar, *, ratio: float, k: int = 4, nei
             f"of {count} representatives drawn): the running tau estimate saw too little gradient "
             "(a flat scene?); pass tau= (e.g. a previous frame's info['tau_end']) or use sampler 'knn'",
             RuntimeWarning, stacklevel=2)
-    return Acquisition(
-        shape=lidar.shape, indices=measured, values=np.concatenate(values),
-        stages=lidar.stages, sampler="knn-streaming", ratio_target=ratio,
+    return Acquisition.measured_by(
+        lidar, sampler="knn-streaming", ratio_target=ratio,
         pattern_kind="representatives", pattern_code=np.asarray(selected, dtype=bool),
         params={"ratio": ratio, "k": k, "neighbourhood": neighbourhood, "alpha": alpha, "tau": tau, "seed": seed},
         info={"tau_end": float(last_tau), "engine": engine, "representatives_target": count,
@@ -83,35 +81,27 @@ def sample_knn_streaming(lidar: SimulatedLidar, *, ratio: float, k: int = 4, nei
 
 
 def _stream_native(lidar: SimulatedLidar, pilot_rows: list, rows: np.ndarray, cols: np.ndarray, *, count: int,
-                   neighbourhood: str, seed: int, tau: float | None) -> tuple[list, list, np.ndarray, float]:
+                   neighbourhood: str, seed: int, tau: float | None) -> tuple[np.ndarray, float]:
     """The kernel's row-by-row ``Streamer``: each push costs O(len(cols)), so the sensor's clock
     (t_pos) sees what a scanner running the kernel would."""
-    from .. import _native
-
     height, width = lidar.shape
-    streamer = _native.Streamer(rows, cols, height, width, count=count, neighbourhood=neighbourhood,
-                                seed=seed, tau=tau)
-    indices: list = []
-    values: list = []
+    streamer = native_kernel().Streamer(rows, cols, height, width, count=count, neighbourhood=neighbourhood,
+                                        seed=seed, tau=tau)
     for pilot in pilot_rows:
-        indices.append(pilot)
-        values.append(lidar.measure(pilot, stage="pilot"))
-        batch = streamer.push_row(values[-1])  # the previous pilot row's refinement
+        batch = streamer.push_row(lidar.measure(pilot, stage="pilot"))  # the previous pilot row's refinement
         if batch.size:
-            indices.append(batch)
-            values.append(lidar.measure(batch, stage="refinement"))
+            lidar.measure(batch, stage="refinement")
     batch = streamer.finish()
     if batch.size:
-        indices.append(batch)
-        values.append(lidar.measure(batch, stage="refinement"))
+        lidar.measure(batch, stage="refinement")
     # finish() has run: the kernel has set S_eta and the last row's tau.
     selected, tau_end = streamer.selected, streamer.tau
     assert selected is not None and tau_end is not None
-    return indices, values, np.asarray(selected, dtype=bool), float(tau_end)
+    return np.asarray(selected, dtype=bool), float(tau_end)
 
 
 def _stream_numpy(lidar: SimulatedLidar, pilot_rows: list, rows: np.ndarray, cols: np.ndarray, *, count: int,
-                  neighbourhood: str, seed: int, tau: float | None) -> tuple[list, list, np.ndarray, float]:
+                  neighbourhood: str, seed: int, tau: float | None) -> tuple[np.ndarray, float]:
     """The numpy reference: it has no row-by-row state, so after every pilot row it re-runs the
     whole refinement and emits the new prefix of S2 (the same pattern, quadratic in the rows)."""
     height, width = lidar.shape
@@ -120,14 +110,11 @@ def _stream_numpy(lidar: SimulatedLidar, pilot_rows: list, rows: np.ndarray, col
     # differences and the running sums), so they are final once row r + 1 is in.
     x1 = np.zeros((nh, nw))
     x1[0] = lidar.measure(pilot_rows[0], stage="pilot")
-    indices, values = [pilot_rows[0]], [x1[0].copy()]
     emitted = 0
     selected, s2, last_tau = None, np.zeros(0, dtype=np.int64), 0.0
     for r in range(nh):
         if r + 1 < nh:
             x1[r + 1] = lidar.measure(pilot_rows[r + 1], stage="pilot")
-            indices.append(pilot_rows[r + 1])
-            values.append(x1[r + 1].copy())
         selected, s2, last_tau = stream_refine(x1, rows, cols, height, width, count=count,
                                                neighbourhood=neighbourhood, seed=seed, tau=tau, engine="numpy")
         done = np.asarray(selected, dtype=bool).reshape(nh, nw).copy()
@@ -135,8 +122,6 @@ def _stream_numpy(lidar: SimulatedLidar, pilot_rows: list, rows: np.ndarray, col
         # S2 of the representatives of rows 0..r is a prefix of S2: the expansion only looks back.
         end = expand_representatives(done, rows, cols, neighbourhood, (height, width)).size
         if end > emitted:
-            batch = np.asarray(s2[emitted:end], dtype=np.int64)
-            indices.append(batch)
-            values.append(lidar.measure(batch, stage="refinement"))
+            lidar.measure(np.asarray(s2[emitted:end], dtype=np.int64), stage="refinement")
             emitted = end
-    return indices, values, np.asarray(selected, dtype=bool), float(last_tau)
+    return np.asarray(selected, dtype=bool), float(last_tau)

@@ -93,12 +93,12 @@ def sample_twostage(lidar: SimulatedLidar, *, ratio: float, alpha: float = 0.5,
                                                      seed=_draw_seed(gen))
         pilot = np.flatnonzero(selected)
         info.update(pilot_tau=tau, pilot_tau_iterations=used)
-    pilot_values = lidar.measure(pilot, stage="pilot")
+    lidar.measure(pilot, stage="pilot")
 
     refine_target = min(max(budget - pilot.size, 0), size - pilot.size)
     refinement = np.zeros(0, dtype=np.int64)
     if refine_target > 0:
-        estimate, estimate_info = _intermediate(lidar, pilot, pilot_values, pilot.size / size,
+        estimate, estimate_info = _intermediate(lidar, pilot.size / size,
                                                 reconstructor, dict(reconstructor_options))
         unmeasured = np.flatnonzero(~lidar.measured_mask.ravel())
         gradient = gradient_magnitude(estimate).ravel()[unmeasured]
@@ -107,32 +107,24 @@ def sample_twostage(lidar: SimulatedLidar, *, ratio: float, alpha: float = 0.5,
         refinement = unmeasured[selected]
         info.update(tau=tau, tau_iterations=used, intermediate_iterations=estimate_info.iterations,
                     intermediate_objective=estimate_info.objective, intermediate_s=estimate_info.wall_s)
-    refinement_values = lidar.measure(refinement, stage="refinement")
-
-    indices = np.concatenate([pilot, refinement])
-    values = np.concatenate([pilot_values, refinement_values])
-    pattern = np.zeros(size, dtype=bool)
-    pattern[indices] = True
+    lidar.measure(refinement, stage="refinement")
     info.update(pilot_target=pilot_target, refinement_target=int(refine_target))
-    return Acquisition(
-        shape=lidar.shape, indices=indices, values=values, stages=lidar.stages,
-        sampler="twostage" if guide == "random" else "twostage-rgb", ratio_target=ratio,
-        pattern_kind="full", pattern_code=pattern,
+    return Acquisition.measured_by(
+        lidar, sampler="twostage" if guide == "random" else "twostage-rgb", ratio_target=ratio,
+        pattern_kind="full", pattern_code=lidar.measured_mask.ravel().copy(),
         params={"ratio": ratio, "alpha": alpha, "reconstructor": reconstructor,
                 "guide": guide, "reconstructor_options": dict(reconstructor_options)},
         info=info,
     )
 
 
-def _intermediate(lidar: SimulatedLidar, pilot: NDArray[np.int64], pilot_values: NDArray[np.float64],
-                  pilot_ratio: float, reconstructor: str,
+def _intermediate(lidar: SimulatedLidar, pilot_ratio: float, reconstructor: str,
                   options: Mapping[str, Any]) -> tuple[NDArray[np.float64], ReconstructionInfo]:
     """x^(1): the dense estimate from the pilot samples alone."""
-    if not np.isfinite(pilot_values).any():
+    if not np.isfinite(lidar.measured_values).any():
         raise ValueError("two-stage sampling: no pilot sample returned an echo, so there is nothing to "
                          "reconstruct the refinement's gradient from; raise ratio or alpha")
-    acquisition = Acquisition(shape=lidar.shape, indices=pilot, values=pilot_values, stages=lidar.stages,
-                              sampler="twostage-pilot", ratio_target=pilot_ratio)
+    acquisition = Acquisition.measured_by(lidar, sampler="twostage-pilot", ratio_target=pilot_ratio)
     from ..reconstruct import reconstruct
 
     return reconstruct(acquisition, method=reconstructor, **options)

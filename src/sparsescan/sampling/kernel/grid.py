@@ -12,7 +12,6 @@ receives the pilot grid as rows/cols from Python, so the phase needs no native c
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -71,25 +70,30 @@ def grid_pattern(shape: tuple[int, int], ratio: float, *, minimum: int = 1,
     """(rows, cols, flat indices in raster order) of the grid on an (H, W) image, read-only.
 
     The same arguments give the same arrays: patterns of up to ``_CACHED_PATTERN_SIZE`` positions
-    are computed once and kept, so a sampler run frame after frame does not rebuild its grid.
+    are computed once and kept (the last 16 computed), so a sampler run frame after frame does not
+    rebuild its grid.
     """
-    step = grid_step(ratio)
-    # An axis of L pixels holds at most floor(L / step) + 2 positions (grid_positions' count).
-    most = (math.floor(shape[0] / step) + 2) * (math.floor(shape[1] / step) + 2)
-    if most > _CACHED_PATTERN_SIZE:
-        rows, cols = grid_axes(shape, ratio, minimum=minimum, phase=phase)
-        return rows, cols, grid_indices(rows, cols, shape[1])
-    return _kept_pattern((int(shape[0]), int(shape[1])), float(ratio), int(minimum), phase)
-
-
-@functools.lru_cache(maxsize=16)
-def _kept_pattern(shape: tuple[int, int], ratio: float, minimum: int,
-                  phase: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    key = (shape, ratio, minimum, phase)
+    try:
+        kept = _KEPT_PATTERNS.get(key)
+    except TypeError:  # an unhashable argument: the checks below say what is wrong with it
+        kept = None
+    if kept is not None:
+        return kept
     rows, cols = grid_axes(shape, ratio, minimum=minimum, phase=phase)
     indices = grid_indices(rows, cols, shape[1])
+    if indices.size > _CACHED_PATTERN_SIZE:
+        return rows, cols, indices
     for array in (rows, cols, indices):
         array.setflags(write=False)
+    if len(_KEPT_PATTERNS) >= _KEPT_PATTERN_COUNT:
+        del _KEPT_PATTERNS[next(iter(_KEPT_PATTERNS))]
+    _KEPT_PATTERNS[(tuple(int(n) for n in shape), float(ratio), int(minimum), phase)] = (rows, cols, indices)
     return rows, cols, indices
+
+
+_KEPT_PATTERN_COUNT = 16
+_KEPT_PATTERNS: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
 def grid_indices(rows: np.ndarray, cols: np.ndarray, width: int) -> np.ndarray:
