@@ -14,11 +14,14 @@ above Delaunay-linear interpolation by 0.24 / 0.80 dB for the k-NN sampler at xi
 (``benchmarks/bench_realtime.py --psnr-all``). Edge-hugging patterns are the exception: on the
 oracle sampler's (samples crowded along depth edges, large unmeasured planar regions) the
 second-order energy extrapolates the slopes at the edges into the holes and loses 12-14 dB to
-linear. Such a pattern is detected (:func:`has_large_holes`: more than 1 % of 16 x 16 tiles
-without a measured position; no grid, k-NN or random pattern of the 27 scenes has one) and gets
-the harmonic (first-order) fill of the same cascade instead, which has no slope to carry
-(``holes="auto"``, the default): 0.9 / 0.3 dB below linear on the oracle's patterns at
-xi = 0.1 / 0.2 (24 of 27 scenes detected), at the cost of a numpy solve of 8x the steps.
+linear. Such a pattern is detected (:func:`has_large_holes`: a 16 x 16 tile without a measured
+position; no grid, k-NN or random pattern of the 27 scenes at xi = 0.1 or 0.2 has one) and gets
+the harmonic (first-order) interpolant instead, which has no slope to carry (``holes="auto"``,
+the default), solved to convergence by conjugate gradient with a multigrid preconditioner
+(:mod:`sparsescan.reconstruct.multigrid`; a fixed number of cascade steps stops short across wide
+holes, 11 dB below linear on Monopoly): +0.07 / +0.79 dB over linear on the oracle's patterns at
+xi = 0.1 / 0.2 (25 of 27 scenes detected; the worst scene, Cloth2, is one of the two without an
+empty tile: -2.9 dB), at 160-280 ms a frame in numpy instead of the cascade's 8-9 ms.
 
 Why this solver: no triangulation is built (a Delaunay of 10^4 samples alone costs more than a
 33 ms frame), the work is O(pixels) per pass for any sample pattern, and nothing is cached
@@ -56,6 +59,7 @@ import numpy as np
 
 from .._validate import check_choice, check_positive_int, check_positive_real
 from ..acquisition import Acquisition
+from .multigrid import harmonic_fill
 from .result import ReconstructionInfo
 
 try:  # the Rust kernel; a build without it (or an older one) falls back to the numpy reference
@@ -75,11 +79,11 @@ DEFAULT_EDGE = 0.01
 _COARSEST = 8
 #: Hole detection (see :func:`has_large_holes`): the tile side and the share of empty tiles.
 HOLE_BLOCK = 16
-HOLE_SHARE = 0.01
-#: The harmonic fill's CG steps per level, as a multiple of ``iterations``: across a large hole
-#: it converges slowly. Mean PSNR over the 27 Middlebury scenes, oracle at xi = 0.1 / 0.2, with
-#: 2x / 4x / 8x: 49.8 / 52.7 / 54.1 dB and 53.0 / 56.2 / 57.9 dB (linear: 55.0 and 58.1).
-HOLE_ITERATION_FACTOR = 8
+HOLE_SHARE = 0.0
+#: The harmonic fill's relative residual at which the multigrid-preconditioned CG stops, and its
+#: step limit (see :mod:`sparsescan.reconstruct.multigrid`).
+HOLE_TOLERANCE = 1e-5
+HOLE_MAX_STEPS = 100
 #: "auto": a pattern with large holes is filled harmonically; "off": always biharmonic.
 HOLE_FILLS = ("auto", "off")
 
@@ -219,6 +223,23 @@ def biharmonic_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndar
     return dense, {"levels": len(pyramid), "residual": residual}
 
 
+def _harmonic_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarray,
+                   iterations: int) -> tuple[np.ndarray, dict]:
+    """The harmonic interpolant, to ``HOLE_TOLERANCE``: the cascade's first-order fill as the start
+    of the multigrid-preconditioned CG, which converges at a rate that no hole's width slows."""
+    first, cascade = biharmonic_fill(shape, indices, values, iterations=iterations, order=1)
+    constrained = np.zeros(shape[0] * shape[1], dtype=bool)
+    constrained[indices] = True
+    known = np.zeros(shape[0] * shape[1])
+    known[indices] = values
+    dense, steps, relative = harmonic_fill(known.reshape(shape), constrained.reshape(shape),
+                                           tolerance=HOLE_TOLERANCE, max_iterations=HOLE_MAX_STEPS,
+                                           start=first)
+    # The samples are exact measurements: bit for bit.
+    dense.ravel()[indices] = values
+    return dense, {"levels": cascade["levels"], "residual": relative, "multigrid_steps": steps}
+
+
 def empty_tile_share(shape: tuple[int, int], indices: np.ndarray, *, block: int = HOLE_BLOCK) -> float:
     """The share of the image's tiles, about ``block`` x ``block`` pixels each (the image cut into
     ``H // block`` x ``W // block`` equal tiles, so no thin tile at a border), holding no sample."""
@@ -230,10 +251,11 @@ def empty_tile_share(shape: tuple[int, int], indices: np.ndarray, *, block: int 
 
 
 def has_large_holes(shape: tuple[int, int], indices: np.ndarray, *, share: float = HOLE_SHARE) -> bool:
-    """Whether more than ``share`` of the tiles hold no measured position (:func:`empty_tile_share`):
-    the sign of an edge-hugging pattern such as the oracle's. Over the 27 Middlebury scenes at
-    xi = 0.1 and 0.2 (seed 0, no-returns counted as measured) no grid, k-NN or random pattern
-    leaves a 16 x 16 tile empty, while the oracle's leave a median 4-5 % (up to 22 %) empty."""
+    """Whether more than ``share`` (default: none) of the tiles hold no measured position
+    (:func:`empty_tile_share`): the sign of an edge-hugging pattern such as the oracle's. Over the
+    27 Middlebury scenes at xi = 0.1 and 0.2 (seed 0, no-returns counted as measured) no grid,
+    k-NN or random pattern leaves a 16 x 16 tile empty, while the oracle's leave a median 4-5 %
+    (up to 22 %) empty, and 25 of 27 leave at least one."""
     return empty_tile_share(shape, indices) > share
 
 
@@ -284,9 +306,11 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = DEF
     engine: "native" (the Rust kernel, default when built) or "numpy" (the reference); they agree
         to float32 rounding.
     holes: "auto" (default): a pattern with large unmeasured regions (:func:`has_large_holes`, e.g.
-        the oracle's samples crowded on depth edges) gets the harmonic (first-order) fill of the
-        same cascade instead, in numpy, with ``8 * iterations`` steps per level: a second-order
-        energy carries the slopes at the edges deep into such holes. "off": always biharmonic.
+        the oracle's samples crowded on depth edges) gets the harmonic (first-order) interpolant
+        instead, in numpy: the cascade's first-order fill with ``iterations`` steps per level,
+        then multigrid-preconditioned CG to a relative residual of ``HOLE_TOLERANCE``. A
+        second-order energy carries the slopes at the edges deep into such holes. "off": always
+        biharmonic.
     """
     iterations = check_positive_int(iterations, name="iterations")
     if edge is not None:
@@ -301,8 +325,7 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = DEF
     # echo from has no truth to score either, so it is not a hole to fill well.
     harmonic = holes == "auto" and has_large_holes(acquisition.shape, acquisition.indices)
     if harmonic:
-        dense, diagnostics = biharmonic_fill(acquisition.shape, indices, values,
-                                             iterations=HOLE_ITERATION_FACTOR * iterations, order=1)
+        dense, diagnostics = _harmonic_fill(acquisition.shape, indices, values, iterations)
     elif engine == "native":
         dense, levels, residual = _native_fill(indices, values, acquisition.shape, iterations=iterations, edge=edge)
         diagnostics = {"levels": levels, "residual": residual}
