@@ -58,7 +58,8 @@ class Level:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.active.shape  # type: ignore[return-value]
+        height, width = self.active.shape
+        return height, width
 
     def apply(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
         """K u on the active pixels (0 elsewhere)."""
@@ -92,7 +93,7 @@ class Level:
             out[:array.shape[0], :array.shape[1]] = array
             return out
 
-        active = padded(self.active, 2 * h, 2 * w).reshape(h, 2, w, 2).any(axis=(1, 3))
+        active = np.asarray(padded(self.active, 2 * h, 2 * w).reshape(h, 2, w, 2).any(axis=(1, 3)), dtype=bool)
         diagonal = padded(self.diagonal, 2 * h, 2 * w).reshape(h, 2, w, 2).sum(axis=(1, 3))
         # Fine x-edges from column 2J+1 to 2J+2 join coarse columns J and J+1.
         wx = padded(self.wx, 2 * h, 2 * w - 1)[:, 1::2][:, :w - 1]
@@ -195,7 +196,7 @@ def _dense_inverse(level: Level) -> NDArray[np.float64]:
     basis = np.zeros((count,) + level.shape)
     basis.reshape(count, -1)[np.arange(count), active] = 1.0
     matrix = np.stack([level.apply(b).ravel()[active] for b in basis]) if count else np.zeros((0, 0))
-    return np.linalg.inv(matrix) if count else matrix
+    return np.asarray(np.linalg.inv(matrix) if count else matrix, dtype=np.float64)
 
 
 def harmonic_fill(values: NDArray[np.float64], constrained: NDArray[np.bool_], *, tolerance: float = 1e-6,
