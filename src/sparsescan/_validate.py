@@ -37,6 +37,13 @@ def _interval(closed_low: bool, closed_high: bool) -> str:
     return f"{'[' if closed_low else '('}0, 1{']' if closed_high else ')'}"
 
 
+def check_int_range(value: object, *, name: str, low: int, high: int) -> int:
+    """An integer (not a bool) in [low, high], as an int."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not low <= int(value) <= high:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}]; got {value!r}")
+    return int(value)
+
+
 def check_positive_int(value: object, *, name: str, minimum: int = 1) -> int:
     if type(value) is not int and (isinstance(value, bool) or not isinstance(value, numbers.Integral)):
         raise TypeError(f"{name} must be an integer >= {minimum}; got {value!r}")

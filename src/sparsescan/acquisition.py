@@ -51,10 +51,13 @@ class Acquisition:
         if indices.shape != values.shape or indices.ndim != 1:
             raise ValueError("indices and values must be 1-D arrays of the same length")
         for arr in (indices, values):
-            arr.setflags(write=False)
+            if arr.flags.writeable:
+                arr.flags.writeable = False
         object.__setattr__(self, "indices", indices)
         object.__setattr__(self, "values", values)
-        object.__setattr__(self, "shape", (int(self.shape[0]), int(self.shape[1])))
+        shape = self.shape
+        if type(shape) is not tuple or len(shape) != 2 or type(shape[0]) is not int or type(shape[1]) is not int:
+            object.__setattr__(self, "shape", (int(shape[0]), int(shape[1])))
 
     @classmethod
     def measured_by(cls, lidar: SimulatedLidar, **fields: Any) -> Acquisition:

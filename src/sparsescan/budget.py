@@ -13,12 +13,11 @@ positive is infeasible ("N/A" in Table IV).
 
 from __future__ import annotations
 
-import numbers
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ._validate import check_fraction, check_positive_int, check_positive_real
+from ._validate import check_fraction, check_int_range, check_positive_int, check_positive_real
 from .limits import MAX_IMAGE_PIXELS
 
 #: The memory models (storage families) of eq. 20, 15 and 31.
@@ -105,9 +104,7 @@ def check_bits(bits: object) -> int:
     ValueError
         Not an integer in [1, 32].
     """
-    if isinstance(bits, bool) or not isinstance(bits, numbers.Integral) or not 1 <= int(bits) <= MAX_BITS:
-        raise ValueError(f"bits (bits per sample n) must be an integer in [1, {MAX_BITS}]; got {bits!r}")
-    return int(bits)
+    return check_int_range(bits, name="bits (bits per sample n)", low=1, high=MAX_BITS)
 
 
 def check_size(size: object) -> int:

@@ -134,9 +134,12 @@ class SimulatedLidar:
         if not (kernel is not None and self._measure_native(kernel, indices, start)):
             self._measure_numpy(indices)
         end = self._count
-        self._stages.append(Stage(name=stage, indices=_read_only(self._record_indices[start:end]),
-                                  t_pos_s=float(t_pos)))
-        values = _read_only(self._record_values[start:end])
+        # Slices are fresh views: made read-only here, the record itself stays writeable.
+        indices = self._record_indices[start:end]
+        indices.flags.writeable = False
+        values = self._record_values[start:end]
+        values.flags.writeable = False
+        self._stages.append(Stage(name=stage, indices=indices, t_pos_s=float(t_pos)))
         self._last = self._clock()
         return values
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import json
 import math
-import numbers
 import struct
 from dataclasses import dataclass
 
+from .._validate import check_int_range
 from ..limits import MAX_FRAME_SAMPLES, MAX_IMAGE_PIXELS
 
 MAGIC = b"\x89SSF\r\n\x1a\n"
@@ -56,9 +56,7 @@ def check_frame_bits(bits: object) -> int:
     ValueError
         Not an integer in [1, 16].
     """
-    if isinstance(bits, bool) or not isinstance(bits, numbers.Integral) or not MIN_BITS <= int(bits) <= MAX_BITS:
-        raise ValueError(f"bits (bits per sample n) must be an integer in [{MIN_BITS}, {MAX_BITS}]; got {bits!r}")
-    return int(bits)
+    return check_int_range(bits, name="bits (bits per sample n)", low=MIN_BITS, high=MAX_BITS)
 
 
 @dataclass(frozen=True)
