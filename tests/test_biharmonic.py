@@ -176,7 +176,9 @@ def test_native_kernel_agrees_with_the_numpy_reference(height, width, ratio, see
     acq = acquisition((height, width), indices, values)
     ours, info = biharmonic(acq, edge=edge, iterations=iterations, engine="native")
     reference, reference_info = biharmonic(acq, edge=edge, iterations=iterations, engine="numpy")
-    assert info.options["levels"] == reference_info.options["levels"]
+    assert info.options["fill"] == reference_info.options["fill"]
+    if info.options["fill"] == "biharmonic":  # the native harmonic fill runs no cascade
+        assert info.options["levels"] == reference_info.options["levels"]
     # Same operations in float32, summed in another order: equal to float32 rounding, amplified a
     # little by the CG steps.
     np.testing.assert_allclose(ours, reference, atol=2e-4)

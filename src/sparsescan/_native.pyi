@@ -24,6 +24,7 @@ __all__ = [
     "stream_refine",
     "Streamer",
     "biharmonic_fill",
+    "harmonic_fill",
     "sensor_measure",
     "SHAPES",
     "SOLVERS",
@@ -87,6 +88,15 @@ def biharmonic_fill(
     *,
     iterations: int = 10,
     edge: float | None = 0.01,
+) -> tuple[NDArray[np.float64], int, float]: ...
+def harmonic_fill(
+    indices: ArrayLike,
+    values: ArrayLike,
+    size: tuple[int, int],
+    *,
+    start: ArrayLike | None = None,
+    tolerance: float = 1e-5,
+    max_iterations: int = 100,
 ) -> tuple[NDArray[np.float64], int, float]: ...
 def sensor_measure(
     indices: NDArray[np.int64],

@@ -31,6 +31,7 @@ pub mod draw;
 pub mod expand;
 pub mod gradient;
 pub mod grid;
+pub mod multigrid;
 pub mod pipeline;
 pub mod streaming;
 pub mod tau;
@@ -79,7 +80,9 @@ pub enum Error {
     /// The exact solver found no root; cannot happen for valid input, reported rather than assumed.
     NoRoot = 9,
     /// An enumeration code (neighbourhood, draw, solver) is unknown, or positions are not
-    /// increasing or not inside the image.
+    /// increasing or not inside the image; in the reconstructions ([`biharmonic`],
+    /// [`multigrid`]), no sample, a sample index outside the image (or repeated, in
+    /// [`multigrid`]), a value that is not finite, or an edge or tolerance out of range.
     InvalidArgument = 10,
     /// A dimension (an image side, an axis length, a grid's or a gradient's number of values)
     /// is zero, or a number of pixels or values is above [`MAX_PIXELS`] (or overflows).

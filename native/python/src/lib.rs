@@ -21,6 +21,8 @@ use sparsescan_kernel::streaming::{
 };
 use sparsescan_kernel::{bitmap, draw, gradient, grid, tau, Draw, Error, Neighbourhood, Solver};
 
+mod harmonic;
+
 /// (S_eta bitmap, S2 flat indices, tau, tau iterations), as `refine_knn` returns them to Python.
 type Refined<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>, f64, u32);
 /// (S_eta bitmap, S2 flat indices, tau of the last row), as `stream_refine` returns them.
@@ -691,6 +693,7 @@ fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(stream_refine, module)?)?;
     module.add_class::<Streamer>()?;
     module.add_function(wrap_pyfunction!(biharmonic_fill, module)?)?;
+    module.add_function(wrap_pyfunction!(harmonic::harmonic_fill, module)?)?;
     module.add_function(wrap_pyfunction!(sensor_measure, module)?)?;
     module.add("SHAPES", ("square", "diamond", "8nn"))?;
     module.add("SOLVERS", ("exact", "bisection", "fixed"))?;

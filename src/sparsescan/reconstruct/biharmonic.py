@@ -21,7 +21,11 @@ the default), solved to convergence by conjugate gradient with a multigrid preco
 (:mod:`sparsescan.reconstruct.multigrid`; a fixed number of cascade steps stops short across wide
 holes, 11 dB below linear on Monopoly): +0.07 / +0.79 dB over linear on the oracle's patterns at
 xi = 0.1 / 0.2 (25 of 27 scenes detected; the worst scene, Cloth2, is one of the two without an
-empty tile: -2.9 dB), at 160-280 ms a frame in numpy instead of the cascade's 8-9 ms.
+empty tile: -2.9 dB), at 20-28 ms a frame in the Rust kernel (native/kernel/src/multigrid.rs,
+``engine="native"``) against 124-217 ms in numpy (5.5-10x), instead of the cascade's 8-9 ms
+(oracle patterns of Art, Monopoly and Moebius at xi = 0.1 / 0.2, CPU medians of 3 on one core
+after a warm-up run, two runs; the PSNR within 0.01 dB of numpy's:
+``python benchmarks/bench_harmonic.py``).
 
 Why this solver: no triangulation is built (a Delaunay of 10^4 samples alone costs more than a
 33 ms frame), the work is O(pixels) per pass for any sample pattern, and nothing is cached
@@ -66,8 +70,13 @@ try:  # the Rust kernel; a build without it (or an older one) falls back to the 
     from .._native import biharmonic_fill as _native_fill
 except ImportError:
     _native_fill = None  # type: ignore[assignment]
+try:  # the harmonic fill's multigrid CG came later: an extension without it fills holes in numpy
+    from .._native import harmonic_fill as _native_harmonic
+except ImportError:
+    _native_harmonic = None  # type: ignore[assignment]
 
-#: "native": the Rust kernel (native/kernel/src/biharmonic.rs), "numpy": this module's reference.
+#: "native": the Rust kernel (native/kernel/src/biharmonic.rs, and multigrid.rs for the hole fill),
+#: "numpy": this module's reference.
 ENGINES = ("native", "numpy")
 
 #: Conjugate-gradient steps per pyramid level (see the module docstring for why 10).
@@ -223,10 +232,24 @@ def biharmonic_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndar
     return dense, {"levels": len(pyramid), "residual": residual}
 
 
-def _harmonic_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarray,
-                   iterations: int) -> tuple[np.ndarray, dict]:
-    """The harmonic interpolant, to ``HOLE_TOLERANCE``: the cascade's first-order fill as the start
-    of the multigrid-preconditioned CG, which converges at a rate that no hole's width slows."""
+def _harmonic_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarray, iterations: int,
+                   engine: str) -> tuple[np.ndarray, dict, str]:
+    """The harmonic interpolant, to ``HOLE_TOLERANCE``, by the multigrid-preconditioned CG, which
+    converges at a rate that no hole's width slows. Returns the map, diagnostics and the engine
+    that ran.
+
+    Native (when the extension has it): started from the mean of the samples. The cascade's
+    first-order fill as the start saves 2-6 CG steps but costs more than they do (~14 ms in
+    numpy against ~1.5 ms a step): oracle patterns of Art, Monopoly, Moebius at xi = 0.1 / 0.2,
+    11 / 9, 11 / 8, 12 / 9 steps in 23 / 20, 22 / 19, 27 / 23 ms from the mean against 8 / 6,
+    8 / 6, 6 / 4 steps in 34 / 33, 32 / 33, 31 / 31 ms from the cascade, the PSNR within 0.01 dB
+    (``python benchmarks/bench_harmonic.py --starts --repeat 5``, CPU medians on one core). The
+    numpy reference keeps the cascade's start: there a CG step (~25 ms) costs more than the cascade.
+    The native diagnostics have no ``levels``: no cascade ran."""
+    if engine == "native" and _native_harmonic is not None:
+        dense, steps, relative = _native_harmonic(indices, values, shape, tolerance=HOLE_TOLERANCE,
+                                                  max_iterations=HOLE_MAX_STEPS)
+        return dense, {"residual": relative, "multigrid_steps": steps}, "native"
     first, cascade = biharmonic_fill(shape, indices, values, iterations=iterations, order=1)
     constrained = np.zeros(shape[0] * shape[1], dtype=bool)
     constrained[indices] = True
@@ -237,7 +260,7 @@ def _harmonic_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarr
                                            start=first)
     # The samples are exact measurements: bit for bit.
     dense.ravel()[indices] = values
-    return dense, {"levels": cascade["levels"], "residual": relative, "multigrid_steps": steps}
+    return dense, {"levels": cascade["levels"], "residual": relative, "multigrid_steps": steps}, "numpy"
 
 
 def empty_tile_share(shape: tuple[int, int], indices: np.ndarray, *, block: int = HOLE_BLOCK) -> float:
@@ -307,10 +330,11 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = DEF
         to float32 rounding.
     holes: "auto" (default): a pattern with large unmeasured regions (:func:`has_large_holes`, e.g.
         the oracle's samples crowded on depth edges) gets the harmonic (first-order) interpolant
-        instead, in numpy: the cascade's first-order fill with ``iterations`` steps per level,
-        then multigrid-preconditioned CG to a relative residual of ``HOLE_TOLERANCE``. A
-        second-order energy carries the slopes at the edges deep into such holes. "off": always
-        biharmonic.
+        instead: multigrid-preconditioned CG to a relative residual of ``HOLE_TOLERANCE``, in
+        the Rust kernel (from the mean of the samples) when ``engine`` is "native" and the
+        extension has it, else in numpy (from the cascade's first-order fill with
+        ``iterations`` steps per level); the info's ``engine`` says which ran. A second-order
+        energy carries the slopes at the edges deep into such holes. "off": always biharmonic.
     """
     iterations = check_positive_int(iterations, name="iterations")
     if edge is not None:
@@ -324,8 +348,9 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = DEF
     # Every measured position counts, no-returns included: a region the sensor saw but got no
     # echo from has no truth to score either, so it is not a hole to fill well.
     harmonic = holes == "auto" and has_large_holes(acquisition.shape, acquisition.indices)
+    ran = engine
     if harmonic:
-        dense, diagnostics = _harmonic_fill(acquisition.shape, indices, values, iterations)
+        dense, diagnostics, ran = _harmonic_fill(acquisition.shape, indices, values, iterations, engine)
     elif engine == "native":
         dense, levels, residual = _native_fill(indices, values, acquisition.shape, iterations=iterations, edge=edge)
         diagnostics = {"levels": levels, "residual": residual}
@@ -336,7 +361,7 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = DEF
         callback(1, dense, {"iteration": 1, "objective": None, "wall_s": wall})
     info = ReconstructionInfo(
         method="biharmonic", iterations=iterations, objective=None, wall_s=wall, converged=True,
-        options={"iterations": iterations, "edge": edge, "engine": "numpy" if harmonic else engine,
+        options={"iterations": iterations, "edge": edge, "engine": ran,
                  "holes": holes, "fill": "harmonic" if harmonic else "biharmonic",
                  "samples_used": int(indices.size), **diagnostics},
     )

@@ -15,7 +15,11 @@ such as the oracle's), and a fixed number of coarse-to-fine steps stops short of
 steps hardly depend on the size of the holes.
 
 The hierarchy (written here: no library builds a grid multigrid over an arbitrary free-pixel set,
-and an algebraic one such as pyamg spends more on its set-up than this whole solve):
+and an algebraic one such as pyamg spends more on its set-up than this whole solve; the Rust
+kernel has the same solve, native/kernel/src/multigrid.rs, ``sparsescan._native.harmonic_fill``,
+which ``biharmonic(engine="native")`` uses: 20-28 ms a 463 x 370 oracle frame against 124-217 ms
+here, ``python benchmarks/bench_harmonic.py``; results within 1e-8 of these at tolerance 1e-10,
+tests/test_multigrid.py; this module is its reference):
 
 - level operators of the same form, K = (edge weights along x, along y, diagonal d, active
   pixels), each the exact Galerkin product P^T K P of the finer one, where P repeats a coarse
@@ -37,7 +41,8 @@ from numpy.typing import NDArray
 
 #: Coarsen while a level has more active pixels than this; the coarsest is solved directly.
 COARSEST_UNKNOWNS = 256
-#: Gauss-Seidel sweeps (red and black each) before and after each coarse correction.
+#: Gauss-Seidel sweeps (red and black each) before and after each coarse correction (the Rust
+#: kernel's fused row passes do one; a change here needs one there).
 SMOOTHING_SWEEPS = 1
 #: The coarse correction's scale. A piecewise-constant prolongation underestimates smooth errors,
 #: and unscaled its CG steps grow with every level (10 / 16 / 23 / 31 to 1e-8 on a hole 32 / 64 /
@@ -134,7 +139,10 @@ class Hierarchy:
 
     def __init__(self, finest: Level) -> None:
         self.levels = [finest]
-        while np.count_nonzero(self.levels[-1].active) > COARSEST_UNKNOWNS and min(self.levels[-1].shape) > 1:
+        # Coarsening goes on when a side has reached 1 (a 1 x 2 block is an aggregate too), so
+        # that the directly solved level stays small on a thin image as well; the 1 x 1 level has
+        # at most one active pixel, so this ends.
+        while np.count_nonzero(self.levels[-1].active) > COARSEST_UNKNOWNS:
             self.levels.append(self.levels[-1].coarsened())
         self.degrees = [level.degree() for level in self.levels]
         height, width = self.levels[0].shape
@@ -193,10 +201,12 @@ def _dense_inverse(level: Level) -> NDArray[np.float64]:
     """K^-1 on the active pixels of a small level, from its assembled matrix."""
     active = np.flatnonzero(level.active.ravel())
     count = active.size
+    if count == 0:  # every pixel sampled: nothing to solve
+        return np.zeros((0, 0))
     basis = np.zeros((count,) + level.shape)
     basis.reshape(count, -1)[np.arange(count), active] = 1.0
-    matrix = np.stack([level.apply(b).ravel()[active] for b in basis]) if count else np.zeros((0, 0))
-    return np.asarray(np.linalg.inv(matrix) if count else matrix, dtype=np.float64)
+    matrix = np.stack([level.apply(b).ravel()[active] for b in basis])
+    return np.asarray(np.linalg.inv(matrix), dtype=np.float64)
 
 
 def harmonic_fill(values: NDArray[np.float64], constrained: NDArray[np.bool_], *, tolerance: float = 1e-6,
