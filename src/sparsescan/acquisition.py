@@ -51,8 +51,7 @@ class Acquisition:
         if indices.shape != values.shape or indices.ndim != 1:
             raise ValueError("indices and values must be 1-D arrays of the same length")
         for arr in (indices, values):
-            if arr.flags.writeable:
-                arr.flags.writeable = False
+            arr.setflags(write=False)
         object.__setattr__(self, "indices", indices)
         object.__setattr__(self, "values", values)
         shape = self.shape

@@ -67,6 +67,7 @@ class SimulatedLidar:
         if not isinstance(scene, Scene):
             raise TypeError(f"scene must be a sparsescan.Scene; got {type(scene).__name__}")
         self._scene = scene
+        self._shape = scene.shape
         self._flat = scene.depth.ravel()
         self._kernel = _native_measure if self._flat.dtype == _FLOAT64 else None
         # Allocated when first needed: a one-stage sampler on the numpy path never needs it.
@@ -81,11 +82,11 @@ class SimulatedLidar:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self._scene.shape
+        return self._shape
 
     @property
     def size(self) -> int:
-        return self._scene.size
+        return self._flat.size
 
     @property
     def stages(self) -> tuple[Stage, ...]:
@@ -94,12 +95,16 @@ class SimulatedLidar:
     @property
     def measured_indices(self) -> np.ndarray:
         """Every flat index measured so far, stage after stage in measurement order (read-only)."""
-        return _read_only(self._record_indices[:self._count])
+        view = self._record_indices[:self._count]  # a fresh view: read-only, the record is not
+        view.setflags(write=False)
+        return view
 
     @property
     def measured_values(self) -> np.ndarray:
         """The depth measured at each of ``measured_indices``, NaN for no echo (read-only)."""
-        return _read_only(self._record_values[:self._count])
+        view = self._record_values[:self._count]
+        view.setflags(write=False)
+        return view
 
     @property
     def measured_mask(self) -> np.ndarray:
@@ -124,7 +129,7 @@ class SimulatedLidar:
         if type(samples) is not int and (isinstance(samples, bool) or not isinstance(samples, np.integer)) \
                 or samples < 0:
             raise ValueError(f"samples must be an integer >= 0; got {samples!r}")
-        self._reserve(min(int(samples), self.size))
+        self._reserve(min(int(samples), self._flat.size))
 
     def measure(self, indices, *, stage: str = "stage") -> np.ndarray:
         """Depth at the flat ``indices`` (read-only); NaN where the scene has no echo (unknown truth)."""
@@ -136,10 +141,10 @@ class SimulatedLidar:
         end = self._count
         # Slices are fresh views: made read-only here, the record itself stays writeable.
         indices = self._record_indices[start:end]
-        indices.flags.writeable = False
+        indices.setflags(write=False)
         values = self._record_values[start:end]
-        values.flags.writeable = False
-        self._stages.append(Stage(name=stage, indices=indices, t_pos_s=float(t_pos)))
+        values.setflags(write=False)
+        self._stages.append(Stage(stage, indices, float(t_pos)))
         self._last = self._clock()
         return values
 
@@ -183,7 +188,7 @@ class SimulatedLidar:
         capacity = self._record_indices.size
         if end <= capacity:
             return
-        capacity = min(self.size, max(end, 2 * capacity))
+        capacity = min(self._flat.size, max(end, 2 * capacity))
         indices = np.empty(capacity, dtype=np.int64)
         values = np.empty(capacity, dtype=np.float64)
         if self._count:
@@ -233,7 +238,7 @@ _FLOAT64 = np.dtype(np.float64)
 
 def _read_only(array: np.ndarray) -> np.ndarray:
     view = array.view()
-    view.flags.writeable = False
+    view.setflags(write=False)
     return view
 
 

@@ -201,11 +201,10 @@ def _sample_expanding(lidar: SimulatedLidar, *, pilot_ratio: float, count_of: Ca
     lidar.reserve(pilot.size + k * (count + 4 * math.isqrt(count) + 1))
     x1 = lidar.measure(pilot, stage="pilot").reshape(rows.size, cols.size)
     if engine == "native":
+        # The binding returns a bool bitmap and int64 indices (sparsescan/_native.pyi).
         selected, s2, tau, used = native_kernel().refine_knn(
-            np.ascontiguousarray(x1), rows, cols, height, width, count=count, neighbourhood=neighbourhood,
+            x1, rows, cols, height, width, count=count, neighbourhood=neighbourhood,
             draw=draw, seed=seed, solver=solver, iterations=iterations)
-        selected = np.asarray(selected, dtype=bool)
-        s2 = np.asarray(s2, dtype=np.int64)
     else:
         selected, s2, tau, used = refine_knn(
             x1, rows, cols, height, width, count=count, neighbourhood=neighbourhood, draw=draw,
