@@ -111,6 +111,20 @@ def main(argv=None) -> int:
     variants = {"grid: whole sample()": lambda: sparsescan.sample(scene, sampler="grid", ratio=xi),
                 "grid: sensor alone": grid_sensor_alone,
                 "knn: sensor alone (2 stages)": sensor_alone}
+    if "native" in engines:
+        from sparsescan import _native
+
+        flat = scene.depth.ravel()
+        both = np.concatenate([pilot, s2])
+        record_indices, record_values = np.empty(both.size, np.int64), np.empty(both.size)
+
+        def kernel_pass():
+            # The sensor's own kernel pass over both stages, on a fresh mask: no Python around it.
+            measured = np.zeros(flat.size, dtype=bool)
+            _native.sensor_measure(pilot, flat, measured, record_indices[:pilot.size], record_values[:pilot.size])
+            _native.sensor_measure(s2, flat, measured, record_indices[pilot.size:], record_values[pilot.size:])
+
+        variants["knn: the sensor's kernel pass"] = kernel_pass
     for engine in engines:
         if engine == "native":
             from sparsescan import _native
@@ -135,6 +149,10 @@ def main(argv=None) -> int:
           f"the sensor's one stage of {grid.size} samples takes {grid_sensor * 1e6:.0f} us, the rest of sample() "
           f"{(whole_grid - grid_sensor) * 1e6:.0f} us")
     sensor = results["knn: sensor alone (2 stages)"][0]
+    if "knn: the sensor's kernel pass" in results:
+        kernel_pass_s = results["knn: the sensor's kernel pass"][0]
+        print(f"knn sensor: {sensor * 1e6:.0f} us, of which the kernel's pass over both stages (mask included) "
+              f"{kernel_pass_s * 1e6:.0f} us and Python {(sensor - kernel_pass_s) * 1e6:.0f} us")
     for engine in engines:
         whole, whole_p10 = results[f"{engine}: whole sample(knn)"]
         kernel, kernel_p10 = results[f"{engine}: refine_knn alone"]
