@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 
 use sparsescan_kernel::multigrid::{harmonic_fill as kernel_harmonic, harmonic_scratch_len};
 
-use crate::{flat, image_size, kernel_error, zeroed};
+use crate::{check_samples, flat, image_size, kernel_error, zeroed};
 
 /// The flat sample indices as u32, each in [0, `marks.len()`) and none repeated (the kernel
 /// refuses both, but only this side can say which index). `marks` (zeros, the output map before
@@ -58,20 +58,7 @@ pub(crate) fn harmonic_fill<'py>(
         return Err(PyValueError::new_err(format!("max_iterations must be an integer between 1 and {limit}; got {max_iterations}")));
     }
     let n = height * width;
-    let values = values.as_array();
-    if indices.len() != values.len() {
-        return Err(PyValueError::new_err(format!(
-            "indices and values must have the same length; got {} and {}",
-            indices.len(),
-            values.len()
-        )));
-    }
-    if indices.len() == 0 {
-        return Err(PyValueError::new_err("indices must hold at least one sample"));
-    }
-    if values.iter().any(|v| !v.is_finite()) {
-        return Err(PyValueError::new_err("values must be finite (leave no-returns out)"));
-    }
+    let values = check_samples(&indices, &values)?;
     let start = match &start {
         Some(array) if array.shape() != [height, width] => {
             return Err(PyValueError::new_err(format!("start must have shape (H, W) = ({height}, {width}); got {:?}", array.shape())));
@@ -90,7 +77,6 @@ pub(crate) fn harmonic_fill<'py>(
     let mut scratch: Vec<f64> = zeroed("harmonic_fill", scratch_len)?;
     let mut out: Vec<f64> = zeroed("harmonic_fill", n)?;
     let flat_indices = distinct_indices(&indices, &mut out)?;
-    let values: Vec<f64> = values.iter().copied().collect();
     let guess = start.as_deref();
     let end = py
         .allow_threads(|| {

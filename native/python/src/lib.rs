@@ -554,6 +554,29 @@ fn zeroed<T: Default + Clone>(name: &str, len: usize) -> PyResult<Vec<T>> {
     Ok(buffer)
 }
 
+/// The samples of a reconstruction, as `biharmonic_fill` and `harmonic_fill` take them: as many
+/// values as indices, at least one, every value finite. Returns the values.
+pub(crate) fn check_samples(
+    indices: &PyArrayLike1<'_, i64, AllowTypeChange>,
+    values: &PyArrayLike1<'_, f64, AllowTypeChange>,
+) -> PyResult<Vec<f64>> {
+    let values = values.as_array();
+    if indices.len() != values.len() {
+        return Err(PyValueError::new_err(format!(
+            "indices and values must have the same length; got {} and {}",
+            indices.len(),
+            values.len()
+        )));
+    }
+    if indices.len() == 0 {
+        return Err(PyValueError::new_err("indices must hold at least one sample"));
+    }
+    if values.iter().any(|v| !v.is_finite()) {
+        return Err(PyValueError::new_err("values must be finite (leave no-returns out)"));
+    }
+    Ok(values.iter().copied().collect())
+}
+
 /// The real-time reconstruction of `sparsescan.reconstruct.biharmonic` (its numpy reference):
 /// the (H, W) float64 map through `values` at the distinct flat `indices` of an image of
 /// `size` = (H, W). Returns (map, pyramid levels, final residual norm).
@@ -575,20 +598,7 @@ fn biharmonic_fill<'py>(
         }
     }
     let n = height * width;
-    let values = values.as_array();
-    if indices.len() != values.len() {
-        return Err(PyValueError::new_err(format!(
-            "indices and values must have the same length; got {} and {}",
-            indices.len(),
-            values.len()
-        )));
-    }
-    if indices.len() == 0 {
-        return Err(PyValueError::new_err("indices must hold at least one sample"));
-    }
-    if values.iter().any(|v| !v.is_finite()) {
-        return Err(PyValueError::new_err("values must be finite (leave no-returns out)"));
-    }
+    let values = check_samples(&indices, &values)?;
     let flat_indices: Vec<u32> = indices
         .as_array()
         .iter()
@@ -600,7 +610,6 @@ fn biharmonic_fill<'py>(
             }
         })
         .collect::<PyResult<_>>()?;
-    let values: Vec<f64> = values.iter().copied().collect();
     let scratch_len = biharmonic_scratch_len(height, width).map_err(|e| kernel_error("biharmonic_fill(size)", e))?;
     let mut scratch: Vec<f32> = zeroed("biharmonic_fill", scratch_len)?;
     let mut out: Vec<f64> = zeroed("biharmonic_fill", n)?;
