@@ -231,3 +231,46 @@ method = "none"
     # Every trial computed once: what the two runs report adds up to the grid, and each did part.
     assert sum(computed) == trials, computed
     assert all(0 < count < trials for count in computed), computed
+
+
+def _hold_lock(path, seconds):
+    """Another process's write lock on ``path`` for ``seconds`` (a thread with its own connection)."""
+    import sqlite3
+    import threading
+
+    ready = threading.Event()
+
+    def hold():
+        db = sqlite3.connect(path, isolation_level=None)
+        db.execute("BEGIN EXCLUSIVE")
+        ready.set()
+        time.sleep(seconds)
+        db.execute("ROLLBACK")
+        db.close()
+
+    thread = threading.Thread(target=hold)
+    thread.start()
+    ready.wait()
+    return thread
+
+
+def test_opening_a_store_waits_while_another_process_holds_its_lock(tmp_path):
+    path = tmp_path / "busy.sqlite"
+    thread = _hold_lock(path, 0.4)
+    try:
+        start = time.monotonic()
+        with ResultStore(path, timeout_s=10) as store:
+            assert store.count() == 0
+        assert time.monotonic() - start >= 0.3  # it waited for the lock, not failed on it
+    finally:
+        thread.join()
+
+
+def test_a_store_locked_longer_than_the_timeout_is_called_locked_not_corrupt(tmp_path):
+    path = tmp_path / "busy.sqlite"
+    thread = _hold_lock(path, 1.5)
+    try:
+        with pytest.raises(StoreError, match="stayed locked by another process for 0.3 s"):
+            ResultStore(path, timeout_s=0.3)
+    finally:
+        thread.join()

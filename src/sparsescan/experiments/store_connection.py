@@ -55,9 +55,13 @@ class StoreConnection:
             else:
                 self._connection = sqlite3.connect(self.path, timeout=timeout_s)
             self._db.row_factory = sqlite3.Row
-            self._check_or_create(exists)
+            self._check_or_create_waiting()
         except sqlite3.DatabaseError as exc:
             self._close_quietly()
+            if _is_locked_error(exc):
+                raise StoreError(f"results store {self.path} stayed locked by another process for "
+                                 f"{self.timeout_s:g} s while opening it ({exc}); try again when that run has "
+                                 "opened it, or pass another path") from None
             if _is_readonly_error(exc):
                 raise StoreError(
                     f"results store {self.path} is read-only (the file or its folder cannot be written: {exc}); "
@@ -104,7 +108,27 @@ class StoreConnection:
 
     # ---------------------------------------------------------------- opening
 
-    def _check_or_create(self, exists: bool) -> None:
+    def _check_or_create_waiting(self) -> None:
+        """:meth:`_check_or_create`, again while another process holds the file's lock.
+
+        Two runs that open one new store at once race to switch it to WAL and create its tables;
+        SQLite answers some of those lock conflicts at once with "database is locked" instead of
+        waiting for the connection's timeout (so that two connections cannot deadlock), so the
+        open waits here, up to ``timeout_s``, instead of calling the file corrupt.
+        """
+        deadline = time.monotonic() + self.timeout_s
+        pause = 0.01
+        while True:
+            try:
+                self._check_or_create()
+                return
+            except sqlite3.OperationalError as exc:
+                if not _is_locked_error(exc) or time.monotonic() + pause > deadline:
+                    raise
+            time.sleep(pause)
+            pause = min(2 * pause, 0.25)
+
+    def _check_or_create(self) -> None:
         db = self._db
         if not self.readonly:
             mode = db.execute("PRAGMA journal_mode=WAL").fetchone()[0]
@@ -186,6 +210,11 @@ class StoreConnection:
 def _is_readonly_error(exc: sqlite3.Error) -> bool:
     name = getattr(exc, "sqlite_errorname", "") or ""
     return name.startswith("SQLITE_READONLY") or "readonly database" in str(exc)
+
+
+def _is_locked_error(exc: sqlite3.Error) -> bool:
+    name = getattr(exc, "sqlite_errorname", "") or ""
+    return name.startswith(("SQLITE_BUSY", "SQLITE_LOCKED")) or "database is locked" in str(exc)
 
 
 def _is_cantopen_error(exc: sqlite3.Error) -> bool:
