@@ -126,8 +126,9 @@ class SimulatedLidar:
         A sampler that knows its frame's sample count (or a bound on it) says so before its first
         stage, and the record is allocated once; without it, the record grows by doubling.
         """
-        if type(samples) is not int and (isinstance(samples, bool) or not isinstance(samples, np.integer)) \
-                or samples < 0:
+        # A bool is neither: type(True) is bool, and numpy's bool is no np.integer.
+        integer = type(samples) is int or isinstance(samples, np.integer)
+        if not integer or samples < 0:
             raise ValueError(f"samples must be an integer >= 0; got {samples!r}")
         self._reserve(min(int(samples), self._flat.size))
 
