@@ -217,15 +217,12 @@ def test_an_extension_without_harmonic_fill_fills_holes_in_numpy(monkeypatch):
 
 
 @native
-def test_biharmonic_native_and_numpy_agree_on_an_oracle_frame():
+def test_biharmonic_native_and_numpy_agree_on_an_oracle_frame(data_dir):
     from sparsescan.data import load_scene
     from sparsescan.metrics import score
     from sparsescan.reconstruct.biharmonic import biharmonic
     from sparsescan.sampling import sample
-    try:
-        scene = load_scene("middlebury/2006/Monopoly")
-    except (FileNotFoundError, ValueError, OSError) as exc:
-        pytest.skip(f"Middlebury data not available: {exc}")
+    scene = load_scene("middlebury/2006/Monopoly", data_dir=data_dir)
     acq = sample(scene, sampler="oracle", ratio=0.1, rng=0)
     ours, info = biharmonic(acq, engine="native")
     reference, _ = biharmonic(acq, engine="numpy")
