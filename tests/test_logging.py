@@ -132,3 +132,16 @@ def test_a_record_does_not_break_a_progress_bar(monkeypatch):
     before, _, after = text.partition("INFO: half way\n")
     assert after and before.endswith(("\r", "\n")), f"the record is not on a line of its own: {text!r}"
     assert "3/10" in before and "5/10" in after  # the bar was drawn before and redrawn after the record
+
+
+def test_a_python_warning_of_the_library_is_one_warning_line_and_quiet_hides_it():
+    import warnings
+
+    shown = warnings.showwarning
+    default = _invoke("sample", "--sampler", "knn-streaming", "--ratio", "0.1")
+    lines = [line for line in default.stderr.splitlines() if line.strip()]
+    assert lines and lines[0].startswith("WARNING: knn-streaming spent")
+    assert not any("registry.py" in line or "RuntimeWarning" in line for line in lines)
+    quiet = _invoke("-q", "sample", "--sampler", "knn-streaming", "--ratio", "0.1")
+    assert "knn-streaming spent" not in quiet.stderr
+    assert warnings.showwarning is shown  # the command line leaves warnings as it found them

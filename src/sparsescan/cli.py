@@ -3,14 +3,17 @@
 The library logs through :mod:`logging` (one logger per module, under ``sparsescan``) and prints
 nothing; the command line shows those records on stderr: warnings by default, ``-v`` adds what
 the library reports as it works (``INFO``), ``-vv`` the details (``DEBUG``), ``-q`` leaves errors
-only. Records go out through ``tqdm.write``, so a progress bar on stderr is redrawn below them
-instead of being broken.
+only. Python warnings the library raises (``RuntimeWarning``, ``DeprecationWarning``, ...) are
+shown the same way, as one ``WARNING:`` line without the source line warnings would print.
+Records go out through ``tqdm.write``, so a progress bar on stderr is redrawn below them instead
+of being broken.
 """
 
 from __future__ import annotations
 
 import logging
 import sys
+import warnings
 from collections.abc import Callable
 
 import click
@@ -60,10 +63,18 @@ def configure_logging(level: int) -> Callable[[], None]:
     previous = logger.level
     logger.addHandler(handler)
     logger.setLevel(level)
+    shown = warnings.showwarning
+
+    def show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+        # The user of a command wants the warning, not the library's source line it came from.
+        logger.warning("%s", message)
+
+    warnings.showwarning = show_warning
 
     def undo() -> None:
         logger.removeHandler(handler)
         logger.setLevel(previous)
+        warnings.showwarning = shown
 
     return undo
 
