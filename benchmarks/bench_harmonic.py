@@ -13,6 +13,11 @@ CPU time of ``--repeat`` runs after a warm-up run (one core: BLAS threads pinned
 ``--starts``: instead, the native solve from the mean of the samples against the same solve from
 the cascade's first-order fill (``biharmonic_fill(..., order=1)`` in numpy, its time included),
 the choice documented in ``biharmonic._harmonic_fill``.
+
+``--over-correction``: instead, the CG steps of the numpy reference to a relative residual of
+1e-8 on one hole as wide as the image (the top and bottom rows sampled), 32 to 256 pixels, with
+the coarse correction unscaled and scaled by ``multigrid.OVER_CORRECTION``: the figures of that
+constant's comment.
 """
 
 from __future__ import annotations
@@ -80,6 +85,28 @@ def compare_starts(scene, acquisition, repeat):
     return row
 
 
+def over_correction_steps() -> None:
+    """The ablation of ``multigrid.OVER_CORRECTION``: printed rows of CG steps by hole width."""
+    from sparsescan.reconstruct import multigrid
+
+    chosen = multigrid.OVER_CORRECTION
+    widths = (32, 64, 128, 256)
+    print("multigrid CG steps to 1e-8 on a hole as wide as the image; numpy reference")
+    print(f"{'scale':>6} " + " ".join(f"{width:>5}" for width in widths))
+    try:
+        for scale in (1.0, chosen):
+            multigrid.OVER_CORRECTION = scale
+            steps = []
+            for side in widths:
+                constrained = np.zeros((side, side), dtype=bool)
+                constrained[0, :] = constrained[-1, :] = True
+                values = np.where(constrained, np.linspace(0, 1, side)[None, :], 0.0)
+                steps.append(multigrid.harmonic_fill(values, constrained, tolerance=1e-8)[1])
+            print(f"{scale:>6.2f} " + " ".join(f"{count:>5}" for count in steps), flush=True)
+    finally:
+        multigrid.OVER_CORRECTION = chosen
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--data-dir", default=os.environ.get("SPARSESCAN_DATA"),
@@ -87,9 +114,14 @@ def main(argv=None):
     parser.add_argument("--repeat", type=int, default=3, help="Runs per cell; the median is printed (default 3).")
     parser.add_argument("--starts", action="store_true",
                         help="Compare the native solve's starts (the mean, the cascade's fill) instead.")
+    parser.add_argument("--over-correction", action="store_true",
+                        help="Print the CG steps by hole width with the coarse correction unscaled and scaled instead.")
     args = parser.parse_args(argv)
     if args.repeat < 1:
         parser.error("--repeat must be at least 1")
+    if args.over_correction:
+        over_correction_steps()
+        return
     if args.starts:
         print(f"native harmonic solve by its start; oracle sampler, seed 0; CPU ms, median of {args.repeat}")
         print(f"{'scene':<9} {'xi':>4} {'mean ms':>8} {'steps':>5} {'PSNR dB':>8} {'cascade ms':>10} {'steps':>5} "

@@ -46,7 +46,8 @@ COARSEST_UNKNOWNS = 256
 SMOOTHING_SWEEPS = 1
 #: The coarse correction's scale. A piecewise-constant prolongation underestimates smooth errors,
 #: and unscaled its CG steps grow with every level (10 / 16 / 23 / 31 to 1e-8 on a hole 32 / 64 /
-#: 128 / 256 pixels wide); scaled by 1.8 they are 10 / 11 / 12 / 13 (tests/test_multigrid.py).
+#: 128 / 256 pixels wide); scaled by 1.8 they are 10 / 11 / 12 / 13 (``python
+#: benchmarks/bench_harmonic.py --over-correction``; tests/test_multigrid.py bounds the growth).
 #: A constant scale keeps the V-cycle symmetric.
 OVER_CORRECTION = 1.8
 
