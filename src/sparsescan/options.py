@@ -152,11 +152,12 @@ class OptionsRecord:
         names = all_names if names is None else names
         # A frame loop asks for the same options frame after frame: a record (frozen) is checked
         # once per distinct set of plain values given under their own names, and shared.
-        key = _record_key(cls, names, options) if names.issuperset(options) else None
+        own_names = names.issuperset(options)
+        key = _record_key(cls, names, options) if own_names else None
         record = _RECORDS.get(key) if key is not None else None
         if record is not None:
             return record  # type: ignore[return-value]
-        if not names.issuperset(options):
+        if not own_names:
             options = rename_deprecated(options, cls.DEPRECATED, stacklevel=5)
             unknown = sorted(set(options) - names)
             if unknown:
