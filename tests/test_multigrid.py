@@ -7,7 +7,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spl
 from hypothesis import given, settings, strategies as st
 
-from sparsescan.reconstruct.multigrid import Hierarchy, fine_level, harmonic_fill, right_hand_side
+from sparsescan.reconstruct.multigrid import (Hierarchy, block_sums, fine_level, harmonic_fill, repeated_blocks,
+                                              right_hand_side)
 
 
 def random_constraints(shape, share, seed):
@@ -52,8 +53,8 @@ def test_the_coarse_operator_is_the_galerkin_product_of_the_aggregation(shape, s
     fine = fine_level(random_constraints(shape, share, seed))
     coarse = fine.coarsened()
     u = np.where(coarse.active, np.random.default_rng(seed).standard_normal(coarse.shape), 0.0)
-    prolonged = Hierarchy._prolong(u, fine)
-    galerkin = Hierarchy._restrict(fine.apply(prolonged), coarse.shape)
+    prolonged = np.where(fine.active, repeated_blocks(u, fine.shape), 0.0)
+    galerkin = block_sums(fine.apply(prolonged), coarse.shape)
     np.testing.assert_allclose(np.where(coarse.active, galerkin, 0.0), coarse.apply(u), atol=1e-12)
 
 

@@ -63,7 +63,7 @@ import numpy as np
 
 from .._validate import check_choice, check_positive_int, check_positive_real
 from ..acquisition import Acquisition
-from .multigrid import harmonic_fill
+from .multigrid import block_sums, harmonic_fill, repeated_blocks
 from .result import ReconstructionInfo
 
 try:  # the Rust kernel; a build without it (or an older one) falls back to the numpy reference
@@ -158,12 +158,8 @@ def conjugate_gradient(z: np.ndarray, free: np.ndarray, iterations: int,
 def _coarsen(sums: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """2x2 block sums (odd sides padded with an empty row/column)."""
     height, width = sums.shape
-    h, w = (height + 1) // 2, (width + 1) // 2
-    padded_sums = np.zeros((2 * h, 2 * w), sums.dtype)
-    padded_counts = np.zeros((2 * h, 2 * w), counts.dtype)
-    padded_sums[:height, :width] = sums
-    padded_counts[:height, :width] = counts
-    return padded_sums.reshape(h, 2, w, 2).sum(axis=(1, 3)), padded_counts.reshape(h, 2, w, 2).sum(axis=(1, 3))
+    coarse_shape = ((height + 1) // 2, (width + 1) // 2)
+    return block_sums(sums, coarse_shape), block_sums(counts, coarse_shape)
 
 
 def curvature_weights(values: np.ndarray, constrained: np.ndarray, edge: float) -> np.ndarray:
@@ -188,11 +184,6 @@ def curvature_weights(values: np.ndarray, constrained: np.ndarray, edge: float) 
     weights = 1 / (1 + (jump / edge) ** 2)
     weights[~constrained] = 1
     return weights.astype(values.dtype, copy=False)
-
-
-def _refine(coarse: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
-    """Each coarse pixel repeated 2x2, cropped to ``shape``."""
-    return np.repeat(np.repeat(coarse, 2, axis=0), 2, axis=1)[:shape[0], :shape[1]]
 
 
 def biharmonic_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarray, *,
@@ -220,7 +211,7 @@ def biharmonic_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndar
         if estimate is None:
             estimate = np.full(level_sums.shape, means.mean(), dtype)
         else:
-            estimate = _refine(estimate, level_sums.shape).astype(dtype, copy=True)
+            estimate = repeated_blocks(estimate, level_sums.shape).astype(dtype, copy=True)
         estimate[constrained] = means
         weights = None if edge is None or order == 1 else curvature_weights(estimate, constrained, edge)
         estimate, residual = conjugate_gradient(estimate, (~constrained).astype(dtype), iterations, weights,

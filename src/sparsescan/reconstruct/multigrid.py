@@ -93,20 +93,33 @@ class Level:
         """P^T K P for the 2 x 2 aggregation P (odd sides padded with an inactive row/column)."""
         height, width = self.shape
         h, w = (height + 1) // 2, (width + 1) // 2
-
-        def padded(array: np.ndarray, rows: int, cols: int) -> np.ndarray:
-            out = np.zeros((rows, cols), array.dtype)
-            out[:array.shape[0], :array.shape[1]] = array
-            return out
-
-        active = np.asarray(padded(self.active, 2 * h, 2 * w).reshape(h, 2, w, 2).any(axis=(1, 3)), dtype=bool)
-        diagonal = padded(self.diagonal, 2 * h, 2 * w).reshape(h, 2, w, 2).sum(axis=(1, 3))
+        active = block_sums(self.active.astype(np.int8), (h, w)) > 0
+        diagonal = block_sums(self.diagonal, (h, w))
         # Fine x-edges from column 2J+1 to 2J+2 join coarse columns J and J+1.
-        wx = padded(self.wx, 2 * h, 2 * w - 1)[:, 1::2][:, :w - 1]
+        wx = _padded(self.wx, 2 * h, 2 * w - 1)[:, 1::2][:, :w - 1]
         wx = wx.reshape(h, 2, w - 1).sum(axis=1)
-        wy = padded(self.wy, 2 * h - 1, 2 * w)[1::2][:h - 1]
+        wy = _padded(self.wy, 2 * h - 1, 2 * w)[1::2][:h - 1]
         wy = wy.reshape(h - 1, w, 2).sum(axis=2)
         return Level(wx=wx, wy=wy, diagonal=diagonal, active=active)
+
+
+def _padded(array: np.ndarray, rows: int, cols: int) -> np.ndarray:
+    """``array`` in the top-left corner of zeros (rows, cols), of its dtype."""
+    out = np.zeros((rows, cols), array.dtype)
+    out[:array.shape[0], :array.shape[1]] = array
+    return out
+
+
+def block_sums(fine: np.ndarray, coarse_shape: tuple[int, int]) -> np.ndarray:
+    """The sums of the 2 x 2 blocks of ``fine`` (odd sides padded with zeros), of its dtype: the
+    restriction P^T of the aggregation, and the coarsening of the biharmonic cascade's pyramid."""
+    h, w = coarse_shape
+    return _padded(fine, 2 * h, 2 * w).reshape(h, 2, w, 2).sum(axis=(1, 3), dtype=fine.dtype)
+
+
+def repeated_blocks(coarse: np.ndarray, fine_shape: tuple[int, int]) -> np.ndarray:
+    """Each coarse pixel repeated 2 x 2, cropped to ``fine_shape``: the aggregation P."""
+    return np.repeat(np.repeat(coarse, 2, axis=0), 2, axis=1)[:fine_shape[0], :fine_shape[1]]
 
 
 def fine_level(constrained: NDArray[np.bool_]) -> Level:
@@ -146,7 +159,6 @@ class Hierarchy:
         while np.count_nonzero(self.levels[-1].active) > COARSEST_UNKNOWNS:
             self.levels.append(self.levels[-1].coarsened())
         self.degrees = [level.degree() for level in self.levels]
-        height, width = self.levels[0].shape
         self.colours = []
         for level in self.levels:
             rows, cols = np.indices(level.shape)
@@ -169,9 +181,8 @@ class Hierarchy:
             self._sweep(level, degree, error, residual, red)
             self._sweep(level, degree, error, residual, black)
         rest = residual - level.apply(error)
-        coarse = self._restrict(rest, self.levels[depth + 1].shape)
-        correction = self.v_cycle(coarse, depth + 1)
-        error += OVER_CORRECTION * self._prolong(correction, level)
+        correction = self.v_cycle(block_sums(rest, self.levels[depth + 1].shape), depth + 1)
+        error += OVER_CORRECTION * np.where(level.active, repeated_blocks(correction, level.shape), 0.0)
         for _ in range(SMOOTHING_SWEEPS):
             self._sweep(level, degree, error, residual, black)
             self._sweep(level, degree, error, residual, red)
@@ -184,18 +195,6 @@ class Hierarchy:
         update = (residual - level.apply(error)) / degree
         error[colour] += update[colour]
 
-    @staticmethod
-    def _restrict(fine: np.ndarray, coarse_shape: tuple[int, int]) -> np.ndarray:
-        h, w = coarse_shape
-        out = np.zeros((2 * h, 2 * w))
-        out[:fine.shape[0], :fine.shape[1]] = fine
-        return out.reshape(h, 2, w, 2).sum(axis=(1, 3))
-
-    @staticmethod
-    def _prolong(coarse: np.ndarray, level: Level) -> np.ndarray:
-        height, width = level.shape
-        out = np.repeat(np.repeat(coarse, 2, axis=0), 2, axis=1)[:height, :width]
-        return np.where(level.active, out, 0.0)
 
 
 def _dense_inverse(level: Level) -> NDArray[np.float64]:
@@ -251,4 +250,5 @@ def harmonic_fill(values: NDArray[np.float64], constrained: NDArray[np.bool_], *
     return z, used, relative
 
 
-__all__ = ["COARSEST_UNKNOWNS", "Hierarchy", "Level", "fine_level", "harmonic_fill", "right_hand_side"]
+__all__ = ["COARSEST_UNKNOWNS", "Hierarchy", "Level", "block_sums", "fine_level", "harmonic_fill",
+           "repeated_blocks", "right_hand_side"]
