@@ -95,16 +95,12 @@ class SimulatedLidar:
     @property
     def measured_indices(self) -> np.ndarray:
         """Every flat index measured so far, stage after stage in measurement order (read-only)."""
-        view = self._record_indices[:self._count]  # a fresh view: read-only, the record is not
-        view.setflags(write=False)
-        return view
+        return _read_only(self._record_indices[:self._count])
 
     @property
     def measured_values(self) -> np.ndarray:
         """The depth measured at each of ``measured_indices``, NaN for no echo (read-only)."""
-        view = self._record_values[:self._count]
-        view.setflags(write=False)
-        return view
+        return _read_only(self._record_values[:self._count])
 
     @property
     def measured_mask(self) -> np.ndarray:
@@ -159,10 +155,8 @@ class SimulatedLidar:
                 return False
             idx = idx.astype(np.int64)
         end = start + idx.size
-        if end > self._record_indices.size:
-            self._reserve(end)
-        measured = self._measured if self._marked == start and self._measured is not None else self._mark()
-        if not kernel(idx, self._flat, measured, self._record_indices[start:end],
+        self._reserve(end)
+        if not kernel(idx, self._flat, self._mark(), self._record_indices[start:end],
                       self._record_values[start:end]):
             return False
         self._count = self._marked = end
