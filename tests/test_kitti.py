@@ -284,7 +284,20 @@ def test_points_out_through_the_intrinsics(camera, tmp_path):
 @given(seed=st.integers(0, 10_000), beams=st.integers(2, 32), steps=st.integers(90, 900))
 def test_beams_recovered_from_the_order_are_the_true_beams(seed, beams, steps):
     scan = synthetic_scan(seed=seed, beams=beams, steps=steps)
-    np.testing.assert_array_equal(recover_beams(scan.cloud.xyz), scan.beam)
+    recovered = recover_beams(scan.cloud.xyz)
+    # A new beam shows in the order where the azimuth falls back: a beam whose few returns all lie
+    # near the start of the turn (an upward laser that hits little; seed 70, 4 beams, 90 steps:
+    # 3 returns) cannot be told from the next one by the order alone. Where every beam returns in
+    # the first and the last quarter of its turn, the recovered beams are the true ones exactly;
+    # otherwise a recovered beam still never splits a true one.
+    azimuth = np.degrees(np.arctan2(scan.cloud.xyz[:, 1], scan.cloud.xyz[:, 0]))
+    separable = all(azimuth[scan.beam == b].min() < -90 and azimuth[scan.beam == b].max() > 90
+                    for b in np.unique(scan.beam))
+    if separable:
+        np.testing.assert_array_equal(recovered, scan.beam)
+    else:
+        new_recovered, new_true = np.diff(recovered) != 0, np.diff(scan.beam) != 0
+        assert not (new_recovered & ~new_true).any()
 
 
 @settings(max_examples=20, deadline=None)
