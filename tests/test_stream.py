@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -107,3 +108,13 @@ def test_a_folder_of_point_clouds_streams_and_writes_the_last_frame_as_points(tm
     summary = json.loads(result.output.splitlines()[-1])
     assert summary["frames"] == 1 and summary["points"] > 0
     assert ply.read_bytes().startswith(b"ply")
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--ratio", "1.5"], r"ratio must be in \(0, 1\); got 1.5"),
+    (["--ratio", "0.1", "--alpha", "0.05"], "alpha=0.05 with k=4 needs eta"),
+])
+def test_a_bad_sampler_option_is_one_error_line_before_any_frame_or_progress_bar(options, message):
+    result = CliRunner().invoke(main, ["stream", *options])
+    assert result.exit_code == 1
+    assert re.search(message, result.stderr) and "stream:" not in result.stderr and "Traceback" not in result.stderr

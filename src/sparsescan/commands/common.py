@@ -266,7 +266,17 @@ def sampler_request_options(request: SamplerRequest, name: str, *, strict: bool 
                if item.default is dataclasses.MISSING and item.name not in options]
     if missing:
         raise click.UsageError(f"sampler {name!r} needs {', '.join(missing)}")
+    check_against_record(entry, options)
     return {**options, "rng": rng}
+
+
+def check_against_record(entry: Any, options: dict) -> None:
+    """The options checked by the method's record now, before any scene is loaded or frame
+    sampled: a bad value is one error line, not a failure after a progress bar has started."""
+    try:
+        entry.options_from(options)
+    except (ValueError, TypeError) as exc:
+        raise click.ClickException(str(exc)) from None
 
 
 def sample_from_request(scene: Scene, request: SamplerRequest, name: str | None = None, *,
@@ -310,6 +320,7 @@ def reconstructor_options(command: Command) -> Command:
         method, progress = kwargs.pop("reconstructor_method"), kwargs.pop("reconstructor_progress")
         given = _given(kwargs, RECONSTRUCTOR_OPTIONS)
         _refuse_not_taken(given, RECONSTRUCTORS[method], "reconstructor", RECONSTRUCTOR_OPTIONS)
+        check_against_record(RECONSTRUCTORS[method], given)
         return command(*args, reconstruction=ReconstructorRequest(method, given, progress), **kwargs)
 
     help_text = "; ".join(f"{name}: {entry.description.rstrip('.')}" for name, entry in RECONSTRUCTORS.items()) + "."

@@ -19,7 +19,7 @@ from urllib.parse import parse_qs
 import click
 
 from .common import (FIGURE_SUFFIXES, check_output_path, echo_json, load_scene_or_fail, reconstructor_options,
-                     run_reconstruction, sample_from_request)
+                     run_reconstruction, sample_from_request, sampler_request_options)
 from .common import sampler_options
 
 #: The built-in moving scene, and the synthetic names that are sequences (they take frame=).
@@ -142,6 +142,7 @@ def stream(sequence, data_dir, unknown, request, reconstruction, fps, bits, bar,
     check_output_path(output, FIGURE_SUFFIXES)
     check_output_path(points, (".ply",), option="--points")
     budget = 1.0 / fps
+    sampler_request_options(request, request.sampler)  # every option checked before the first frame
     count, scenes = sequence_frames(sequence, data_dir, unknown)
     records = []
     last = None
