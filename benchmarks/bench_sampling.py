@@ -121,8 +121,8 @@ def main(argv=None) -> int:
         def kernel_pass():
             # The sensor's own kernel pass over both stages, on a fresh mask: no Python around it.
             measured = np.zeros(flat.size, dtype=bool)
-            _native.sensor_measure(pilot, flat, measured, record_indices[:pilot.size], record_values[:pilot.size])
-            _native.sensor_measure(s2, flat, measured, record_indices[pilot.size:], record_values[pilot.size:])
+            _native.sensor_measure(pilot, flat, measured, record_indices, record_values, 0)
+            _native.sensor_measure(s2, flat, measured, record_indices, record_values, pilot.size)
 
         variants["knn: the sensor's kernel pass"] = kernel_pass
     for engine in engines:

@@ -274,12 +274,22 @@ def test_an_acquisition_measured_by_the_sensor_holds_its_record_without_a_copy()
     assert [s.name for s in acquisition.stages] == ["pilot", "refinement"]
 
 
-def test_the_kernel_refuses_a_record_of_the_wrong_length():
+def test_the_kernel_refuses_a_record_without_room_from_its_start():
     import sparsescan.sensor as sensor
     if sensor._native_measure is None:
         pytest.skip("the Rust kernel is not built")
     depth = np.zeros(10)
-    with pytest.raises(ValueError, match="record_indices and record_values must have len\\(indices\\) = 2"):
-        sensor._native_measure(np.array([1, 2]), depth, np.zeros(10, bool), np.empty(3, np.int64), np.empty(2))
+    room = "record_indices and record_values must have one length, with room for len\\(indices\\) = 2"
+    with pytest.raises(ValueError, match=room + " entries from start = 2; got lengths 3 and 3"):
+        sensor._native_measure(np.array([1, 2]), depth, np.zeros(10, bool), np.empty(3, np.int64), np.empty(3), 2)
+    with pytest.raises(ValueError, match=room + " entries from start = 0; got lengths 3 and 2"):
+        sensor._native_measure(np.array([1, 2]), depth, np.zeros(10, bool), np.empty(3, np.int64), np.empty(2), 0)
+    with pytest.raises(ValueError, match="room for len\\(indices\\) = 1 entries from start = 4611686018427387904"):
+        # a start past the end has no room either
+        sensor._native_measure(np.array([1]), depth, np.zeros(10, bool), np.empty(3, np.int64), np.empty(3), 2**62)
     with pytest.raises(ValueError, match="measured must have len\\(depth\\) = 10"):
-        sensor._native_measure(np.array([1, 2]), depth, np.zeros(9, bool), np.empty(2, np.int64), np.empty(2))
+        sensor._native_measure(np.array([1, 2]), depth, np.zeros(9, bool), np.empty(2, np.int64), np.empty(2), 0)
+    record_indices, record_values = np.full(4, -1, np.int64), np.full(4, -1.0)
+    assert sensor._native_measure(np.array([3, 5]), np.arange(10.0), np.zeros(10, bool), record_indices,
+                                  record_values, 1)
+    assert record_indices.tolist() == [-1, 3, 5, -1] and record_values.tolist() == [-1.0, 3.0, 5.0, -1.0]

@@ -104,6 +104,7 @@ def sensor_measure(
     measured: NDArray[np.bool_],
     record_indices: NDArray[np.int64],
     record_values: NDArray[np.float64],
+    start: int,
 ) -> bool: ...
 @final
 class Streamer:

@@ -73,8 +73,8 @@ class SimulatedLidar:
         # Allocated when first needed: a one-stage sampler on the numpy path never needs it.
         self._measured: np.ndarray | None = None
         self._marked = 0  # record entries already set in the mask
-        self._record_indices = np.empty(0, dtype=np.int64)
-        self._record_values = np.empty(0, dtype=np.float64)
+        self._record_indices, self._shown_indices = _EMPTY_INDICES, _EMPTY_INDICES_SHOWN
+        self._record_values, self._shown_values = _EMPTY_VALUES, _EMPTY_VALUES_SHOWN
         self._count = 0
         self._stages: list[Stage] = []
         self._clock = clock
@@ -95,12 +95,12 @@ class SimulatedLidar:
     @property
     def measured_indices(self) -> np.ndarray:
         """Every flat index measured so far, stage after stage in measurement order (read-only)."""
-        return _read_only(self._record_indices[:self._count])
+        return self._shown_indices[:self._count]
 
     @property
     def measured_values(self) -> np.ndarray:
         """The depth measured at each of ``measured_indices``, NaN for no echo (read-only)."""
-        return _read_only(self._record_values[:self._count])
+        return self._shown_values[:self._count]
 
     @property
     def measured_mask(self) -> np.ndarray:
@@ -136,12 +136,9 @@ class SimulatedLidar:
         if not (kernel is not None and self._measure_native(kernel, indices, start)):
             self._measure_numpy(indices)
         end = self._count
-        # Slices are fresh views: made read-only here, the record itself stays writeable.
-        indices = self._record_indices[start:end]
-        indices.setflags(write=False)
-        values = self._record_values[start:end]
-        values.setflags(write=False)
-        self._stages.append(Stage(stage, indices, float(t_pos)))
+        # Slices of the read-only views of the record, so read-only themselves.
+        self._stages.append(Stage(stage, self._shown_indices[start:end], float(t_pos)))
+        values = self._shown_values[start:end]
         self._last = self._clock()
         return values
 
@@ -156,8 +153,7 @@ class SimulatedLidar:
             idx = idx.astype(np.int64)
         end = start + idx.size
         self._reserve(end)
-        if not kernel(idx, self._flat, self._mark(), self._record_indices[start:end],
-                      self._record_values[start:end]):
+        if not kernel(idx, self._flat, self._mark(), self._record_indices, self._record_values, start):
             return False
         self._count = self._marked = end
         return True
@@ -189,17 +185,19 @@ class SimulatedLidar:
         if self._count:
             indices[:self._count] = self._record_indices[:self._count]
             values[:self._count] = self._record_values[:self._count]
+        self._record_indices, self._record_values = indices, values
+        # The record stays writeable for the sensor; everything handed out is a slice of these.
+        self._shown_indices, self._shown_values = _read_only(indices), _read_only(values)
+        if self._count:
             # Values handed out before keep the old buffer, which never changes again; the
             # stages move to the new one, so that the frame holds one buffer.
             start = 0
             stages = []
             for stage in self._stages:
                 stop = start + stage.count
-                stages.append(Stage(name=stage.name, indices=_read_only(indices[start:stop]),
-                                    t_pos_s=stage.t_pos_s))
+                stages.append(Stage(stage.name, self._shown_indices[start:stop], stage.t_pos_s))
                 start = stop
             self._stages = stages
-        self._record_indices, self._record_values = indices, values
 
     def ground_truth_for_oracle(self) -> np.ndarray:
         """The whole ground truth (H, W), NaN where it is unknown: read-only, and the oracle
@@ -232,10 +230,16 @@ _FLOAT64 = np.dtype(np.float64)
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:
+    """A read-only view of ``array``: slices of it are read-only too."""
     view = array.view()
     view.setflags(write=False)
     return view
 
+
+# A new sensor's record: empty, so shared (nothing can be written to a zero-length buffer).
+_EMPTY_INDICES = np.empty(0, dtype=np.int64)
+_EMPTY_VALUES = np.empty(0, dtype=np.float64)
+_EMPTY_INDICES_SHOWN, _EMPTY_VALUES_SHOWN = _read_only(_EMPTY_INDICES), _read_only(_EMPTY_VALUES)
 
 _SCRATCH = threading.local()
 

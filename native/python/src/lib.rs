@@ -625,9 +625,10 @@ fn biharmonic_fill<'py>(
 /// sensor's bool map of measured pixels, len(depth) entries), which is set for each index as it
 /// goes, so a repeat inside the call and one of an earlier call are both a marked entry. Each
 /// index and the depth at it are written to `record_indices` and `record_values` (the sensor's
-/// record, len(indices) entries each). Returns whether every check passed; when one fails,
-/// `measured` is as it was (the record's entries are left to be overwritten) and the caller's own
-/// checks give the exact error.
+/// whole record, of one length) from entry `start` on: the caller passes its buffers, not slices
+/// of them, which would be two more arrays per call. Returns whether every check passed; when
+/// one fails, `measured` is as it was (the record's entries are left to be overwritten) and the
+/// caller's own checks give the exact error.
 #[pyfunction]
 fn sensor_measure<'py>(
     indices: numpy::PyReadonlyArray1<'py, i64>,
@@ -635,6 +636,7 @@ fn sensor_measure<'py>(
     measured: &Bound<'py, PyArray1<bool>>,
     record_indices: &Bound<'py, PyArray1<i64>>,
     record_values: &Bound<'py, PyArray1<f64>>,
+    start: usize,
 ) -> PyResult<bool> {
     use numpy::PyArrayMethods;
     let contiguous = |name: &str| PyValueError::new_err(format!("{name} must be a contiguous 1-D array"));
@@ -648,8 +650,8 @@ fn sensor_measure<'py>(
     let mut record_values = record_values
         .try_readwrite()
         .map_err(|_| PyValueError::new_err("record_values must be writeable and not alias the other arrays"))?;
-    let out_indices = record_indices.as_slice_mut().map_err(|_| contiguous("record_indices"))?;
-    let out_values = record_values.as_slice_mut().map_err(|_| contiguous("record_values"))?;
+    let record_indices = record_indices.as_slice_mut().map_err(|_| contiguous("record_indices"))?;
+    let record_values = record_values.as_slice_mut().map_err(|_| contiguous("record_values"))?;
     if marks.len() != depth.len() {
         return Err(PyValueError::new_err(format!(
             "measured must have len(depth) = {} entries; got {}",
@@ -657,14 +659,18 @@ fn sensor_measure<'py>(
             marks.len()
         )));
     }
-    if out_indices.len() != indices.len() || out_values.len() != indices.len() {
+    let room = record_indices.len().min(record_values.len()).saturating_sub(start);
+    if record_indices.len() != record_values.len() || room < indices.len() {
         return Err(PyValueError::new_err(format!(
-            "record_indices and record_values must have len(indices) = {} entries; got {} and {}",
+            "record_indices and record_values must have one length, with room for len(indices) = {} \
+             entries from start = {start}; got lengths {} and {}",
             indices.len(),
-            out_indices.len(),
-            out_values.len()
+            record_indices.len(),
+            record_values.len()
         )));
     }
+    let end = start + indices.len();
+    let (out_indices, out_values) = (&mut record_indices[start..end], &mut record_values[start..end]);
     // One pass: on this machine each pass over the indices costs about as much as the work in it.
     let mut accepted = 0;
     for ((&index, out_index), out_value) in indices.iter().zip(out_indices.iter_mut()).zip(out_values.iter_mut()) {
