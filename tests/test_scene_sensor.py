@@ -274,6 +274,34 @@ def test_an_acquisition_measured_by_the_sensor_holds_its_record_without_a_copy()
     assert [s.name for s in acquisition.stages] == ["pilot", "refinement"]
 
 
+def test_an_acquisition_is_frozen_holds_read_only_arrays_and_round_trips():
+    import dataclasses
+    import pickle
+
+    from sparsescan.acquisition import Acquisition
+
+    indices, values = np.array([3, 1], dtype=np.int32), np.array([0.5, 0.25])
+    acquisition = Acquisition(shape=(np.int64(2), 3), indices=indices, values=values, stages=(), sampler="test",
+                              ratio_target=0.3)
+    assert acquisition.indices.dtype == np.int64 and not acquisition.indices.flags.writeable
+    assert acquisition.values is values and not values.flags.writeable  # made read-only in place
+    assert acquisition.shape == (2, 3) and type(acquisition.shape[0]) is int
+    assert acquisition.params == {} and acquisition.info == {} and acquisition.pattern_kind == "full"
+    other = Acquisition(shape=(2, 3), indices=[0], values=[1.0], stages=(), sampler="test", ratio_target=0.3)
+    assert other.params is not acquisition.params  # each frame its own dict
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        acquisition.sampler = "other"  # type: ignore[misc]
+    moved = dataclasses.replace(acquisition, sampler="moved")
+    assert moved.sampler == "moved" and moved.indices.tolist() == [3, 1]
+    copied = pickle.loads(pickle.dumps(acquisition))
+    assert copied.indices.tolist() == [3, 1] and copied.shape == (2, 3) and copied.ratio_target == 0.3
+    with pytest.raises(ValueError, match="pattern_kind must be one of"):
+        Acquisition(shape=(2, 3), indices=[0], values=[1.0], stages=(), sampler="t", ratio_target=0.3,
+                    pattern_kind="bits")
+    with pytest.raises(ValueError, match="1-D arrays of the same length"):
+        Acquisition(shape=(2, 3), indices=[0, 1], values=[1.0], stages=(), sampler="t", ratio_target=0.3)
+
+
 def test_the_kernel_refuses_a_record_without_room_from_its_start():
     import sparsescan.sensor as sensor
     if sensor._native_measure is None:

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .sensor import SimulatedLidar, Stage
 
@@ -16,8 +16,19 @@ from .sensor import SimulatedLidar, Stage
 #: bitmap of M_alpha bits (eq. 31), "full" for an irregular pattern's N-bit map (eq. 15).
 PATTERN_KINDS = ("none", "representatives", "full")
 
+_INT64 = np.dtype(np.int64)
+_FLOAT64 = np.dtype(np.float64)
 
-@dataclass(frozen=True, eq=False)
+
+def _read_only(array: ArrayLike, dtype: np.dtype) -> np.ndarray:
+    """``array`` as ``dtype``, made read-only (in place, when it is already such an array)."""
+    array = np.asarray(array, dtype=dtype)
+    if array.flags.writeable:
+        array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False, init=False)
 class Acquisition:
     """One sampled frame.
 
@@ -30,6 +41,9 @@ class Acquisition:
     sampler: the sampler's name; ``params`` its parameters, ``ratio_target`` the budget xi.
     pattern_kind: one of PATTERN_KINDS; ``pattern_code`` the stored bits (bool array) or None.
     info: sampler diagnostics (tau, its iteration count, eta, ...).
+
+    ``indices`` and ``values`` are held as read-only int64 and float64 arrays (an array given
+    writeable is made read-only).
     """
 
     shape: tuple[int, int]
@@ -43,20 +57,23 @@ class Acquisition:
     params: dict[str, Any] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
 
-    def __post_init__(self) -> None:
-        if self.pattern_kind not in PATTERN_KINDS:
-            raise ValueError(f"pattern_kind must be one of {PATTERN_KINDS}; got {self.pattern_kind!r}")
-        indices = np.asarray(self.indices, dtype=np.int64)
-        values = np.asarray(self.values, dtype=np.float64)
+    # Written by hand: a frame loop builds one per frame, and the generated frozen __init__ sets
+    # each field through object.__setattr__ before __post_init__ sets two of them again.
+    def __init__(self, shape: tuple[int, int], indices: ArrayLike, values: ArrayLike, stages: tuple[Stage, ...],
+                 sampler: str, ratio_target: float, pattern_kind: str = "full",
+                 pattern_code: NDArray[np.bool_] | None = None, params: dict[str, Any] | None = None,
+                 info: dict[str, Any] | None = None) -> None:
+        if pattern_kind not in PATTERN_KINDS:
+            raise ValueError(f"pattern_kind must be one of {PATTERN_KINDS}; got {pattern_kind!r}")
+        indices, values = _read_only(indices, _INT64), _read_only(values, _FLOAT64)
         if indices.shape != values.shape or indices.ndim != 1:
             raise ValueError("indices and values must be 1-D arrays of the same length")
-        for arr in (indices, values):
-            arr.setflags(write=False)
-        object.__setattr__(self, "indices", indices)
-        object.__setattr__(self, "values", values)
-        shape = self.shape
         if type(shape) is not tuple or len(shape) != 2 or type(shape[0]) is not int or type(shape[1]) is not int:
-            object.__setattr__(self, "shape", (int(shape[0]), int(shape[1])))
+            shape = (int(shape[0]), int(shape[1]))
+        # The instance's own dict: a frozen dataclass refuses attribute assignment.
+        self.__dict__.update(shape=shape, indices=indices, values=values, stages=stages, sampler=sampler,
+                             ratio_target=ratio_target, pattern_kind=pattern_kind, pattern_code=pattern_code,
+                             params={} if params is None else params, info={} if info is None else info)
 
     @classmethod
     def measured_by(cls, lidar: SimulatedLidar, **fields: Any) -> Acquisition:
