@@ -36,9 +36,9 @@ def _bezout_dual(analysis: np.ndarray, approximate: np.ndarray) -> np.ndarray:
         return p * (-1.0) ** np.arange(p.size)
 
     size = approximate.size
-    columns = []
+    columns: list[np.ndarray] = []
     for unit in np.eye(size):
-        prod = np.polynomial.chebyshev.chebadd(np.polynomial.chebyshev.chebmul(analysis, unit),
+        prod: np.ndarray = np.polynomial.chebyshev.chebadd(np.polynomial.chebyshev.chebmul(analysis, unit),
                                                np.polynomial.chebyshev.chebmul(flip(analysis), flip(unit)))
         padded = np.zeros(analysis.size + size - 1)
         padded[:prod.size] = prod
