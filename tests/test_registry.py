@@ -120,10 +120,12 @@ def test_timing_takes_the_generated_options_without_declaring_its_own():
 
 
 def test_a_new_sampler_is_one_entry():
-    from sparsescan.sampling.grid import sample_grid
-    from sparsescan.sampling.registry import GridOptions
+    from sparsescan.sampling.grid import GridOptions, measure_grid, sample_grid
 
-    entry = Sampler("grid-copy", sample_grid, GridOptions, "none", "grid", False, help="A copy.",
+    with pytest.raises(TypeError, match=r"function must take \(lidar, options record, rng\)"):
+        Sampler("grid-copy", sample_grid, GridOptions, "none", "grid", False, help="A copy.",
+                layout=SAMPLERS["grid"].layout)
+    entry = Sampler("grid-copy", measure_grid, GridOptions, "none", "grid", False, help="A copy.",
                     layout=SAMPLERS["grid"].layout)
     register(entry)
     try:

@@ -4,8 +4,8 @@ Each field is declared with :func:`option`, which says what the field is (its Py
 values are allowed, its help line); the record checks every field against that in
 ``__post_init__`` and raises ``ValueError``/``TypeError`` naming the field and what is allowed.
 The registries (``sparsescan.sampling.registry``, ``sparsescan.reconstruct.registry``) hold one
-record type per method, and the CLI generates its options from the same declarations, so a
-choice is written once.
+record type per method (a sampler's is declared beside its function), and the CLI generates its
+options from the same declarations, so a choice is written once.
 
 Deprecated aliases (one release, NAMES.md): a record lists ``DEPRECATED = {"old": "new"}``;
 :meth:`OptionsRecord.from_options` renames an old keyword with a ``DeprecationWarning``.

@@ -8,19 +8,40 @@ also centres the grid (``phase="centred"``, the default). ``phase="origin"`` sta
 pixel, ``ceil(i*step)``: the phase that reproduces Table V's grid row (see kernel/grid.py). The
 achieved ratio therefore differs from the nominal one by the rounding of
 the position count on each axis (reported by ``Acquisition.ratio_achieved``).
+
+``GridOptions`` is the grid's options record; ``measure_grid`` samples with a checked record and
+``sample_grid`` is the same with keyword options.
 """
 
 from __future__ import annotations
 
-from .._validate import check_fraction
+from dataclasses import dataclass
+
+from .._validate import RngLike
 from ..acquisition import Acquisition
+from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
+from .declarations import PHASE, RATIO
 from .kernel.grid import grid_pattern, grid_step
+
+
+@dataclass(frozen=True)
+class GridOptions(OptionsRecord):
+    """The options of the uniform grid; see :func:`sample_grid`."""
+
+    ratio: float = option(**RATIO)
+    phase: str = option("centred", **PHASE)
 
 
 def sample_grid(lidar: SimulatedLidar, *, ratio: float, phase: str = "centred") -> Acquisition:
     """Measure the uniform grid of ``ratio``; its pattern needs no storage (eq. 20)."""
-    ratio = check_fraction(ratio, name="ratio")
+    return measure_grid(lidar, GridOptions.from_options({"ratio": ratio, "phase": phase}, owner="sample_grid"))
+
+
+def measure_grid(lidar: SimulatedLidar, options: GridOptions, rng: RngLike = None) -> Acquisition:
+    """:func:`sample_grid` with its options as a checked record (what the registry calls); the
+    grid draws nothing, so ``rng`` is unused."""
+    ratio, phase = options.ratio, options.phase
     lidar.reset_clock()
     rows, cols, indices = grid_pattern(lidar.shape, ratio, phase=phase)
     lidar.measure(indices, stage="pilot")

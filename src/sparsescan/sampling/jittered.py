@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import RngLike, check_fraction, make_rng
+from .._validate import RngLike, make_rng
 from ..acquisition import Acquisition
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
@@ -53,7 +53,12 @@ def sample_jittered(lidar: SimulatedLidar, *, ratio: float, rng: RngLike = None)
     Acquisition
         The measured positions and values, the stages and the pattern code.
     """
-    ratio = check_fraction(ratio, name="ratio")
+    return measure_jittered(lidar, JitteredOptions.from_options({"ratio": ratio}, owner="sample_jittered"), rng)
+
+
+def measure_jittered(lidar: SimulatedLidar, options: JitteredOptions, rng: RngLike = None) -> Acquisition:
+    """:func:`sample_jittered` with its options as a checked record (what the registry calls)."""
+    ratio = options.ratio
     gen = make_rng(rng)
     lidar.reset_clock()
     height, width = lidar.shape
@@ -72,4 +77,4 @@ def sample_jittered(lidar: SimulatedLidar, *, ratio: float, rng: RngLike = None)
     )
 
 
-__all__ = ["JitteredOptions", "cell_edges", "sample_jittered"]
+__all__ = ["JitteredOptions", "cell_edges", "measure_jittered", "sample_jittered"]

@@ -12,7 +12,10 @@ The additive mode of Fig. 7-8 places a given extra fraction on top of a grid at 
 |S_eta| = extra * N / k.
 
 This module drives the sensor: it measures the pilot grid, hands it to the refinement and
-measures S2. The refinement itself lives in :mod:`sparsescan.sampling.kernel` (``pipeline.py``:
+measures S2. ``KnnOptions`` and ``KnnAdditiveOptions`` are the samplers' options records (the
+registry's); ``measure_knn`` and ``measure_knn_additive`` sample with a checked record, and
+``sample_knn`` and ``sample_knn_additive`` are the same with keyword options, checked into the
+record first, so every option is checked once. The refinement itself lives in :mod:`sparsescan.sampling.kernel` (``pipeline.py``:
 ``refine_knn``; ``expand.py``: the neighbourhoods of Fig. 3 and their reading; the arithmetic is
 docs/kernel.md). ``engine="numpy"`` runs that numpy reference, ``engine="native"`` the Rust kernel
 (bit-identical for the same seed); :mod:`sparsescan.sampling.engine` chooses between them.
@@ -22,22 +25,58 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .._validate import (RngLike, check_choice, check_fraction, check_positive_int,
-                         seed_from_rng)
+from .._validate import RngLike, seed_from_rng
 from ..acquisition import Acquisition
-from ..options import DEPRECATED_NAMES, rename_deprecated
+from ..options import DEPRECATED_NAMES, OptionsRecord, option, rename_deprecated
 from ..sensor import SimulatedLidar
+from .declarations import ALPHA, DRAW, ENGINE, ITERATIONS, K, NEIGHBOURHOOD, PHASE, RATIO, SOLVER, NeighbourhoodChecks
 from .engine import native_kernel, resolve_engine
 from .grid import phase_params
-from .kernel.draw import DRAWS
-from .kernel.expand import resolve_neighbourhood
 from .kernel.grid import grid_pattern
-from .kernel.pipeline import check_alpha, eta_for, refine_knn
-from .kernel.tau import SOLVERS
+from .kernel.pipeline import eta_for, refine_knn
+
+
+@dataclass(frozen=True)
+class KnnOptions(NeighbourhoodChecks, OptionsRecord):
+    """The options of the k-NN sampler (Alg. 1); see :func:`sample_knn`."""
+
+    DEPRECATED = {"shape": "neighbourhood", "representatives": "draw"}
+    ratio: float = option(**RATIO)
+    k: int = option(4, **K)
+    neighbourhood: str | None = option(None, **NEIGHBOURHOOD)
+    alpha: float = option(0.5, **ALPHA)
+    draw: str = option("random", **DRAW)
+    solver: str = option("exact", **SOLVER)
+    iterations: int = option(64, **ITERATIONS)
+    engine: str | None = option(None, **ENGINE)
+    phase: str = option("centred", **PHASE)
+
+
+@dataclass(frozen=True)
+class KnnAdditiveOptions(NeighbourhoodChecks, OptionsRecord):
+    """The options of the additive k-NN sampler (Fig. 7-8); see :func:`sample_knn_additive`."""
+
+    DEPRECATED = {"shape": "neighbourhood", "representatives": "draw"}
+    pilot_ratio: float = option(check="fraction", help="Ratio xi0 of the pilot grid (Fig. 7-8).")
+    extra_ratio: float = option(check="fraction", help="Fraction of N added by k-NN expansion on top of the grid.")
+    k: int = option(4, **K)
+    neighbourhood: str | None = option(None, **NEIGHBOURHOOD)
+    draw: str = option("random", **DRAW)
+    solver: str = option("exact", **SOLVER)
+    iterations: int = option(64, **ITERATIONS)
+    engine: str | None = option(None, **ENGINE)
+    phase: str = option("centred", **PHASE)
+
+    def check(self) -> None:
+        super().check()
+        if self.extra_ratio > self.k * self.pilot_ratio:
+            raise ValueError(f"extra_ratio={self.extra_ratio:g} needs more representatives than the pilot grid "
+                             f"has: at most k * pilot_ratio = {self.k * self.pilot_ratio:g} with k={self.k}")
 
 
 def sample_knn(lidar: SimulatedLidar, *, ratio: float, k: int = 4, neighbourhood: str | None = None,
@@ -90,16 +129,21 @@ def sample_knn(lidar: SimulatedLidar, *, ratio: float, k: int = 4, neighbourhood
     if deprecated:
         renamed = _renamed(deprecated)
         neighbourhood, draw = renamed.get("neighbourhood", neighbourhood), renamed.get("draw", draw)
-    ratio = check_fraction(ratio, name="ratio")
-    neighbourhood = resolve_neighbourhood(k, neighbourhood)
-    alpha = check_alpha(alpha, k)
-    pilot_ratio = alpha * ratio
+    options = KnnOptions.from_options(
+        {"ratio": ratio, "k": k, "neighbourhood": neighbourhood, "alpha": alpha, "draw": draw, "solver": solver,
+         "iterations": iterations, "engine": engine, "phase": phase}, owner="sample_knn")
+    return measure_knn(lidar, options, rng)
+
+
+def measure_knn(lidar: SimulatedLidar, options: KnnOptions, rng: RngLike = None) -> Acquisition:
+    """:func:`sample_knn` with its options as a checked record (what the registry calls)."""
+    eta = eta_for(options.alpha, options.k)
     return _sample_expanding(
-        lidar, pilot_ratio=pilot_ratio, count_of=lambda m: _count(eta_for(alpha, k) * m, m),
-        k=k, neighbourhood=neighbourhood, draw=draw, solver=solver, iterations=iterations,
-        rng=rng, engine=engine, phase=phase, sampler="knn", ratio_target=ratio,
-        params={"ratio": ratio, "k": k, "neighbourhood": neighbourhood, "alpha": alpha, **phase_params(phase)},
-        info={"eta": eta_for(alpha, k)},
+        lidar, options, pilot_ratio=options.alpha * options.ratio, count_of=lambda m: _count(eta * m, m), rng=rng,
+        sampler="knn", ratio_target=options.ratio,
+        params={"ratio": options.ratio, "k": options.k, "neighbourhood": options.neighbourhood,
+                "alpha": options.alpha, **phase_params(options.phase)},
+        info={"eta": eta},
     )
 
 
@@ -151,20 +195,21 @@ def sample_knn_additive(lidar: SimulatedLidar, *, pilot_ratio: float, extra_rati
     if deprecated:
         renamed = _renamed(deprecated)
         neighbourhood, draw = renamed.get("neighbourhood", neighbourhood), renamed.get("draw", draw)
-    pilot_ratio = check_fraction(pilot_ratio, name="pilot_ratio")
-    extra_ratio = check_fraction(extra_ratio, name="extra_ratio")
-    neighbourhood = resolve_neighbourhood(k, neighbourhood)
-    if extra_ratio > k * pilot_ratio:
-        raise ValueError(
-            f"extra_ratio={extra_ratio:g} needs more representatives than the pilot grid has: "
-            f"at most k * pilot_ratio = {k * pilot_ratio:g} can be added with k={k}")
-    size = lidar.size
+    options = KnnAdditiveOptions.from_options(
+        {"pilot_ratio": pilot_ratio, "extra_ratio": extra_ratio, "k": k, "neighbourhood": neighbourhood,
+         "draw": draw, "solver": solver, "iterations": iterations, "engine": engine, "phase": phase},
+        owner="sample_knn_additive")
+    return measure_knn_additive(lidar, options, rng)
+
+
+def measure_knn_additive(lidar: SimulatedLidar, options: KnnAdditiveOptions, rng: RngLike = None) -> Acquisition:
+    """:func:`sample_knn_additive` with its options as a checked record (what the registry calls)."""
+    representatives = options.extra_ratio * lidar.size / options.k
     return _sample_expanding(
-        lidar, pilot_ratio=pilot_ratio, count_of=lambda m: _count(extra_ratio * size / k, m),
-        k=k, neighbourhood=neighbourhood, draw=draw, solver=solver, iterations=iterations,
-        rng=rng, engine=engine, phase=phase, sampler="knn-additive", ratio_target=pilot_ratio + extra_ratio,
-        params={"pilot_ratio": pilot_ratio, "extra_ratio": extra_ratio, "k": k, "neighbourhood": neighbourhood,
-                **phase_params(phase)},
+        lidar, options, pilot_ratio=options.pilot_ratio, count_of=lambda m: _count(representatives, m), rng=rng,
+        sampler="knn-additive", ratio_target=options.pilot_ratio + options.extra_ratio,
+        params={"pilot_ratio": options.pilot_ratio, "extra_ratio": options.extra_ratio, "k": options.k,
+                "neighbourhood": options.neighbourhood, **phase_params(options.phase)},
         info={},
     )
 
@@ -182,18 +227,16 @@ def _count(expected: float, pilot_count: int) -> int:
     return int(min(max(math.floor(expected + 0.5), 0), pilot_count))
 
 
-def _sample_expanding(lidar: SimulatedLidar, *, pilot_ratio: float, count_of: Callable[[int], int], k: int,
-                      neighbourhood: str, draw: str, solver: str, iterations: int, rng: RngLike,
-                      engine: str | None, phase: str, sampler: str, ratio_target: float, params: dict[str, Any],
-                      info: dict[str, Any]) -> Acquisition:
-    check_choice(draw, name="draw", choices=DRAWS)
-    check_choice(solver, name="solver", choices=SOLVERS)
-    iterations = check_positive_int(iterations, name="iterations")
-    engine = resolve_engine(engine)
+def _sample_expanding(lidar: SimulatedLidar, options: KnnOptions | KnnAdditiveOptions, *, pilot_ratio: float,
+                      count_of: Callable[[int], int], rng: RngLike, sampler: str, ratio_target: float,
+                      params: dict[str, Any], info: dict[str, Any]) -> Acquisition:
+    k, neighbourhood, draw, solver, iterations = (options.k, options.neighbourhood, options.draw, options.solver,
+                                                  options.iterations)
+    engine = resolve_engine(options.engine)
     seed = seed_from_rng(rng)
     height, width = lidar.shape
     lidar.reset_clock()
-    rows, cols, pilot = grid_pattern(lidar.shape, pilot_ratio, minimum=2, phase=phase)
+    rows, cols, pilot = grid_pattern(lidar.shape, pilot_ratio, minimum=2, phase=options.phase)
     count = count_of(pilot.size)
     # The frame's samples: the pilot and k neighbours of each representative drawn. The random
     # draw's count has mean ``count`` and a standard deviation below sqrt(count): room for four

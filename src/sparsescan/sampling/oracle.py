@@ -7,21 +7,36 @@ the truth over openly through ``SimulatedLidar.ground_truth_for_oracle`` and the
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .._validate import RngLike, check_choice, check_fraction, check_positive_int, seed_from_rng
+from .._validate import RngLike, seed_from_rng
 from ..acquisition import Acquisition
+from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
+from .declarations import ENGINE, ITERATIONS, RATIO, SOLVER
 from .engine import native_kernel, resolve_engine
 from .kernel.draw import DRAWS, select_representatives
 from .kernel.gradient import gradient_magnitude
 from .kernel.pipeline import selection_count
-from .kernel.tau import SOLVERS
 from .knn import _renamed
 
 needs_ground_truth = True
+
+
+@dataclass(frozen=True)
+class OracleOptions(OptionsRecord):
+    """The options of the oracle sampler [12]; see :func:`sample_oracle`."""
+
+    DEPRECATED = {"representatives": "draw"}
+    ratio: float = option(**RATIO)
+    draw: str = option("random", check="choice", choices=DRAWS,
+                       help="Bernoulli draw, or the largest gradients (deterministic).")
+    solver: str = option("exact", **SOLVER)
+    iterations: int = option(64, **ITERATIONS)
+    engine: str | None = option(None, **ENGINE)
 
 
 def sample_oracle(lidar: SimulatedLidar, *, ratio: float, draw: str = "random",
@@ -65,11 +80,16 @@ def sample_oracle(lidar: SimulatedLidar, *, ratio: float, draw: str = "random",
     """
     if deprecated:
         draw = _renamed(deprecated, allowed=("representatives",)).get("draw", draw)
-    ratio = check_fraction(ratio, name="ratio")
-    check_choice(draw, name="draw", choices=DRAWS)
-    check_choice(solver, name="solver", choices=SOLVERS)
-    iterations = check_positive_int(iterations, name="iterations")
-    engine = resolve_engine(engine)
+    options = OracleOptions.from_options(
+        {"ratio": ratio, "draw": draw, "solver": solver, "iterations": iterations, "engine": engine},
+        owner="sample_oracle")
+    return measure_oracle(lidar, options, rng)
+
+
+def measure_oracle(lidar: SimulatedLidar, options: OracleOptions, rng: RngLike = None) -> Acquisition:
+    """:func:`sample_oracle` with its options as a checked record (what the registry calls)."""
+    ratio, draw, solver, iterations = options.ratio, options.draw, options.solver, options.iterations
+    engine = resolve_engine(options.engine)
     seed = seed_from_rng(rng)
     lidar.reset_clock()
     gradient = gradient_magnitude(lidar.ground_truth_for_oracle()).ravel()

@@ -2,14 +2,27 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from .._validate import RngLike, check_choice, check_fraction, make_rng
+from .._validate import RngLike, make_rng
 from ..acquisition import Acquisition
+from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
+from .declarations import RATIO
 from .kernel.pipeline import selection_count
 
 RANDOM_MODES = ("bernoulli", "exact")
+
+
+@dataclass(frozen=True)
+class RandomOptions(OptionsRecord):
+    """The options of uniform random sampling; see :func:`sample_random`."""
+
+    ratio: float = option(**RATIO)
+    mode: str = option("bernoulli", check="choice", choices=RANDOM_MODES,
+                       help="Bernoulli(xi) per pixel, or exactly round(xi N) pixels.")
 
 
 def sample_random(lidar: SimulatedLidar, *, ratio: float, mode: str = "bernoulli",
@@ -34,8 +47,13 @@ def sample_random(lidar: SimulatedLidar, *, ratio: float, mode: str = "bernoulli
     Acquisition
         The measured positions and values, the stages and the pattern code.
     """
-    ratio = check_fraction(ratio, name="ratio")
-    check_choice(mode, name="mode", choices=RANDOM_MODES)
+    return measure_random(lidar, RandomOptions.from_options({"ratio": ratio, "mode": mode}, owner="sample_random"),
+                          rng)
+
+
+def measure_random(lidar: SimulatedLidar, options: RandomOptions, rng: RngLike = None) -> Acquisition:
+    """:func:`sample_random` with its options as a checked record (what the registry calls)."""
+    ratio, mode = options.ratio, options.mode
     gen = make_rng(rng)
     lidar.reset_clock()
     if mode == "bernoulli":

@@ -1,7 +1,7 @@
 """Every sampler the library has, one entry each, holding everything the library knows of it.
 
 An entry (:class:`Sampler`) gives the sampling function, its options record (a frozen dataclass
-that checks itself), the pattern kind it stores (Sec. III-B: none, representatives, full), its
+that checks itself, declared beside the function), the pattern kind it stores (Sec. III-B: none, representatives, full), its
 memory model (eq. 20 "grid", eq. 15 "irregular", eq. 31 "knn"), whether it draws at random (and
 so takes ``rng``), how a decoder rebuilds its positions from the stored pattern code
 (``layout``), how an experiment budget enters its options, and its help line.
@@ -14,6 +14,7 @@ nothing else lists samplers. Adding a sampler is one file plus one entry
 
 from __future__ import annotations
 
+import inspect
 import math
 import numbers
 from collections.abc import Callable, Mapping
@@ -23,140 +24,20 @@ from typing import TYPE_CHECKING, Any, SupportsFloat
 from ..budget import MEMORY_MODELS, register_memory_model
 from ..acquisition import PATTERN_KINDS
 from .._validate import RngLike
-from ..options import DEPRECATED_NAMES, OptionDeclaration, OptionsRecord, option
-from .kernel.draw import DRAWS
-from .kernel.tau import SOLVERS
-from .grid import sample_grid
+from ..options import DEPRECATED_NAMES, OptionsRecord
+from .grid import GridOptions, measure_grid
 from .kernel.grid import GRID_PHASES
-from .jittered import JitteredOptions, sample_jittered
-from .engine import ENGINES
-from .kernel.expand import NEIGHBOURHOODS, resolve_neighbourhood
-from .kernel.pipeline import check_alpha
-from .knn import sample_knn, sample_knn_additive
-from .oracle import sample_oracle
-from .random import RANDOM_MODES, sample_random
-from .streaming import sample_knn_streaming
+from .jittered import JitteredOptions, measure_jittered
+from .kernel.expand import NEIGHBOURHOODS
+from .knn import KnnAdditiveOptions, KnnOptions, measure_knn, measure_knn_additive
+from .oracle import OracleOptions, measure_oracle
+from .random import RandomOptions, measure_random
+from .streaming import KnnStreamingOptions, measure_knn_streaming
+from .twostage import TwoStageOptions, measure_twostage, measure_twostage_rgb
 
 if TYPE_CHECKING:
     from ..acquisition import Acquisition
     from ..sensor import SimulatedLidar
-
-# --- options records ---------------------------------------------------------------------------
-
-_RATIO_HELP = "Sampling ratio xi in (0, 1): the share of the pixels measured."
-_ENGINE_HELP = "Kernel: native (Rust) or numpy (the reference); default native when built."
-_PHASE: OptionDeclaration = dict(check="choice", choices=GRID_PHASES,
-              help="(Pilot) grid start: centred (Sec. IV-C) or origin (ceil(i*step), Table V's grid).")
-
-
-@dataclass(frozen=True)
-class GridOptions(OptionsRecord):
-    ratio: float = option(check="fraction", help=_RATIO_HELP)
-    phase: str = option("centred", **_PHASE)
-
-
-@dataclass(frozen=True)
-class RandomOptions(OptionsRecord):
-    ratio: float = option(check="fraction", help=_RATIO_HELP)
-    mode: str = option("bernoulli", check="choice", choices=RANDOM_MODES,
-                       help="Bernoulli(xi) per pixel, or exactly round(xi N) pixels.")
-
-
-@dataclass(frozen=True)
-class OracleOptions(OptionsRecord):
-    DEPRECATED = {"representatives": "draw"}
-    ratio: float = option(check="fraction", help=_RATIO_HELP)
-    draw: str = option("random", check="choice", choices=DRAWS,
-                       help="Bernoulli draw, or the largest gradients (deterministic).")
-    solver: str = option("exact", check="choice", choices=SOLVERS, help="How tau of eq. 8 is solved.")
-    iterations: int = option(64, check="positive_int", help="Iteration cap of the tau solver.")
-    engine: str | None = option(None, check="choice", choices=ENGINES, optional=True, help=_ENGINE_HELP)
-
-
-class _Neighbourhood:
-    """Cross-field checks of the k-NN records: k and the neighbourhood agree, alpha is feasible."""
-
-    # The fields the k-NN records declare (a plain mixin: dataclass fields come from the records).
-    k: int
-    neighbourhood: str | None
-
-    def check(self) -> None:
-        object.__setattr__(self, "neighbourhood", resolve_neighbourhood(self.k, self.neighbourhood))
-        if hasattr(self, "alpha"):
-            check_alpha(getattr(self, "alpha"), self.k)
-
-
-_K: OptionDeclaration = dict(check="choice", choices=(4, 8), help="k-NN expansion: 4 or 8 neighbours.")
-_NEIGHBOURHOOD: OptionDeclaration = dict(
-    check="choice", choices=NEIGHBOURHOODS, optional=True,
-    help="k-NN neighbourhood of Fig. 3 (default: square for k=4, 8nn for k=8).")
-_ALPHA: OptionDeclaration = dict(check="fraction", help="Pilot share of the budget (eq. 25), in (0, 1).")
-
-
-@dataclass(frozen=True)
-class KnnOptions(_Neighbourhood, OptionsRecord):
-    DEPRECATED = {"shape": "neighbourhood", "representatives": "draw"}
-    ratio: float = option(check="fraction", help=_RATIO_HELP)
-    k: int = option(4, **_K)
-    neighbourhood: str | None = option(None, **_NEIGHBOURHOOD)
-    alpha: float = option(0.5, **_ALPHA)
-    draw: str = option("random", check="choice", choices=DRAWS,
-                       help="Bernoulli draw of the representatives, or the largest gradients.")
-    solver: str = option("exact", check="choice", choices=SOLVERS, help="How tau of eq. 8 is solved.")
-    iterations: int = option(64, check="positive_int", help="Iteration cap of the tau solver.")
-    engine: str | None = option(None, check="choice", choices=ENGINES, optional=True, help=_ENGINE_HELP)
-    phase: str = option("centred", **_PHASE)
-
-
-@dataclass(frozen=True)
-class KnnAdditiveOptions(_Neighbourhood, OptionsRecord):
-    DEPRECATED = {"shape": "neighbourhood", "representatives": "draw"}
-    pilot_ratio: float = option(check="fraction", help="Ratio xi0 of the pilot grid (Fig. 7-8).")
-    extra_ratio: float = option(check="fraction", help="Fraction of N added by k-NN expansion on top of the grid.")
-    k: int = option(4, **_K)
-    neighbourhood: str | None = option(None, **_NEIGHBOURHOOD)
-    draw: str = option("random", check="choice", choices=DRAWS,
-                       help="Bernoulli draw of the representatives, or the largest gradients.")
-    solver: str = option("exact", check="choice", choices=SOLVERS, help="How tau of eq. 8 is solved.")
-    iterations: int = option(64, check="positive_int", help="Iteration cap of the tau solver.")
-    engine: str | None = option(None, check="choice", choices=ENGINES, optional=True, help=_ENGINE_HELP)
-    phase: str = option("centred", **_PHASE)
-
-    def check(self) -> None:
-        super().check()
-        if self.extra_ratio > self.k * self.pilot_ratio:
-            raise ValueError(f"extra_ratio={self.extra_ratio:g} needs more representatives than the pilot grid "
-                             f"has: at most k * pilot_ratio = {self.k * self.pilot_ratio:g} with k={self.k}")
-
-
-@dataclass(frozen=True)
-class KnnStreamingOptions(_Neighbourhood, OptionsRecord):
-    DEPRECATED = {"shape": "neighbourhood"}
-    ratio: float = option(check="fraction", help=_RATIO_HELP)
-    k: int = option(4, **_K)
-    neighbourhood: str | None = option(None, **_NEIGHBOURHOOD)
-    alpha: float = option(0.5, **_ALPHA)
-    tau: float | None = option(None, check="nonnegative", optional=True,
-                               help="tau carried from the previous frame (default: estimated while streaming).")
-    engine: str | None = option(None, check="choice", choices=ENGINES, optional=True, help=_ENGINE_HELP)
-
-
-def _reconstructor_names() -> tuple[str, ...]:
-    from ..reconstruct.registry import METHODS
-
-    return METHODS
-
-
-@dataclass(frozen=True)
-class TwoStageOptions(OptionsRecord):
-    DEPRECATED = {"pilot_fraction": "alpha"}
-    ratio: float = option(check="fraction", help=_RATIO_HELP)
-    alpha: float = option(0.5, **_ALPHA)
-    reconstructor: str = option("admm-wtct", check="choice", choices=_reconstructor_names(),
-                                cli="--intermediate-reconstructor",
-                                help="Intermediate reconstruction x^(1) of two-stage sampling [13].")
-    reconstructor_options: Mapping[str, Any] | None = option(None, check="mapping", optional=True, cli=False,
-                                                   help="Keyword options of the intermediate reconstructor.")
 
 
 # --- how a decoder rebuilds positions ----------------------------------------------------------
@@ -238,10 +119,14 @@ def _additive_budget(ratio: float, params: Mapping[str, Any]) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class Sampler:
-    """Everything the library knows of one sampler (see the module docstring)."""
+    """Everything the library knows of one sampler (see the module docstring).
+
+    ``function(lidar, record, rng)`` samples with a checked ``options`` record, which it trusts:
+    every option is checked once, when the record is made.
+    """
 
     name: str
-    function: Callable[..., Acquisition]
+    function: Callable[[SimulatedLidar, Any, RngLike], Acquisition]
     options: type[OptionsRecord]
     pattern_kind: str
     memory_model: str
@@ -267,6 +152,10 @@ class Sampler:
                              "and 'representatives'; an irregular ('full') pattern stores its own map")
         if not issubclass(self.options, OptionsRecord):
             raise TypeError(f"sampler {self.name!r}: options must be an OptionsRecord dataclass")
+        if not _takes_three_positionals(self.function):
+            raise TypeError(f"sampler {self.name!r}: function must take (lidar, options record, rng) "
+                            "positionally, as sampling.grid.measure_grid does; a keyword-options function "
+                            "such as sample_grid is what it wraps")
         object.__setattr__(self, "label", self.label or self.name)
         object.__setattr__(self, "option_names", frozenset(self.options.field_names()))
 
@@ -294,8 +183,10 @@ class Sampler:
         return self.options.from_options(options, owner=f"sampler {self.name!r}", names=self.option_names)
 
     def __call__(self, lidar: SimulatedLidar, **options: Any) -> Acquisition:
-        """The sampling function itself (``SAMPLERS[name](lidar, ratio=...)``, as before the registry)."""
-        return self.function(lidar, **options)
+        """Sample with keyword options (``SAMPLERS[name](lidar, ratio=..., rng=...)``): they are
+        checked into the record, then :meth:`run`. Only a sampler that draws at random takes ``rng``."""
+        rng = options.pop("rng", None) if self.randomised else None
+        return self.run(lidar, self.options_from(options), rng)
 
     def run(self, lidar: SimulatedLidar, record: OptionsRecord, rng: RngLike = None) -> Acquisition:
         """Sample through ``lidar`` with the checked options ``record``.
@@ -305,32 +196,36 @@ class Sampler:
         lidar : SimulatedLidar
             The sensor over the scene.
         record : OptionsRecord
-            The checked options (:meth:`options_from`).
+            The checked options (:meth:`options_from`): the sampler checks none of them again.
         rng : numpy.random.Generator, int or None
-            Passed to samplers that draw at random.
+            The randomness of a sampler that draws at random; the others ignore it.
 
         Returns
         -------
         Acquisition
             What the sampler measured.
+
+        Raises
+        ------
+        TypeError
+            When ``record`` is not this sampler's options record.
         """
-        kwargs = record.as_kwargs()
-        if self.randomised:
-            kwargs["rng"] = rng
-        return self.function(lidar, **kwargs)
+        if not isinstance(record, self.options):
+            raise TypeError(f"sampler {self.name!r} takes a {self.options.__name__} record "
+                            f"(Sampler.options_from); got {type(record).__name__}")
+        return self.function(lidar, record, rng if self.randomised else None)
 
 
-def _sample_twostage(lidar: SimulatedLidar, **options: Any) -> Acquisition:
-    # Imported on first use: it pulls in the reconstruction stack, which the other samplers need not.
-    from .twostage import sample_twostage
-
-    return sample_twostage(lidar, **options)
-
-
-def _sample_twostage_rgb(lidar: SimulatedLidar, **options: Any) -> Acquisition:
-    from .twostage import sample_twostage
-
-    return sample_twostage(lidar, guide="rgb", **options)
+def _takes_three_positionals(function: Callable[..., Any]) -> bool:
+    try:
+        signature = inspect.signature(function)
+    except (TypeError, ValueError):  # a builtin without a signature: taken on trust
+        return True
+    try:
+        signature.bind(None, None, None)
+    except TypeError:
+        return False
+    return True
 
 
 SAMPLERS: dict[str, Sampler] = {}
@@ -366,27 +261,27 @@ def register(entry: Sampler) -> Sampler:
 
 
 for _entry in (
-    Sampler("grid", sample_grid, GridOptions, "none", "grid", False, label="Uniform grid",
+    Sampler("grid", measure_grid, GridOptions, "none", "grid", False, label="Uniform grid",
             help="Uniform grid of eq. 25-26; its pattern costs nothing to store (eq. 20).", layout=_grid_layout),
-    Sampler("random", sample_random, RandomOptions, "full", "irregular", True, label="Random",
+    Sampler("random", measure_random, RandomOptions, "full", "irregular", True, label="Random",
             help="Uniform random sampling; the N-bit map of eq. 15."),
-    Sampler("jittered", sample_jittered, JitteredOptions, "full", "irregular", True, label="Jittered grid",
+    Sampler("jittered", measure_jittered, JitteredOptions, "full", "irregular", True, label="Jittered grid",
             help="One pixel drawn uniformly in each cell of the grid (stratified); the N-bit map of eq. 15."),
-    Sampler("oracle", sample_oracle, OracleOptions, "full", "irregular", True, label="[12] oracle",
+    Sampler("oracle", measure_oracle, OracleOptions, "full", "irregular", True, label="[12] oracle",
             needs_ground_truth=True,
             help="Gradient sampling on the true gradient [12]: the upper reference, not a real LiDAR's."),
-    Sampler("knn", sample_knn, KnnOptions, "representatives", "knn", True, label="This work (k-NN)",
+    Sampler("knn", measure_knn, KnnOptions, "representatives", "knn", True, label="This work (k-NN)",
             layout=_knn_layout, help="The paper's sampler (Alg. 1): pilot grid, gradient sampling, k-NN expansion."),
-    Sampler("knn-additive", sample_knn_additive, KnnAdditiveOptions, "representatives", "knn", True,
+    Sampler("knn-additive", measure_knn_additive, KnnAdditiveOptions, "representatives", "knn", True,
             label="k-NN additive", layout=_additive_layout, with_budget=_additive_budget,
             ratio_option="pilot_ratio",
             help="Fig. 7-8: a grid at --ratio (xi0) plus --extra-ratio of N by k-NN expansion."),
-    Sampler("knn-streaming", sample_knn_streaming, KnnStreamingOptions, "representatives", "knn", True,
+    Sampler("knn-streaming", measure_knn_streaming, KnnStreamingOptions, "representatives", "knn", True,
             label="k-NN streaming", layout=_knn_layout,
             help="Alg. 1 in a single pass: each pilot row refined as the next one is measured."),
-    Sampler("twostage", _sample_twostage, TwoStageOptions, "full", "irregular", True, label="[13] two-stage",
+    Sampler("twostage", measure_twostage, TwoStageOptions, "full", "irregular", True, label="[13] two-stage",
             help="Two-stage sampling [13]: random pilot, reconstruction, gradient refinement."),
-    Sampler("twostage-rgb", _sample_twostage_rgb, TwoStageOptions, "full", "irregular", True,
+    Sampler("twostage-rgb", measure_twostage_rgb, TwoStageOptions, "full", "irregular", True,
             label="[13] w/ RGB", help="Two-stage sampling [13] with the pilot placed on the colour view's gradient."),
 ):
     register(_entry)

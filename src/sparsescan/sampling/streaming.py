@@ -17,22 +17,39 @@ from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import RngLike, check_fraction, seed_from_rng
+from .._validate import RngLike, seed_from_rng
 from ..acquisition import Acquisition
+from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
+from .declarations import ALPHA, ENGINE, K, NEIGHBOURHOOD, RATIO, NeighbourhoodChecks
 from .engine import native_kernel, resolve_engine
-from .kernel.expand import expand_representatives, resolve_neighbourhood
+from .kernel.expand import expand_representatives
 from .kernel.grid import grid_axes, grid_indices
-from .kernel.pipeline import check_alpha, eta_for
-from .kernel.streaming import check_tau, stream_refine
+from .kernel.pipeline import eta_for
+from .kernel.streaming import stream_refine
 from .knn import _renamed
 
 
 #: Below this share of its budget xi a streaming frame warns that it underspent (RuntimeWarning).
 UNDERSPENT_SHARE = 0.8
+
+
+@dataclass(frozen=True)
+class KnnStreamingOptions(NeighbourhoodChecks, OptionsRecord):
+    """The options of the streaming k-NN sampler; see :func:`sample_knn_streaming`."""
+
+    DEPRECATED = {"shape": "neighbourhood"}
+    ratio: float = option(**RATIO)
+    k: int = option(4, **K)
+    neighbourhood: str | None = option(None, **NEIGHBOURHOOD)
+    alpha: float = option(0.5, **ALPHA)
+    tau: float | None = option(None, check="nonnegative", optional=True,
+                               help="tau carried from the previous frame (default: estimated while streaming).")
+    engine: str | None = option(None, **ENGINE)
 
 
 def sample_knn_streaming(lidar: SimulatedLidar, *, ratio: float, k: int = 4, neighbourhood: str | None = None,
@@ -44,11 +61,17 @@ def sample_knn_streaming(lidar: SimulatedLidar, *, ratio: float, k: int = 4, nei
     ``neighbourhood=``."""
     if deprecated:
         neighbourhood = _renamed(deprecated, allowed=("shape",)).get("neighbourhood", neighbourhood)
-    ratio = check_fraction(ratio, name="ratio")
-    neighbourhood = resolve_neighbourhood(k, neighbourhood)
-    alpha = check_alpha(alpha, k)
-    tau = check_tau(tau)
-    engine = resolve_engine(engine)
+    options = KnnStreamingOptions.from_options(
+        {"ratio": ratio, "k": k, "neighbourhood": neighbourhood, "alpha": alpha, "tau": tau, "engine": engine},
+        owner="sample_knn_streaming")
+    return measure_knn_streaming(lidar, options, rng)
+
+
+def measure_knn_streaming(lidar: SimulatedLidar, options: KnnStreamingOptions, rng: RngLike = None) -> Acquisition:
+    """:func:`sample_knn_streaming` with its options as a checked record (what the registry calls)."""
+    ratio, k, neighbourhood, alpha, tau = options.ratio, options.k, options.neighbourhood, options.alpha, options.tau
+    assert neighbourhood is not None  # the record's check() has resolved None to k's default
+    engine = resolve_engine(options.engine)
     seed = seed_from_rng(rng)
     lidar.reset_clock()
     rows, cols = grid_axes(lidar.shape, alpha * ratio, minimum=2)

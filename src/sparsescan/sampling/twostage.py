@@ -18,15 +18,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import RngLike, check_choice, check_fraction, make_rng
+from .._validate import RngLike, check_choice, make_rng
 from ..acquisition import Acquisition
-from ..options import DEPRECATED_NAMES, rename_deprecated
+from ..options import DEPRECATED_NAMES, OptionsRecord, option, rename_deprecated
 from ..sensor import SimulatedLidar
+from .declarations import ALPHA, RATIO
 from .kernel.draw import select_representatives
 from .kernel.gradient import gradient_magnitude
 from .kernel.pipeline import selection_count
@@ -34,12 +36,32 @@ from .kernel.pipeline import selection_count
 if TYPE_CHECKING:
     from ..reconstruct.result import ReconstructionInfo
 
-__all__ = ["sample_twostage", "GUIDES"]
+__all__ = ["GUIDES", "TwoStageOptions", "measure_twostage", "measure_twostage_rgb", "sample_twostage"]
 
 GUIDES = ("random", "rgb")
 
 #: ITU-R BT.601 luma weights (MATLAB's rgb2gray): the colour view's gradient is taken on luma.
 _LUMA = np.array([0.2989, 0.5870, 0.1140])
+
+
+def _reconstructor_names() -> tuple[str, ...]:
+    from ..reconstruct.registry import METHODS
+
+    return METHODS
+
+
+@dataclass(frozen=True)
+class TwoStageOptions(OptionsRecord):
+    """The options of two-stage sampling [13] (either guide); see :func:`sample_twostage`."""
+
+    DEPRECATED = {"pilot_fraction": "alpha"}
+    ratio: float = option(**RATIO)
+    alpha: float = option(0.5, **ALPHA)
+    reconstructor: str = option("admm-wtct", check="choice", choices=_reconstructor_names(),
+                                cli="--intermediate-reconstructor",
+                                help="Intermediate reconstruction x^(1) of two-stage sampling [13].")
+    reconstructor_options: Mapping[str, Any] | None = option(None, check="mapping", optional=True, cli=False,
+                                                   help="Keyword options of the intermediate reconstructor.")
 
 
 def sample_twostage(lidar: SimulatedLidar, *, ratio: float, alpha: float = 0.5,
@@ -55,22 +77,31 @@ def sample_twostage(lidar: SimulatedLidar, *, ratio: float, alpha: float = 0.5,
     keyword options), among the pixels not yet measured. Returns an Acquisition with sampler
     "twostage" (or "twostage-rgb") and the N-bit pattern map as its pattern code.
     """
-    from ..reconstruct.registry import RECONSTRUCTORS
-
     if deprecated:
         unknown = sorted(set(deprecated) - {"pilot_fraction"})
         if unknown:
             raise TypeError(f"unexpected keyword argument(s) {', '.join(unknown)}")
         alpha = rename_deprecated(deprecated, DEPRECATED_NAMES).get("alpha", alpha)
-    ratio = check_fraction(ratio, name="ratio")
-    alpha = check_fraction(alpha, name="alpha")
-    check_choice(reconstructor, name="reconstructor", choices=tuple(RECONSTRUCTORS))
     check_choice(guide, name="guide", choices=GUIDES)
-    if reconstructor_options is None:
-        reconstructor_options = {}
-    if not isinstance(reconstructor_options, Mapping):
-        raise TypeError(f"reconstructor_options must be a mapping of keyword options or None; "
-                        f"got {type(reconstructor_options).__name__}")
+    options = TwoStageOptions.from_options(
+        {"ratio": ratio, "alpha": alpha, "reconstructor": reconstructor,
+         "reconstructor_options": reconstructor_options}, owner="sample_twostage")
+    return _two_stage(lidar, options, rng, guide)
+
+
+def measure_twostage(lidar: SimulatedLidar, options: TwoStageOptions, rng: RngLike = None) -> Acquisition:
+    """:func:`sample_twostage` (random pilot) with its options as a checked record (what the registry calls)."""
+    return _two_stage(lidar, options, rng, "random")
+
+
+def measure_twostage_rgb(lidar: SimulatedLidar, options: TwoStageOptions, rng: RngLike = None) -> Acquisition:
+    """:func:`sample_twostage` with ``guide="rgb"`` and its options as a checked record."""
+    return _two_stage(lidar, options, rng, "rgb")
+
+
+def _two_stage(lidar: SimulatedLidar, options: TwoStageOptions, rng: RngLike, guide: str) -> Acquisition:
+    ratio, alpha, reconstructor = options.ratio, options.alpha, options.reconstructor
+    reconstructor_options = options.reconstructor_options or {}
     if not isinstance(lidar, SimulatedLidar):
         raise TypeError(f"lidar must be a sparsescan SimulatedLidar; got {type(lidar).__name__}")
     if guide == "rgb" and lidar.color is None:
