@@ -21,6 +21,7 @@ from sparsescan.experiments.spec_fields import SpecError
 from sparsescan.options import OptionError, OptionsRecord
 from sparsescan.reconstruct.registry import RECONSTRUCTORS
 from sparsescan.sampling.registry import SAMPLERS, KnnOptions, Sampler, register
+from sparsescan.sensor import SimulatedLidar
 
 
 def small_scene():
@@ -227,3 +228,30 @@ def test_a_deprecated_option_name_warns_on_every_call_not_only_the_first():
         with pytest.warns(DeprecationWarning, match="representatives= is deprecated"):
             record = entry.options_from({"ratio": 0.2, "representatives": "deterministic"})
         assert record.draw == "deterministic"
+
+
+@pytest.mark.parametrize("name", ["grid", "random", "jittered", "oracle", "knn", "knn-additive", "knn-streaming"])
+def test_the_record_path_and_the_keyword_path_measure_the_same_frame(name):
+    from sparsescan.sampling import knn, oracle, random, streaming
+    from sparsescan.sampling.grid import sample_grid
+    from sparsescan.sampling.jittered import sample_jittered
+
+    keyword = {"grid": sample_grid, "random": random.sample_random, "jittered": sample_jittered,
+               "oracle": oracle.sample_oracle, "knn": knn.sample_knn, "knn-additive": knn.sample_knn_additive,
+               "knn-streaming": streaming.sample_knn_streaming}[name]
+    entry = SAMPLERS[name]
+    options = {"pilot_ratio": 0.1, "extra_ratio": 0.1} if name == "knn-additive" else {"ratio": 0.2}
+    scene = small_scene()
+    rng = {"rng": 3} if entry.randomised else {}
+    by_keywords = keyword(SimulatedLidar(scene), **options, **rng)
+    by_record = entry.run(SimulatedLidar(scene), entry.options_from(options), 3)
+    assert by_record.indices.tolist() == by_keywords.indices.tolist()
+    assert by_record.params == by_keywords.params and by_record.sampler == by_keywords.sampler
+
+
+def test_run_refuses_another_sampler_s_record():
+    record = SAMPLERS["grid"].options_from({"ratio": 0.2})
+    with pytest.raises(TypeError, match="sampler 'knn' takes a KnnOptions record"):
+        SAMPLERS["knn"].run(SimulatedLidar(small_scene()), record, 0)
+    with pytest.raises(ValueError, match="sampler 'grid' does not take rng"):
+        SAMPLERS["grid"](SimulatedLidar(small_scene()), ratio=0.2, rng=1)  # the grid draws nothing

@@ -15,10 +15,11 @@ This module drives the sensor: it measures the pilot grid, hands it to the refin
 measures S2. ``KnnOptions`` and ``KnnAdditiveOptions`` are the samplers' options records (the
 registry's); ``measure_knn`` and ``measure_knn_additive`` sample with a checked record, and
 ``sample_knn`` and ``sample_knn_additive`` are the same with keyword options, checked into the
-record first, so every option is checked once. The refinement itself lives in :mod:`sparsescan.sampling.kernel` (``pipeline.py``:
-``refine_knn``; ``expand.py``: the neighbourhoods of Fig. 3 and their reading; the arithmetic is
-docs/kernel.md). ``engine="numpy"`` runs that numpy reference, ``engine="native"`` the Rust kernel
-(bit-identical for the same seed); :mod:`sparsescan.sampling.engine` chooses between them.
+record first, so every option is checked once. The refinement itself lives in
+:mod:`sparsescan.sampling.kernel` (``pipeline.py``: ``refine_knn``; ``expand.py``: the
+neighbourhoods of Fig. 3 and their reading; the arithmetic is docs/kernel.md).
+``engine="numpy"`` runs that numpy reference, ``engine="native"`` the Rust kernel (bit-identical
+for the same seed); :mod:`sparsescan.sampling.engine` chooses between them.
 """
 
 from __future__ import annotations

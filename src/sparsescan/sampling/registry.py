@@ -1,10 +1,10 @@
 """Every sampler the library has, one entry each, holding everything the library knows of it.
 
 An entry (:class:`Sampler`) gives the sampling function, its options record (a frozen dataclass
-that checks itself, declared beside the function), the pattern kind it stores (Sec. III-B: none, representatives, full), its
-memory model (eq. 20 "grid", eq. 15 "irregular", eq. 31 "knn"), whether it draws at random (and
-so takes ``rng``), how a decoder rebuilds its positions from the stored pattern code
-(``layout``), how an experiment budget enters its options, and its help line.
+that checks itself, declared beside the function), the pattern kind it stores (Sec. III-B: none,
+representatives, full), its memory model (eq. 20 "grid", eq. 15 "irregular", eq. 31 "knn"),
+whether it draws at random (and so takes ``rng``), how a decoder rebuilds its positions from the
+stored pattern code (``layout``), how an experiment budget enters its options, and its help line.
 
 ``sparsescan.sample``, the CLI (its ``--sampler`` choices and every sampler option), experiment
 specs and trials, ``budget``, ``timing``, the frame container and the reports read this table;
