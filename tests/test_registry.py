@@ -64,6 +64,9 @@ def test_options_records_are_frozen_and_name_the_bad_field():
                        (dict(ratio=0.2, k=8, neighbourhood="square"), "neighbourhood")):
         with pytest.raises(ValueError, match=field):
             KnnOptions(**bad)
+    for value in ("0.2", float("nan"), True, None):  # no finite real: the message still says the range
+        with pytest.raises(ValueError, match=r"ratio must be a finite real number in \(0, 1\); got"):
+            KnnOptions(ratio=value)
 
 
 def test_an_option_a_sampler_does_not_take_is_refused_in_python_and_specs():

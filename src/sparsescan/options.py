@@ -101,7 +101,8 @@ def check_field(where: str, value: Any, metadata: Mapping[str, Any]) -> Any:
             raise ValueError(f"{where} must be an integer >= {low}; got {value!r}")
         return int(value)
     if not _is_real(value) or not math.isfinite(float(value)):
-        raise ValueError(f"{where} must be a finite real number; got {value!r}")
+        allowed = _REAL_RANGES.get(check, "")
+        raise ValueError(f"{where} must be a finite real number{allowed}; got {value!r}")
     value = float(value)
     if check == "fraction" and not 0.0 < value < 1.0:
         raise ValueError(f"{where} must be in (0, 1); got {value!r}")
@@ -110,6 +111,10 @@ def check_field(where: str, value: Any, metadata: Mapping[str, Any]) -> Any:
     if check == "nonnegative" and not value >= 0.0:
         raise ValueError(f"{where} must be >= 0; got {value!r}")
     return value
+
+
+#: What a real-valued check allows, for the message when the value is no finite real at all.
+_REAL_RANGES = {"fraction": " in (0, 1)", "positive": " > 0", "nonnegative": " >= 0"}
 
 
 class OptionsRecord:
