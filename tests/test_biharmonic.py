@@ -255,14 +255,14 @@ def test_the_harmonic_cascade_converges_to_the_exact_harmonic_interpolant(shape)
 
 
 def test_large_holes_are_detected_and_filled_harmonically():
-    from sparsescan.reconstruct.biharmonic import has_large_holes
+    from sparsescan.reconstruct.biharmonic import has_sparse_regions
     shape = (64, 64)
     rows, cols = np.mgrid[0:64:3, 0:64:3]
     grid = (rows * 64 + cols).ravel()
-    assert not has_large_holes(shape, grid)
-    # The same grid with its left half left out: half of the 16 x 16 tiles are empty.
+    assert not has_sparse_regions(shape, grid)
+    # The same grid with its left half left out: half of the tiles are empty.
     half = grid[grid % 64 >= 32]
-    assert has_large_holes(shape, half)
+    assert has_sparse_regions(shape, half)
     values = 0.2 + 0.001 * (half % 64)
     _, auto = biharmonic(acquisition(shape, half, values), engine="numpy")
     _, off = biharmonic(acquisition(shape, half, values), engine="numpy", holes="off")
@@ -271,3 +271,29 @@ def test_large_holes_are_detected_and_filled_harmonically():
                                                                                  "biharmonic")
     with pytest.raises(ValueError, match="holes"):
         biharmonic(acquisition(shape, half, values), holes="always")
+
+
+def test_a_sparse_region_without_an_empty_tile_is_detected():
+    from sparsescan.reconstruct.biharmonic import has_sparse_regions, sparse_tile_share
+    shape = (96, 96)  # 4 x 4 tiles of 24 x 24
+    rows, cols = np.mgrid[0:96:2, 0:96:2]
+    dense = (rows * 96 + cols).ravel()
+    # One tile keeps a sixth of its samples: none is empty, one holds under a quarter of the mean.
+    corner = (dense // 96 < 24) & (dense % 96 < 24)
+    thinned = np.concatenate([dense[~corner], dense[corner][::6]])
+    assert sparse_tile_share(shape, thinned) == 1 / 16
+    assert has_sparse_regions(shape, thinned) and not has_sparse_regions(shape, dense)
+    # A third of them is not sparse (about 0.35 of the mean).
+    assert not has_sparse_regions(shape, np.concatenate([dense[~corner], dense[corner][::3]]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(0.02, 0.5), st.integers(0, 2**32 - 1), st.sampled_from([(370, 463), (120, 200), (30, 500)]))
+def test_grid_and_dense_random_patterns_have_no_sparse_region(ratio, seed, shape):
+    from sparsescan.reconstruct.biharmonic import has_sparse_regions
+    from sparsescan.sampling.kernel.grid import grid_pattern
+    assert not has_sparse_regions(shape, grid_pattern(shape, ratio)[2])
+    # Uniform random at >= 10 %: a 24 x 24 tile holds >= 57.6 samples on average, and one below a
+    # quarter of that is 6 standard deviations out.
+    random = np.flatnonzero(np.random.default_rng(seed).random(shape[0] * shape[1]) < max(ratio, 0.1))
+    assert not has_sparse_regions(shape, random)

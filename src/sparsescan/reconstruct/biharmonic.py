@@ -14,14 +14,15 @@ above Delaunay-linear interpolation by 0.24 / 0.80 dB for the k-NN sampler at xi
 (``benchmarks/bench_realtime.py --psnr-all``). Edge-hugging patterns are the exception: on the
 oracle sampler's (samples crowded along depth edges, large unmeasured planar regions) the
 second-order energy extrapolates the slopes at the edges into the holes and loses 12-14 dB to
-linear. Such a pattern is detected (:func:`has_large_holes`: a 16 x 16 tile without a measured
-position; no grid, k-NN or random pattern of the 27 scenes at xi = 0.1 or 0.2 has one) and gets
-the harmonic (first-order) interpolant instead, which has no slope to carry (``holes="auto"``,
-the default), solved to convergence by conjugate gradient with a multigrid preconditioner
-(:mod:`sparsescan.reconstruct.multigrid`; a fixed number of cascade steps stops short across wide
-holes, 11 dB below linear on Monopoly): +0.07 / +0.79 dB over linear on the oracle's patterns at
-xi = 0.1 / 0.2 (25 of 27 scenes detected; the worst scene, Cloth2, is one of the two without an
-empty tile: -2.9 dB), at 20-28 ms a frame in the Rust kernel (native/kernel/src/multigrid.rs,
+linear. Such a pattern is detected (:func:`has_sparse_regions`: a 24 x 24 tile holding under a
+quarter of the mean tile's samples; no grid, k-NN or random pattern of the 27 scenes at xi = 0.1
+or 0.2 has one) and gets the harmonic (first-order) interpolant instead, which has no slope to
+carry (``holes="auto"``, the default), solved to convergence by conjugate gradient with a
+multigrid preconditioner (:mod:`sparsescan.reconstruct.multigrid`; a fixed number of cascade
+steps stops short across wide holes, 11 dB below linear on Monopoly): +0.23 / +0.94 dB over
+linear on the oracle's patterns at xi = 0.1 / 0.2 (27 of 27 scenes detected; the worst scene,
+Laundry: -2.0 / -0.2 dB; an empty 16 x 16 tile, the test before, missed Cloth1 and Cloth2 and
+gave +0.07 / +0.79 dB, worst -2.9), at 20-28 ms a frame in the Rust kernel (native/kernel/src/multigrid.rs,
 ``engine="native"``) against 124-217 ms in numpy (5.5-10x), instead of the cascade's 8-9 ms
 (oracle patterns of Art, Monopoly and Moebius at xi = 0.1 / 0.2, CPU medians of 3 on one core
 after a warm-up run, two runs; the PSNR within 0.01 dB of numpy's:
@@ -86,9 +87,10 @@ DEFAULT_ITERATIONS = 10
 DEFAULT_EDGE = 0.01
 #: Coarsen until both sides are at most this many pixels.
 _COARSEST = 8
-#: Hole detection (see :func:`has_large_holes`): the tile side and the share of empty tiles.
-HOLE_BLOCK = 16
-HOLE_SHARE = 0.0
+#: Sparse-region detection (see :func:`has_sparse_regions`): the tile side, and the share of the
+#: mean tile's sample count below which a tile is sparse.
+SPARSE_BLOCK = 24
+SPARSE_FRACTION = 0.25
 #: The harmonic fill's relative residual at which the multigrid-preconditioned CG stops, and its
 #: step limit (see :mod:`sparsescan.reconstruct.multigrid`).
 HOLE_TOLERANCE = 1e-5
@@ -254,23 +256,28 @@ def _harmonic_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarr
     return dense, {"levels": cascade["levels"], "residual": relative, "multigrid_steps": steps}, "numpy"
 
 
-def empty_tile_share(shape: tuple[int, int], indices: np.ndarray, *, block: int = HOLE_BLOCK) -> float:
+def sparse_tile_share(shape: tuple[int, int], indices: np.ndarray, *, block: int = SPARSE_BLOCK,
+                      fraction: float = SPARSE_FRACTION) -> float:
     """The share of the image's tiles, about ``block`` x ``block`` pixels each (the image cut into
-    ``H // block`` x ``W // block`` equal tiles, so no thin tile at a border), holding no sample."""
+    ``H // block`` x ``W // block`` equal tiles, so no thin tile at a border), holding fewer than
+    ``fraction`` of the mean tile's count of ``indices`` (an empty tile among them)."""
     height, width = shape
     tile_rows, tile_cols = max(height // block, 1), max(width // block, 1)
-    tiles = np.zeros(tile_rows * tile_cols, dtype=bool)
-    tiles[(indices // width) * tile_rows // height * tile_cols + (indices % width) * tile_cols // width] = True
-    return float(np.count_nonzero(~tiles)) / tiles.size
+    tile = (indices // width) * tile_rows // height * tile_cols + (indices % width) * tile_cols // width
+    counts = np.bincount(tile, minlength=tile_rows * tile_cols)
+    return float(np.count_nonzero(counts < fraction * counts.mean())) / counts.size
 
 
-def has_large_holes(shape: tuple[int, int], indices: np.ndarray, *, share: float = HOLE_SHARE) -> bool:
-    """Whether more than ``share`` (default: none) of the tiles hold no measured position
-    (:func:`empty_tile_share`): the sign of an edge-hugging pattern such as the oracle's. Over the
-    27 Middlebury scenes at xi = 0.1 and 0.2 (seed 0, no-returns counted as measured) no grid,
-    k-NN or random pattern leaves a 16 x 16 tile empty, while the oracle's leave a median 4-5 %
-    (up to 22 %) empty, and 25 of 27 leave at least one."""
-    return empty_tile_share(shape, indices) > share
+def has_sparse_regions(shape: tuple[int, int], indices: np.ndarray) -> bool:
+    """Whether any tile is sparse (:func:`sparse_tile_share`): the sign of an edge-hugging pattern
+    such as the oracle's, whose samples crowd along depth edges and leave planar regions with few
+    or none. Over the 27 Middlebury scenes (seed 0, no-returns counted as measured) no grid or
+    k-NN pattern at xi = 0.02, 0.05, 0.1 or 0.2 and no random one at 0.05, 0.1 or 0.2 has a
+    sparse 24 x 24 tile, while every oracle pattern has, with 0.35 % to 61 % of its tiles sparse;
+    random patterns at xi = 0.02 (11.5 samples in a tile on average) have up to 0.74 %, in 2 of
+    the 27 scenes. An empty 16 x 16 tile, the test before, missed the oracle's patterns of Cloth1
+    and Cloth2 (-2.9 dB against linear on Cloth2 at xi = 0.1)."""
+    return sparse_tile_share(shape, indices) > 0.0
 
 
 def _returned_samples(acquisition: Acquisition) -> tuple[np.ndarray, np.ndarray]:
@@ -319,7 +326,7 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = DEF
         (the plain biharmonic interpolant).
     engine: "native" (the Rust kernel, default when built) or "numpy" (the reference); they agree
         to float32 rounding.
-    holes: "auto" (default): a pattern with large unmeasured regions (:func:`has_large_holes`, e.g.
+    holes: "auto" (default): a pattern with sparse regions (:func:`has_sparse_regions`, e.g.
         the oracle's samples crowded on depth edges) gets the harmonic (first-order) interpolant
         instead: multigrid-preconditioned CG to a relative residual of ``HOLE_TOLERANCE``, in
         the Rust kernel (from the mean of the samples) when ``engine`` is "native" and the
@@ -338,7 +345,7 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = DEF
     indices, values = _returned_samples(acquisition)
     # Every measured position counts, no-returns included: a region the sensor saw but got no
     # echo from has no truth to score either, so it is not a hole to fill well.
-    harmonic = holes == "auto" and has_large_holes(acquisition.shape, acquisition.indices)
+    harmonic = holes == "auto" and has_sparse_regions(acquisition.shape, acquisition.indices)
     ran = engine
     if harmonic:
         dense, diagnostics, ran = _harmonic_fill(acquisition.shape, indices, values, iterations, engine)
