@@ -280,6 +280,14 @@ def test_points_out_through_the_intrinsics(camera, tmp_path):
 # ------------------------------------------------------------------ synthetic scans (properties)
 
 
+def _order_separates_beams(scan) -> bool:
+    """Whether the points' order alone can tell every beam from the next: a new beam shows where
+    the azimuth falls back, so each must return in the first and the last quarter of its turn."""
+    azimuth = np.degrees(np.arctan2(scan.cloud.xyz[:, 1], scan.cloud.xyz[:, 0]))
+    return all(azimuth[scan.beam == b].min() < -90 and azimuth[scan.beam == b].max() > 90
+               for b in np.unique(scan.beam))
+
+
 @settings(max_examples=20, deadline=None)
 @given(seed=st.integers(0, 10_000), beams=st.integers(2, 32), steps=st.integers(90, 900))
 def test_beams_recovered_from_the_order_are_the_true_beams(seed, beams, steps):
@@ -290,9 +298,7 @@ def test_beams_recovered_from_the_order_are_the_true_beams(seed, beams, steps):
     # 3 returns) cannot be told from the next one by the order alone. Where every beam returns in
     # the first and the last quarter of its turn, the recovered beams are the true ones exactly;
     # otherwise a recovered beam still never splits a true one.
-    azimuth = np.degrees(np.arctan2(scan.cloud.xyz[:, 1], scan.cloud.xyz[:, 0]))
-    separable = all(azimuth[scan.beam == b].min() < -90 and azimuth[scan.beam == b].max() > 90
-                    for b in np.unique(scan.beam))
+    separable = _order_separates_beams(scan)
     if separable:
         np.testing.assert_array_equal(recovered, scan.beam)
     else:
@@ -314,7 +320,11 @@ def test_synthetic_round_trip_within_the_binning_error_and_rows_are_beams(seed, 
     assert (np.linalg.norm(back - source, axis=1) <= bound + 1e-9).all()
     rows = np.nonzero(known)[0]
     true_beam = scan.beam[image.source_index[known]]
-    assert all(np.unique(true_beam[rows == row]).size == 1 for row in np.unique(rows))
+    # The rows are the beams recovered from the order (seed 502, 18 beams: beams 0 and 1 return
+    # only between 6 and 46 degrees, so they share a row); a true beam is never split over rows.
+    if _order_separates_beams(scan):
+        assert all(np.unique(true_beam[rows == row]).size == 1 for row in np.unique(rows))
+    assert all(np.unique(rows[true_beam == beam]).size == 1 for beam in np.unique(true_beam))
 
 
 @settings(max_examples=15, deadline=None)
@@ -327,9 +337,7 @@ def test_synthetic_scene_is_a_valid_range_scene_with_a_ring_field_too(seed):
     # returns all lie near the start of the turn (an upward laser that hits little) cannot be told
     # from the next one by its order alone. Where every beam returns in the first and the last
     # quarter of its turn, the two readings must agree exactly.
-    azimuth = np.degrees(np.arctan2(scan.cloud.xyz[:, 1], scan.cloud.xyz[:, 0]))
-    separable = all(azimuth[scan.beam == b].min() < -90 and azimuth[scan.beam == b].max() > 90
-                    for b in np.unique(scan.beam))
+    separable = _order_separates_beams(scan)
     if separable:
         np.testing.assert_array_equal(from_order.depth, with_ring.depth)
     else:
