@@ -223,7 +223,9 @@ method = "none"
         assert "Traceback" not in err
         found = re.search(r"shared: (\d+) run, (\d+) already stored, 0 failed", err)
         assert found, err
-        computed.append(int(found.group(1)) + int(found.group(2)))
+        # "already stored" counts what the other run had finished before this one planned: under
+        # load one run can start a trial or more behind the other. What each ran is what it did.
+        computed.append(int(found.group(1)))
     with ResultStore(store) as opened:
         rows = opened.rows()
         assert opened.claims() == []
