@@ -254,7 +254,10 @@ def test_the_record_path_and_the_keyword_path_measure_the_same_frame(name):
 
 def test_run_refuses_another_sampler_s_record():
     record = SAMPLERS["grid"].options_from({"ratio": 0.2})
-    with pytest.raises(TypeError, match="sampler 'knn' takes a KnnOptions record"):
+    with pytest.raises(TypeError, match="options must be a KnnOptions record .* got GridOptions"):
         SAMPLERS["knn"].run(SimulatedLidar(small_scene()), record, 0)
+    for name, entry in SAMPLERS.items():  # every sampler refuses what is not its record
+        with pytest.raises(TypeError, match=f"options must be a {entry.options.__name__} record .* got dict"):
+            entry.function(SimulatedLidar(small_scene()), {"ratio": 0.2}, 0)
     with pytest.raises(ValueError, match="sampler 'grid' does not take rng"):
         SAMPLERS["grid"](SimulatedLidar(small_scene()), ratio=0.2, rng=1)  # the grid draws nothing

@@ -7,13 +7,27 @@ ones more than one record takes.
 
 from __future__ import annotations
 
-from ..options import OptionDeclaration
+from typing import TypeVar
+
+from ..options import OptionDeclaration, OptionsRecord
 from .engine import ENGINES
 from .kernel.draw import DRAWS
 from .kernel.expand import NEIGHBOURHOODS, resolve_neighbourhood
 from .kernel.grid import GRID_PHASES
 from .kernel.pipeline import check_alpha
 from .kernel.tau import SOLVERS
+
+_Record = TypeVar("_Record", bound=OptionsRecord)
+
+
+def check_record(options: object, record: type[_Record]) -> _Record:
+    """``options`` when it is a ``record``; a sampler's ``measure_*`` function trusts what its
+    record checked, so anything else is refused here, naming what it takes."""
+    if not isinstance(options, record):
+        raise TypeError(f"options must be a {record.__name__} record ({record.__name__}.from_options, or the "
+                        f"sampler's keyword function); got {type(options).__name__}")
+    return options
+
 
 RATIO: OptionDeclaration = dict(check="fraction", help="Sampling ratio xi in (0, 1): the share of the pixels measured.")
 ENGINE: OptionDeclaration = dict(check="choice", choices=ENGINES, optional=True,

@@ -21,7 +21,7 @@ from .._validate import RngLike
 from ..acquisition import Acquisition
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
-from .declarations import PHASE, RATIO
+from .declarations import PHASE, RATIO, check_record
 from .kernel.grid import grid_pattern, grid_step
 
 
@@ -41,6 +41,7 @@ def sample_grid(lidar: SimulatedLidar, *, ratio: float, phase: str = "centred") 
 def measure_grid(lidar: SimulatedLidar, options: GridOptions, rng: RngLike = None) -> Acquisition:
     """:func:`sample_grid` with its options as a checked record (what the registry calls); the
     grid draws nothing, so ``rng`` is unused."""
+    options = check_record(options, GridOptions)
     ratio, phase = options.ratio, options.phase
     lidar.reset_clock()
     rows, cols, indices = grid_pattern(lidar.shape, ratio, phase=phase)

@@ -19,6 +19,7 @@ from .._validate import RngLike, make_rng
 from ..acquisition import Acquisition
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
+from .declarations import check_record
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,7 @@ def sample_jittered(lidar: SimulatedLidar, *, ratio: float, rng: RngLike = None)
 
 def measure_jittered(lidar: SimulatedLidar, options: JitteredOptions, rng: RngLike = None) -> Acquisition:
     """:func:`sample_jittered` with its options as a checked record (what the registry calls)."""
-    ratio = options.ratio
+    ratio = check_record(options, JitteredOptions).ratio
     gen = make_rng(rng)
     lidar.reset_clock()
     height, width = lidar.shape

@@ -35,7 +35,8 @@ from .._validate import RngLike, seed_from_rng
 from ..acquisition import Acquisition
 from ..options import DEPRECATED_NAMES, OptionsRecord, option, rename_deprecated
 from ..sensor import SimulatedLidar
-from .declarations import ALPHA, DRAW, ENGINE, ITERATIONS, K, NEIGHBOURHOOD, PHASE, RATIO, SOLVER, NeighbourhoodChecks
+from .declarations import (ALPHA, DRAW, ENGINE, ITERATIONS, K, NEIGHBOURHOOD, PHASE, RATIO, SOLVER,
+                           NeighbourhoodChecks, check_record)
 from .engine import native_kernel, resolve_engine
 from .grid import phase_params
 from .kernel.grid import grid_pattern
@@ -138,6 +139,7 @@ def sample_knn(lidar: SimulatedLidar, *, ratio: float, k: int = 4, neighbourhood
 
 def measure_knn(lidar: SimulatedLidar, options: KnnOptions, rng: RngLike = None) -> Acquisition:
     """:func:`sample_knn` with its options as a checked record (what the registry calls)."""
+    options = check_record(options, KnnOptions)
     eta = eta_for(options.alpha, options.k)
     return _sample_expanding(
         lidar, options, pilot_ratio=options.alpha * options.ratio, count_of=lambda m: _count(eta * m, m), rng=rng,
@@ -205,6 +207,7 @@ def sample_knn_additive(lidar: SimulatedLidar, *, pilot_ratio: float, extra_rati
 
 def measure_knn_additive(lidar: SimulatedLidar, options: KnnAdditiveOptions, rng: RngLike = None) -> Acquisition:
     """:func:`sample_knn_additive` with its options as a checked record (what the registry calls)."""
+    options = check_record(options, KnnAdditiveOptions)
     representatives = options.extra_ratio * lidar.size / options.k
     return _sample_expanding(
         lidar, options, pilot_ratio=options.pilot_ratio, count_of=lambda m: _count(representatives, m), rng=rng,

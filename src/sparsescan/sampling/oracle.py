@@ -16,7 +16,7 @@ from .._validate import RngLike, seed_from_rng
 from ..acquisition import Acquisition
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
-from .declarations import ENGINE, ITERATIONS, RATIO, SOLVER
+from .declarations import ENGINE, ITERATIONS, RATIO, SOLVER, check_record
 from .engine import native_kernel, resolve_engine
 from .kernel.draw import DRAWS, select_representatives
 from .kernel.gradient import gradient_magnitude
@@ -88,6 +88,7 @@ def sample_oracle(lidar: SimulatedLidar, *, ratio: float, draw: str = "random",
 
 def measure_oracle(lidar: SimulatedLidar, options: OracleOptions, rng: RngLike = None) -> Acquisition:
     """:func:`sample_oracle` with its options as a checked record (what the registry calls)."""
+    options = check_record(options, OracleOptions)
     ratio, draw, solver, iterations = options.ratio, options.draw, options.solver, options.iterations
     engine = resolve_engine(options.engine)
     seed = seed_from_rng(rng)

@@ -10,7 +10,7 @@ from .._validate import RngLike, make_rng
 from ..acquisition import Acquisition
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
-from .declarations import RATIO
+from .declarations import RATIO, check_record
 from .kernel.pipeline import selection_count
 
 RANDOM_MODES = ("bernoulli", "exact")
@@ -53,6 +53,7 @@ def sample_random(lidar: SimulatedLidar, *, ratio: float, mode: str = "bernoulli
 
 def measure_random(lidar: SimulatedLidar, options: RandomOptions, rng: RngLike = None) -> Acquisition:
     """:func:`sample_random` with its options as a checked record (what the registry calls)."""
+    options = check_record(options, RandomOptions)
     ratio, mode = options.ratio, options.mode
     gen = make_rng(rng)
     lidar.reset_clock()

@@ -208,11 +208,8 @@ class Sampler:
         Raises
         ------
         TypeError
-            When ``record`` is not this sampler's options record.
+            When ``record`` is not this sampler's options record (the sampler refuses it).
         """
-        if not isinstance(record, self.options):
-            raise TypeError(f"sampler {self.name!r} takes a {self.options.__name__} record "
-                            f"(Sampler.options_from); got {type(record).__name__}")
         return self.function(lidar, record, rng if self.randomised else None)
 
 

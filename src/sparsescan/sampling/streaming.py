@@ -25,7 +25,7 @@ from .._validate import RngLike, seed_from_rng
 from ..acquisition import Acquisition
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
-from .declarations import ALPHA, ENGINE, K, NEIGHBOURHOOD, RATIO, NeighbourhoodChecks
+from .declarations import ALPHA, ENGINE, K, NEIGHBOURHOOD, RATIO, NeighbourhoodChecks, check_record
 from .engine import native_kernel, resolve_engine
 from .kernel.expand import expand_representatives
 from .kernel.grid import grid_axes, grid_indices
@@ -69,6 +69,7 @@ def sample_knn_streaming(lidar: SimulatedLidar, *, ratio: float, k: int = 4, nei
 
 def measure_knn_streaming(lidar: SimulatedLidar, options: KnnStreamingOptions, rng: RngLike = None) -> Acquisition:
     """:func:`sample_knn_streaming` with its options as a checked record (what the registry calls)."""
+    options = check_record(options, KnnStreamingOptions)
     ratio, k, neighbourhood, alpha, tau = options.ratio, options.k, options.neighbourhood, options.alpha, options.tau
     assert neighbourhood is not None  # the record's check() has resolved None to k's default
     engine = resolve_engine(options.engine)

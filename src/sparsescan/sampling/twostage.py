@@ -28,7 +28,7 @@ from .._validate import RngLike, check_choice, make_rng
 from ..acquisition import Acquisition
 from ..options import DEPRECATED_NAMES, OptionsRecord, option, rename_deprecated
 from ..sensor import SimulatedLidar
-from .declarations import ALPHA, RATIO
+from .declarations import ALPHA, RATIO, check_record
 from .kernel.draw import select_representatives
 from .kernel.gradient import gradient_magnitude
 from .kernel.pipeline import selection_count
@@ -100,6 +100,7 @@ def measure_twostage_rgb(lidar: SimulatedLidar, options: TwoStageOptions, rng: R
 
 
 def _two_stage(lidar: SimulatedLidar, options: TwoStageOptions, rng: RngLike, guide: str) -> Acquisition:
+    options = check_record(options, TwoStageOptions)
     ratio, alpha, reconstructor = options.ratio, options.alpha, options.reconstructor
     reconstructor_options = options.reconstructor_options or {}
     if not isinstance(lidar, SimulatedLidar):
