@@ -15,14 +15,15 @@ reference):
   grid's one, the k-NN sampler's pilot and refinement) and the remainder of the call (sample()'s
   dispatch and option checks, the pilot grid, concatenating the stages, the Acquisition).
 
-The variants are timed interleaved, round after round, so that the load of this shared machine
-falls on all of them alike; medians and p10 over every call.
+The variants are timed interleaved, round after round in a shuffled order, so that the load of
+this shared machine falls on all of them alike; medians and p10 over every call.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import random
 import statistics
 import sys
 import time
@@ -53,17 +54,22 @@ def art_scene() -> tuple[Scene, str]:
     return sparsescan.scene_from_array(np.floor(depth * 255) / 255), "synthetic 463x370 (SPARSESCAN_DATA has no Art)"
 
 
-def interleaved(variants: dict, rounds: int, inner: int) -> dict[str, tuple[float, float]]:
+def interleaved(variants: dict, rounds: int, inner: int, seed: int = 0) -> dict[str, tuple[float, float]]:
     """(median, p10) seconds per call of each variant: ``rounds`` rounds, each running every
-    variant ``inner`` times in a row, each call timed on its own (the first call after a switch
-    pays for the other variants' use of the caches and the allocator; the median sees the
-    steady state of a loop of frames)."""
+    variant ``inner`` times in a row, in an order shuffled anew each round, each call timed on its
+    own (the first call after a switch pays for the other variants' use of the caches and the
+    allocator; the median sees the steady state of a loop of frames). The shuffle keeps any
+    variant from always following the same one: in a fixed order, the call after the kernel alone
+    measured about 10 us slower than the same call placed elsewhere."""
     times: dict[str, list[float]] = {name: [] for name in variants}
     for function in variants.values():  # warm caches and allocator
         for _ in range(3):
             function()
+    order = list(variants.items())
+    shuffle = random.Random(seed).shuffle
     for _ in range(rounds):
-        for name, function in variants.items():
+        shuffle(order)
+        for name, function in order:
             for _ in range(inner):
                 start = time.perf_counter()
                 function()
