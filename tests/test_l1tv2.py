@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 from sparsescan.acquisition import Acquisition
@@ -222,3 +224,71 @@ def test_solver_kernels_match_the_operator(variant):
     np.testing.assert_allclose(np.concatenate([p.ravel() for p in solver._forward(z)]), op.forward(z), atol=1e-13)
     y = gen.standard_normal(op.shape_out)
     np.testing.assert_allclose(solver._adjoint(op.split(y)), op.adjoint(y), atol=1e-13)
+
+
+# -- the kernel's iteration -------------------------------------------------------------------------
+native = pytest.importorskip("sparsescan._native")
+needs_step = pytest.mark.skipif(not hasattr(native, "l1_tv2_step"), reason="the kernel has no l1_tv2_step")
+
+
+@needs_step
+@settings(max_examples=30, deadline=None)
+@given(st.integers(3, 23), st.integers(3, 23), st.sampled_from(["L1", "L1-diag"]), st.sampled_from([0.0, 0.01]),
+       st.floats(0.05, 0.6), st.integers(0, 2**32 - 1))
+def test_the_kernel_s_iterates_are_numpy_s_bit_for_bit(height, width, variant, epsilon, ratio, seed):
+    from sparsescan.reconstruct.l1_tv2 import L1TV2Solver
+
+    gen = np.random.default_rng(seed)
+    count = max(1, int(ratio * height * width))
+    indices = gen.choice(height * width, count, replace=False)
+    values = gen.random(count)
+    start = gen.random((height, width))
+    solvers = [L1TV2Solver((height, width), indices, values, variant=variant, epsilon=epsilon, initial=start,
+                           engine=engine) for engine in ("numpy", "native")]
+    assert [s.engine for s in solvers] == ["numpy", "native"]
+    for _ in range(6):
+        records = [s.step() for s in solvers]
+        assert records[0]["objective"] == pytest.approx(records[1]["objective"], rel=1e-5, abs=1e-6)
+        assert records[0]["relative_change"] == pytest.approx(records[1]["relative_change"], rel=1e-4, abs=1e-9)
+    reference, kernel = solvers
+    assert np.array_equal(reference.z, kernel.z) and np.array_equal(reference._ktp, kernel._ktp)
+    for a, b in zip(reference.dual + reference._kz, kernel.dual + kernel._kz):
+        assert np.array_equal(a, b)
+
+
+@needs_step
+def test_both_engines_reconstruct_the_same_depth():
+    truth = piecewise_planar((20, 24))
+    acq = make_acquisition(truth, ratio=0.25)
+    (z_numpy, numpy_info), (z_native, native_info) = (l1_tv2(acq, engine=e) for e in ("numpy", "native"))
+    assert np.array_equal(z_numpy, z_native) and numpy_info.iterations == native_info.iterations
+    assert (numpy_info.options["engine"], native_info.options["engine"]) == ("numpy", "native")
+    assert reconstruct(acq, method="l1-tv2", engine="numpy")[1].options["engine"] == "numpy"
+    with pytest.raises(ValueError, match="engine must be one of"):
+        l1_tv2(acq, engine="gpu")
+
+
+@needs_step
+def test_the_kernel_step_refuses_what_does_not_fit():
+    z, ktp = np.zeros((5, 6), np.float32), np.zeros((5, 6), np.float32)
+    parts = lambda: [np.zeros((3, 6), np.float32), np.zeros((5, 4), np.float32)]  # noqa: E731
+    indices, bounds = np.array([3], np.uint32), np.zeros(1, np.float32)
+    step = native.l1_tv2_step
+    assert step(z, ktp, parts(), parts(), indices, bounds, bounds, sigma=10.0, tau=1 / 320) == (0.0, 0.0)
+    with pytest.raises(ValueError, match="a list of 2 parts .* or 3"):
+        step(z, ktp, parts()[:1], parts()[:1], indices, bounds, bounds, sigma=10.0, tau=0.1)
+    with pytest.raises(ValueError, match="the shapes of z, kz and dual"):
+        step(z, ktp, [np.zeros((3, 5), np.float32), np.zeros((5, 4), np.float32)], parts(), indices, bounds,
+             bounds, sigma=10.0, tau=0.1)
+    with pytest.raises(ValueError, match="ktp must have z's shape"):
+        step(z, np.zeros((5, 5), np.float32), parts(), parts(), indices, bounds, bounds, sigma=10.0, tau=0.1)
+    with pytest.raises(ValueError, match="indices must lie in"):
+        step(z, ktp, parts(), parts(), np.array([30], np.uint32), bounds, bounds, sigma=10.0, tau=0.1)
+    with pytest.raises(ValueError, match="one bound per index"):
+        step(z, ktp, parts(), parts(), indices, np.zeros(2, np.float32), bounds, sigma=10.0, tau=0.1)
+    with pytest.raises(ValueError, match="sigma must be a finite number > 0"):
+        step(z, ktp, parts(), parts(), indices, bounds, bounds, sigma=float("nan"), tau=0.1)
+    with pytest.raises(ValueError, match="not alias"):
+        step(z, z, parts(), parts(), indices, bounds, bounds, sigma=10.0, tau=0.1)
+    with pytest.raises(TypeError):  # float64 is not the kernel's float32
+        step(z.astype(np.float64), ktp, parts(), parts(), indices, bounds, bounds, sigma=10.0, tau=0.1)

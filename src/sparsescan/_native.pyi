@@ -25,6 +25,7 @@ __all__ = [
     "Streamer",
     "biharmonic_fill",
     "harmonic_fill",
+    "l1_tv2_step",
     "sensor_measure",
     "SHAPES",
     "SOLVERS",
@@ -98,6 +99,18 @@ def harmonic_fill(
     tolerance: float = 1e-5,
     max_iterations: int = 100,
 ) -> tuple[NDArray[np.float64], int, float]: ...
+def l1_tv2_step(
+    z: NDArray[np.float32],
+    ktp: NDArray[np.float32],
+    kz: list[NDArray[np.float32]],
+    dual: list[NDArray[np.float32]],
+    indices: NDArray[np.uint32],
+    low: NDArray[np.float32],
+    high: NDArray[np.float32],
+    *,
+    sigma: float,
+    tau: float,
+) -> tuple[float, float]: ...
 def sensor_measure(
     indices: NDArray[np.int64],
     depth: NDArray[np.float64],

@@ -31,6 +31,7 @@ pub mod draw;
 pub mod expand;
 pub mod gradient;
 pub mod grid;
+pub mod l1tv2;
 pub mod multigrid;
 pub mod pipeline;
 pub mod streaming;

@@ -22,6 +22,7 @@ use sparsescan_kernel::streaming::{
 use sparsescan_kernel::{bitmap, draw, gradient, grid, tau, Draw, Error, Neighbourhood, Solver};
 
 mod harmonic;
+mod l1tv2;
 
 /// (S_eta bitmap, S2 flat indices, tau, tau iterations), as `refine_knn` returns them to Python.
 type Refined<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>, f64, u32);
@@ -709,6 +710,7 @@ fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_class::<Streamer>()?;
     module.add_function(wrap_pyfunction!(biharmonic_fill, module)?)?;
     module.add_function(wrap_pyfunction!(harmonic::harmonic_fill, module)?)?;
+    module.add_function(wrap_pyfunction!(l1tv2::l1_tv2_step, module)?)?;
     module.add_function(wrap_pyfunction!(sensor_measure, module)?)?;
     module.add("SHAPES", ("square", "diamond", "8nn"))?;
     module.add("SOLVERS", ("exact", "bisection", "fixed"))?;

@@ -21,7 +21,10 @@ non-smooth problem is solved by the primal-dual hybrid gradient method of Chambo
   about 10x slower per iteration and no faster to converge);
 - the primal iterate is feasible at every iteration, so ``objective`` is always the L1 norm of
   TV2 at an admissible depth map, directly comparable with the reference's value;
-- one forward and one adjoint TV2 per iteration, a few passes over the image each.
+- one forward and one adjoint TV2 per iteration, a few passes over the image each; in the Rust
+  kernel (``engine="native"``, the default when built) the whole iteration is four passes, in
+  the same operations in the same order, so the iterates are numpy's bit for bit (0.75-0.83 ms
+  an iteration at 463x370 against 1.1-1.4 ms in numpy, one core).
 
 It starts from the real-time biharmonic fill of the samples (:mod:`.biharmonic`, about 10 ms
 at 463x370) and a zero dual. The reference starts from linear interpolation; a Delaunay
@@ -44,6 +47,7 @@ constraint: those pixels are free like any other unmeasured one.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -56,13 +60,23 @@ from .interpolate import sample_pattern
 from .proximal import project_box_at, project_linf_ball
 from .result import ReconstructionInfo
 
+_native_step: Callable[..., tuple[float, float]] | None
+try:  # one iteration in the Rust kernel; without it (no kernel, or an older build) numpy runs it
+    from .._native import l1_tv2_step as _native_step
+except ImportError:
+    _native_step = None
+
+#: Who runs an iteration: the Rust kernel (the same iterates bit for bit, ~7x faster) or numpy.
+ENGINES = ("native", "numpy")
+
 #: sup over frequencies of |symbol of TV2|^2, for both variants (see the module docstring).
 TV2_NORM_SQUARED = 32.0
 
 #: 5e-5 rather than 2e-5: from the biharmonic start it stops after about half the iterations at
 #: the same PSNR (within 0.01 dB; k-NN on Art and Moebius at xi = 0.1 / 0.2, objective about
-#: 0.7 % higher), which brings a 463x370 frame at xi = 0.1 to about 0.26-0.40 s on one core
-#: (benchmarks/bench_realtime.py: "l1-tv2" against "l1-tv2 tol=5e-5").
+#: 0.7 % higher), which brings a 463x370 frame at xi = 0.1 to about 0.18-0.24 s on one core with
+#: the kernel's iteration, 0.31-0.38 s with numpy's (benchmarks/bench_realtime.py: "l1-tv2"
+#: against "l1-tv2 tol=2e-5").
 DEFAULT_TOL = 5e-5
 DEFAULT_MAX_ITERATIONS = 2000
 #: The dual step (the primal one is 1 / (32 sigma)). Chosen by measurement on Middlebury (Art at
@@ -73,17 +87,33 @@ DEFAULT_SIGMA = 10.0
 _STOP_WINDOW = 5
 
 
+def resolve_engine(engine: str | None) -> str:
+    """None picks the native kernel when it is built, else numpy."""
+    if engine is None:
+        return "numpy" if _native_step is None else "native"
+    check_choice(engine, name="engine", choices=ENGINES)
+    if engine == "native" and _native_step is None:
+        raise RuntimeError("engine='native' was asked for but sparsescan._native has no l1_tv2_step; "
+                           "reinstall the package (pip install -e .) or pass engine='numpy'")
+    return engine
+
+
 class L1TV2Solver:
     """The stateful PDHG core: ``step()`` runs one iteration and returns its record.
 
     The iteration runs in float32: it is memory-bound, and single precision halves the traffic
     (about 2.5x faster per iteration here) while staying far below the accuracy any depth map
     needs. ``result()`` returns the float64 estimate with the samples set exactly.
+
+    ``engine="native"`` runs each iteration in the Rust kernel (``_native.l1_tv2_step``), in place
+    and operation for operation as ``_step_numpy``, so the iterates are the same bit for bit; the
+    two sums it records (the objective and the relative change) are taken in float64 there, so
+    they agree with numpy's to rounding. It needs float32.
     """
 
     def __init__(self, shape, sample_indices, sample_values, *, variant: str = "L1",
                  epsilon: float = 0.0, initial: np.ndarray | None = None,
-                 sigma: float = DEFAULT_SIGMA, dtype=np.float32) -> None:
+                 sigma: float = DEFAULT_SIGMA, dtype=np.float32, engine: str | None = None) -> None:
         self.variant = check_choice(variant, name="variant", choices=TV2_VARIANTS)
         self.epsilon = check_positive_real(epsilon, name="epsilon", allow_zero=True)
         self.sigma = check_positive_real(sigma, name="sigma")
@@ -108,6 +138,11 @@ class L1TV2Solver:
         self._ktp = np.zeros(self.shape, dtype=self._dtype)
         self.objective = self._l1(self._kz)
         self._changes: list[float] = []
+        self.engine = resolve_engine(engine)
+        if self._dtype != np.float32 or self.z.size > np.iinfo(np.uint32).max:
+            self.engine = "numpy"  # the kernel's iteration is float32, its indices uint32
+        if self.engine == "native":
+            self._indices_u32 = self._indices.astype(np.uint32)
 
     # -- the operator, written into fresh arrays without temporaries ------------------------
     def _forward(self, z: np.ndarray) -> list[np.ndarray]:
@@ -158,6 +193,18 @@ class L1TV2Solver:
     # -- one iteration ------------------------------------------------------------------------
     def step(self) -> dict:
         """z <- P_C(z - tau K^T p);  p <- clip(p + sigma K(2 z_new - z), -1, 1)."""
+        if self.engine == "native":
+            assert _native_step is not None  # resolve_engine checked it
+            self.objective, change = _native_step(self.z, self._ktp, self._kz, self.dual, self._indices_u32,
+                                                  self._low, self._high, sigma=self.sigma, tau=self.tau)
+        else:
+            change = self._step_numpy()
+        self.iteration += 1
+        self._changes.append(change)
+        return {"iteration": self.iteration, "objective": self.objective, "relative_change": change}
+
+    def _step_numpy(self) -> float:
+        """The iteration in numpy (the reference the kernel follows); returns the relative change."""
         z_new = self._ktp
         z_new *= -self.tau
         z_new += self.z
@@ -176,9 +223,7 @@ class L1TV2Solver:
         change = float(np.linalg.norm(dz)) / max(float(np.linalg.norm(z_new)), 1e-30)
         self.z, self._kz = z_new, kz_new
         self.objective = self._l1(kz_new)
-        self.iteration += 1
-        self._changes.append(change)
-        return {"iteration": self.iteration, "objective": self.objective, "relative_change": change}
+        return change
 
     def converged(self, tol: float) -> bool:
         if len(self._changes) < _STOP_WINDOW:
@@ -209,7 +254,7 @@ def tv2_objective(z: np.ndarray, *, variant: str = "L1") -> float:
 def l1_tv2(acquisition: Acquisition, *, variant: str = "L1", epsilon: float = 0.0, callback=None,
            tol: float = DEFAULT_TOL, max_iterations: int = DEFAULT_MAX_ITERATIONS,
            initial: np.ndarray | None = None,
-           sigma: float = DEFAULT_SIGMA) -> tuple[np.ndarray, ReconstructionInfo]:
+           sigma: float = DEFAULT_SIGMA, engine: str | None = None) -> tuple[np.ndarray, ReconstructionInfo]:
     """Minimise ||TV2 z||_1 subject to |z - y|_inf <= epsilon at the returned samples.
 
     Parameters
@@ -230,6 +275,9 @@ def l1_tv2(acquisition: Acquisition, *, variant: str = "L1", epsilon: float = 0.
         The starting depth (H, W); the biharmonic fill of the samples when None.
     sigma : float
         The dual step (> 0); the primal step is 1 / (32 sigma).
+    engine : {"native", "numpy"} or None
+        Who runs each iteration: the Rust kernel or numpy, the same iterates bit for bit; None:
+        native when built.
 
     Returns
     -------
@@ -252,6 +300,7 @@ def l1_tv2(acquisition: Acquisition, *, variant: str = "L1", epsilon: float = 0.
     if tol >= 1.0:
         raise ValueError(f"tol must be in (0, 1); got {tol!r}")
     max_iterations = check_positive_int(max_iterations, name="max_iterations")
+    engine = resolve_engine(engine)
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable or None; got {type(callback).__name__}")
     start = time.perf_counter()
@@ -265,7 +314,7 @@ def l1_tv2(acquisition: Acquisition, *, variant: str = "L1", epsilon: float = 0.
         if not np.all(np.isfinite(initial)):
             raise ValueError("initial must be finite everywhere")
     solver = L1TV2Solver(acquisition.shape, pattern.indices, pattern.values, variant=variant,
-                         epsilon=epsilon, initial=initial, sigma=sigma)
+                         epsilon=epsilon, initial=initial, sigma=sigma, engine=engine)
     setup_s = time.perf_counter() - start
     initial_objective = solver.objective
     history = []
@@ -288,7 +337,7 @@ def l1_tv2(acquisition: Acquisition, *, variant: str = "L1", epsilon: float = 0.
         method=method, iterations=solver.iteration, objective=objective, wall_s=wall,
         converged=converged,
         options={"variant": variant, "epsilon": epsilon, "tol": tol, "max_iterations": max_iterations,
-                 "solver": "pdhg", "sigma": solver.sigma, "tau": solver.tau,
+                 "solver": "pdhg", "engine": solver.engine, "sigma": solver.sigma, "tau": solver.tau,
                  "initial_objective": initial_objective,
                  "constraint_violation": solver.constraint_violation(z),
                  "samples_used": int(pattern.indices.size), "setup_s": setup_s,

@@ -33,6 +33,8 @@ class L1TV2Options(OptionsRecord):
                                         help="Iteration cap (default: the method's own).")
     sigma: float | None = option(None, check="positive", optional=True, help="Dual step of the primal-dual solver.")
     initial: object = option(None, optional=True, cli=False, help="Starting depth (H, W); None: the biharmonic fill.")
+    engine: str | None = option(None, check="choice", choices=("native", "numpy"), optional=True, cli=False,
+                                help="Rust kernel or numpy for each iteration (default: native when built).")
 
 
 @dataclass(frozen=True)
