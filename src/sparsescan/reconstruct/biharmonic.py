@@ -64,6 +64,7 @@ import numpy as np
 
 from .._validate import check_choice, check_positive_int, check_positive_real
 from ..acquisition import Acquisition
+from .engine import choose_engine
 from .multigrid import block_sums, harmonic_fill, repeated_blocks
 from .result import ReconstructionInfo
 
@@ -76,9 +77,8 @@ try:  # the harmonic fill's multigrid CG came later: an extension without it fil
 except ImportError:
     _native_harmonic = None  # type: ignore[assignment]
 
-#: "native": the Rust kernel (native/kernel/src/biharmonic.rs, and multigrid.rs for the hole fill),
-#: "numpy": this module's reference.
-ENGINES = ("native", "numpy")
+# The engines (reconstruct/engine.py): "native", the Rust kernel (native/kernel/src/biharmonic.rs,
+# and multigrid.rs for the hole fill); "numpy", this module's reference.
 
 #: Conjugate-gradient steps per pyramid level (see the module docstring for why 10).
 DEFAULT_ITERATIONS = 10
@@ -301,13 +301,7 @@ def _returned_samples(acquisition: Acquisition) -> tuple[np.ndarray, np.ndarray]
 
 def resolve_engine(engine: str | None) -> str:
     """None picks the native kernel when it is built, else the numpy reference."""
-    if engine is None:
-        return "numpy" if _native_fill is None else "native"
-    check_choice(engine, name="engine", choices=ENGINES)
-    if engine == "native" and _native_fill is None:
-        raise RuntimeError("engine='native' was asked for but sparsescan._native has no biharmonic_fill; "
-                           "rebuild the package or pass engine='numpy'")
-    return engine
+    return choose_engine(engine, _native_fill, name="biharmonic_fill")
 
 
 def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = DEFAULT_ITERATIONS,

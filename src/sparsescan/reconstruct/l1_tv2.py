@@ -56,6 +56,7 @@ from ..acquisition import Acquisition
 from ..operators.base import check_image_shape
 from ..operators.second_order import TV2, TV2_VARIANTS
 from .biharmonic import biharmonic
+from .engine import choose_engine
 from .interpolate import sample_pattern
 from .proximal import project_box_at, project_linf_ball
 from .result import ReconstructionInfo
@@ -66,8 +67,6 @@ try:  # one iteration in the Rust kernel; without it (no kernel, or an older bui
 except ImportError:
     _native_step = None
 
-#: Who runs an iteration: the Rust kernel (the same iterates bit for bit, ~7x faster) or numpy.
-ENGINES = ("native", "numpy")
 
 #: sup over frequencies of |symbol of TV2|^2, for both variants (see the module docstring).
 TV2_NORM_SQUARED = 32.0
@@ -89,13 +88,7 @@ _STOP_WINDOW = 5
 
 def resolve_engine(engine: str | None) -> str:
     """None picks the native kernel when it is built, else numpy."""
-    if engine is None:
-        return "numpy" if _native_step is None else "native"
-    check_choice(engine, name="engine", choices=ENGINES)
-    if engine == "native" and _native_step is None:
-        raise RuntimeError("engine='native' was asked for but sparsescan._native has no l1_tv2_step; "
-                           "reinstall the package (pip install -e .) or pass engine='numpy'")
-    return engine
+    return choose_engine(engine, _native_step, name="l1_tv2_step")
 
 
 class L1TV2Solver:
