@@ -261,3 +261,19 @@ def test_run_refuses_another_sampler_s_record():
             entry.function(SimulatedLidar(small_scene()), {"ratio": 0.2}, 0)
     with pytest.raises(ValueError, match="sampler 'grid' does not take rng"):
         SAMPLERS["grid"](SimulatedLidar(small_scene()), ratio=0.2, rng=1)  # the grid draws nothing
+
+
+def test_library_warnings_point_at_the_caller_s_line():
+    import warnings
+
+    from sparsescan.sampling import sample_knn
+
+    flat = ss.scene_from_array(np.full((64, 64), 0.5))
+    calls = [lambda: ss.sample(small_scene(), sampler="knn", ratio=0.2, shape="square", rng=1),
+             lambda: sample_knn(SimulatedLidar(small_scene()), ratio=0.2, representatives="random", rng=1),
+             lambda: ss.sample(flat, sampler="knn-streaming", ratio=0.2, rng=1)]  # spends under its budget
+    for call in calls:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            call()
+        assert caught and all(w.filename == __file__ for w in caught), [(w.filename, w.message) for w in caught]

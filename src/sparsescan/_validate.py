@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
+import sys
 import warnings
 from collections.abc import Iterable
 from typing import TypeVar, overload
@@ -18,6 +20,19 @@ from numpy.typing import ArrayLike, NDArray
 RngLike = np.random.Generator | int | None
 
 _T = TypeVar("_T")
+
+
+_PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
+
+
+def warn_at_caller(message: str, category: type[Warning]) -> None:
+    """``warnings.warn`` pointed at the first frame outside the sparsescan package: the user's
+    line that called into the library, however deep inside it the warning is raised (a fixed
+    ``stacklevel`` is right for one call path only)."""
+    frame, level = sys._getframe(1), 2
+    while frame.f_back is not None and frame.f_code.co_filename.startswith(_PACKAGE_DIR):
+        frame, level = frame.f_back, level + 1
+    warnings.warn(message, category, stacklevel=level)
 
 
 def check_fraction(value: object, *, name: str, closed_low: bool = False, closed_high: bool = False) -> float:
@@ -150,8 +165,8 @@ def renamed_keyword(value: _T | None, old_value: _T | None, *, name: str, old_na
     """
     if old_value is None:
         return default if value is None else value
-    warnings.warn(f"{old_name}= is deprecated and will be removed in the next release; use {name}=",
-                  DeprecationWarning, stacklevel=3)
+    warn_at_caller(f"{old_name}= is deprecated and will be removed in the next release; use {name}=",
+                   DeprecationWarning)
     if value is not None and value != old_value:
         raise ValueError(f"{name}={value!r} and its deprecated alias {old_name}={old_value!r} disagree; "
                          f"pass {name}= only")

@@ -16,9 +16,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
-import warnings
 from collections.abc import Mapping
 from typing import Any, ClassVar, Self, TypedDict
+
+from ._validate import warn_at_caller
 
 #: What a field may hold, by the ``check`` name given to :func:`option`.
 CHECKS = ("any", "fraction", "positive", "nonnegative", "positive_int", "nonnegative_int", "choice", "flag",
@@ -163,7 +164,7 @@ class OptionsRecord:
         if record is not None:
             return record  # type: ignore[return-value]
         if not own_names:
-            options = rename_deprecated(options, cls.DEPRECATED, stacklevel=5)
+            options = rename_deprecated(options, cls.DEPRECATED)
             unknown = sorted(set(options) - names)
             if unknown:
                 raise OptionError(f"{owner} does not take {', '.join(unknown)}; it takes "
@@ -204,8 +205,7 @@ def _record_key(cls: type, names: frozenset[str], options: Mapping[str, Any]) ->
     return tuple(key)
 
 
-def rename_deprecated(options: Mapping[str, Any], aliases: Mapping[str, str], *,
-                      stacklevel: int = 3) -> dict[str, Any]:
+def rename_deprecated(options: Mapping[str, Any], aliases: Mapping[str, str]) -> dict[str, Any]:
     """``options`` with each deprecated keyword renamed to its new name (a DeprecationWarning each);
     giving both the old and the new name is an error."""
     out = dict(options)
@@ -213,8 +213,8 @@ def rename_deprecated(options: Mapping[str, Any], aliases: Mapping[str, str], *,
         if old in out:
             if new in out:
                 raise OptionError(f"give {new}= only; {old}= is its deprecated alias")
-            warnings.warn(f"{old}= is deprecated and will be removed in the next release; use {new}=",
-                          DeprecationWarning, stacklevel=stacklevel)
+            warn_at_caller(f"{old}= is deprecated and will be removed in the next release; use {new}=",
+                           DeprecationWarning)
             out[new] = out.pop(old)
     return out
 

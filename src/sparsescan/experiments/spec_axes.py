@@ -48,7 +48,7 @@ class SamplerSpec:
         params = dict(self.params)
         if entry is not None:
             try:
-                params = rename_deprecated(params, entry.options.DEPRECATED, stacklevel=4)
+                params = rename_deprecated(params, entry.options.DEPRECATED)
             except TypeError as exc:
                 raise SpecError(f"sampler {self.label!r}: {exc}") from None
         object.__setattr__(self, "params", _plain(params, where=f"sampler {self.label!r} params"))

@@ -224,7 +224,7 @@ def _renamed(deprecated: Mapping[str, Any], *,
     unknown = sorted(set(deprecated) - set(allowed))
     if unknown:
         raise TypeError(f"unexpected keyword argument(s) {', '.join(unknown)}")
-    return rename_deprecated(deprecated, DEPRECATED_NAMES, stacklevel=4)
+    return rename_deprecated(deprecated, DEPRECATED_NAMES)
 
 
 def _count(expected: float, pilot_count: int) -> int:

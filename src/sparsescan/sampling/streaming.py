@@ -16,12 +16,11 @@ scan would use: with ``engine="native"`` the Rust kernel's row-by-row ``Streamer
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import RngLike, seed_from_rng
+from .._validate import RngLike, seed_from_rng, warn_at_caller
 from ..acquisition import Acquisition
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
@@ -89,11 +88,11 @@ def measure_knn_streaming(lidar: SimulatedLidar, options: KnnStreamingOptions, r
     if achieved < UNDERSPENT_SHARE * ratio:
         # A running tau has nothing to draw on where the scene is flat so far: say so rather than
         # hand back a frame that silently spent less than its budget.
-        warnings.warn(
+        warn_at_caller(
             f"knn-streaming spent {achieved:.4g} of the budget xi={ratio:g} ({int(np.count_nonzero(selected))} "
             f"of {count} representatives drawn): the running tau estimate saw too little gradient "
             "(a flat scene?); pass tau= (e.g. a previous frame's info['tau_end']) or use sampler 'knn'",
-            RuntimeWarning, stacklevel=2)
+            RuntimeWarning)
     return Acquisition.measured_by(
         lidar, sampler="knn-streaming", ratio_target=ratio,
         pattern_kind="representatives", pattern_code=np.asarray(selected, dtype=bool),
