@@ -1,8 +1,9 @@
 """What ``sparsescan.sample`` adds on top of a sampler: the registry lookup and the options record.
 
-Prints, for each sampler at 463x370 and xi = 0.2, the median time of the dispatch alone (entry
-lookup, options record built and checked, keyword arguments) and of the whole ``sample()`` call,
-which includes the sensor and the sampler's own work. One core:
+Prints, for each sampler at 463x370 and xi = 0.2, the median time of the dispatch alone (the
+options record, checked once per distinct set of plain values and kept; the sampler takes it as
+it is) and of the whole ``sample()`` call, which includes the sensor and the sampler's own work.
+One core:
 
     OMP_NUM_THREADS=1 python benchmarks/bench_sample_dispatch.py [--repeats 200]
 """
@@ -42,7 +43,7 @@ def main() -> None:
         entry = SAMPLERS[name]
 
         def dispatch():
-            return entry.options_from(options).as_kwargs()
+            return entry.options_from(options)
 
         whole = median_us(lambda: ss.sample(scene, sampler=name, rng=1, **options), max(args.repeats // 10, 5))
         print(f"{name:<15}{median_us(dispatch, args.repeats):>12.1f}{whole:>14.0f}")
