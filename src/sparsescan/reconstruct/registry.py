@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 from .._validate import check_choice
 from ..options import OptionsRecord, option
+from .engine import ENGINES
 
 
 @dataclass(frozen=True)
@@ -33,7 +34,7 @@ class L1TV2Options(OptionsRecord):
                                         help="Iteration cap (default: the method's own).")
     sigma: float | None = option(None, check="positive", optional=True, help="Dual step of the primal-dual solver.")
     initial: object = option(None, optional=True, cli=False, help="Starting depth (H, W); None: the biharmonic fill.")
-    engine: str | None = option(None, check="choice", choices=("native", "numpy"), optional=True, cli=False,
+    engine: str | None = option(None, check="choice", choices=ENGINES, optional=True, cli=False,
                                 help="Rust kernel or numpy for each iteration (default: native when built).")
 
 
@@ -78,7 +79,7 @@ class BiharmonicOptions(OptionsRecord):
                                     help="Conjugate-gradient steps per pyramid level (default 10).")
     edge: float | None = option(None, check="positive", optional=True,
                                 help="Depth jump (0-1 scale) at which a sample's curvature weight halves.")
-    engine: str | None = option(None, check="choice", choices=("native", "numpy"), optional=True,
+    engine: str | None = option(None, check="choice", choices=ENGINES, optional=True,
                                 cli="--biharmonic-engine",  # --engine is the samplers'
                                 help="Rust kernel or numpy reference (default: native when built).")
     holes: str | None = option(None, check="choice", choices=("auto", "off"), optional=True,
