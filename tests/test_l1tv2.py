@@ -266,6 +266,11 @@ def test_both_engines_reconstruct_the_same_depth():
     assert reconstruct(acq, method="l1-tv2", engine="numpy")[1].options["engine"] == "numpy"
     with pytest.raises(ValueError, match="engine must be one of"):
         l1_tv2(acq, engine="gpu")
+    from sparsescan.reconstruct.l1_tv2 import L1TV2Solver
+
+    assert L1TV2Solver((5, 5), [0], [0.5], dtype=np.float64).engine == "numpy"
+    with pytest.raises(ValueError, match="engine='native' runs the iteration in float32"):
+        L1TV2Solver((5, 5), [0], [0.5], dtype=np.float64, engine="native")
 
 
 @needs_step

@@ -100,8 +100,9 @@ class L1TV2Solver:
 
     ``engine="native"`` runs each iteration in the Rust kernel (``_native.l1_tv2_step``), in place
     and operation for operation as ``_step_numpy``, so the iterates are the same bit for bit; the
-    two sums it records (the objective and the relative change) are taken in float64 there, so
-    they agree with numpy's to rounding. It needs float32.
+    two sums it records (the objective and the relative change) are summed in another order
+    there, so they agree with numpy's to rounding. It needs float32: with another ``dtype``,
+    ``engine=None`` runs numpy and ``engine="native"`` is refused.
     """
 
     def __init__(self, shape, sample_indices, sample_values, *, variant: str = "L1",
@@ -132,8 +133,12 @@ class L1TV2Solver:
         self.objective = self._l1(self._kz)
         self._changes: list[float] = []
         self.engine = resolve_engine(engine)
-        if self._dtype != np.float32 or self.z.size > np.iinfo(np.uint32).max:
-            self.engine = "numpy"  # the kernel's iteration is float32, its indices uint32
+        if self.engine == "native" and (self._dtype != np.float32 or self.z.size > np.iinfo(np.uint32).max):
+            # The kernel's iteration is float32 and its indices uint32: None falls back to numpy.
+            if engine == "native":
+                raise ValueError(f"engine='native' runs the iteration in float32 on at most 2**32 - 1 pixels; "
+                                 f"got dtype {self._dtype} and {self.z.size} pixels (use engine='numpy')")
+            self.engine = "numpy"
         if self.engine == "native":
             self._indices_u32 = self._indices.astype(np.uint32)
 
