@@ -182,9 +182,8 @@ class SimulatedLidar:
         capacity = min(self._flat.size, max(end, 2 * capacity))
         indices = np.empty(capacity, dtype=np.int64)
         values = np.empty(capacity, dtype=np.float64)
-        if self._count:
-            indices[:self._count] = self._record_indices[:self._count]
-            values[:self._count] = self._record_values[:self._count]
+        indices[:self._count] = self._record_indices[:self._count]
+        values[:self._count] = self._record_values[:self._count]
         self._record_indices, self._record_values = indices, values
         # The record stays writeable for the sensor; everything handed out is a slice of these.
         self._shown_indices, self._shown_values = _read_only(indices), _read_only(values)
