@@ -20,8 +20,9 @@ _INT64 = np.dtype(np.int64)
 _FLOAT64 = np.dtype(np.float64)
 
 
-def _read_only(array: ArrayLike, dtype: np.dtype) -> np.ndarray:
-    """``array`` as ``dtype``, made read-only (in place, when it is already such an array)."""
+def _frozen_array(array: ArrayLike, dtype: np.dtype) -> np.ndarray:
+    """``array`` as ``dtype``, made read-only in place (the caller's own array, when it already is
+    one of ``dtype``: unlike the sensor's read-only views, nothing is left writeable)."""
     array = np.asarray(array, dtype=dtype)
     if array.flags.writeable:
         array.setflags(write=False)
@@ -65,7 +66,7 @@ class Acquisition:
                  info: dict[str, Any] | None = None) -> None:
         if pattern_kind not in PATTERN_KINDS:
             raise ValueError(f"pattern_kind must be one of {PATTERN_KINDS}; got {pattern_kind!r}")
-        indices, values = _read_only(indices, _INT64), _read_only(values, _FLOAT64)
+        indices, values = _frozen_array(indices, _INT64), _frozen_array(values, _FLOAT64)
         if indices.shape != values.shape or indices.ndim != 1:
             raise ValueError("indices and values must be 1-D arrays of the same length")
         if type(shape) is not tuple or len(shape) != 2 or type(shape[0]) is not int or type(shape[1]) is not int:
