@@ -17,6 +17,10 @@
 //! [`pipeline`] fuses them for the proposed sampler and the oracle \[12\]; [`streaming`] is a
 //! single-pass variant beyond the paper.
 //!
+//! Beside the sampling kernel, the reconstructors' cores: [`biharmonic`] (the real-time
+//! cascade), [`multigrid`] (the harmonic hole fill) and [`l1tv2`] (one L1-TV2 primal-dual
+//! iteration, bit for bit the numpy reference's).
+//!
 //! Limits: an image (and a pilot grid, and a gradient) holds at most [`MAX_PIXELS`] values, so
 //! that every flat index fits in `u32` and every product of sizes the kernel forms fits in
 //! `usize` and `u64`; a bisection runs at most [`MAX_ITERATIONS`] iterations. Every size is
@@ -82,8 +86,9 @@ pub enum Error {
     NoRoot = 9,
     /// An enumeration code (neighbourhood, draw, solver) is unknown, or positions are not
     /// increasing or not inside the image; in the reconstructions ([`biharmonic`],
-    /// [`multigrid`]), no sample, a sample index outside the image (or repeated, in
-    /// [`multigrid`]), a value that is not finite, or an edge or tolerance out of range.
+    /// [`multigrid`], [`l1tv2`]), no sample, a sample index outside the image (or repeated, in
+    /// [`multigrid`]), a value that is not finite, an edge or tolerance out of range, or (in
+    /// [`l1tv2`]) a mixed part given for K z but not for the dual, or the other way round.
     InvalidArgument = 10,
     /// A dimension (an image side, an axis length, a grid's or a gradient's number of values)
     /// is zero, or a number of pixels or values is above [`MAX_PIXELS`] (or overflows).
