@@ -67,6 +67,11 @@ class Scene:
         ``shape`` (the scene's), ``points(depth_in_unit, mask) -> (K, 3)`` giving the point of
         each pixel in ``mask`` from its depth in the scene's unit, and
         ``crop(row0, col0, height, width)``.
+    pose:
+        For a frame of a sequence with recorded ego-motion: the 4 x 4 rigid transform from the
+        sensor's frame to the world frame at this frame (float64, last row 0 0 0 1), else None.
+    timestamp:
+        For a frame of a sequence: its time in seconds on the sequence's clock, else None.
     """
 
     depth: NDArray[np.float64]
@@ -79,6 +84,8 @@ class Scene:
     unknown_policy: str = "mask"
     metadata: dict[str, Any] = field(default_factory=dict)
     geometry: SceneGeometry | None = None
+    pose: NDArray[np.float64] | None = None
+    timestamp: float | None = None
 
     def __post_init__(self) -> None:
         depth = np.asarray(self.depth, dtype=np.float64)
@@ -111,6 +118,13 @@ class Scene:
             object.__setattr__(self, "color", color)
         if self.geometry is not None and tuple(self.geometry.shape) != depth.shape:
             raise ValueError(f"geometry must have the depth's shape {depth.shape}; got {tuple(self.geometry.shape)}")
+        if self.pose is not None:
+            object.__setattr__(self, "pose", check_pose(self.pose))
+        if self.timestamp is not None:
+            if isinstance(self.timestamp, bool) or not isinstance(self.timestamp, (int, float, np.floating)) \
+                    or not np.isfinite(self.timestamp):
+                raise ValueError(f"timestamp must be a finite number of seconds or None; got {self.timestamp!r}")
+            object.__setattr__(self, "timestamp", float(self.timestamp))
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -168,8 +182,43 @@ class Scene:
         return Scene(
             depth=depth, valid=valid, name=self.name, unit=self.unit, unit_scale=self.unit_scale,
             unit_offset=self.unit_offset, color=self.color, unknown_policy=policy, metadata=metadata,
-            geometry=self.geometry,
+            geometry=self.geometry, pose=self.pose, timestamp=self.timestamp,
         )
+
+
+def check_pose(pose: ArrayLike, *, name: str = "pose") -> NDArray[np.float64]:
+    """``pose`` as a read-only float64 4 x 4 rigid transform (rotation, translation, last row 0 0 0 1).
+
+    Parameters
+    ----------
+    pose : array_like
+        The transform from a sensor's frame to the world frame.
+    name : str
+        The parameter's name in the error message.
+
+    Returns
+    -------
+    numpy.ndarray
+        A read-only float64 copy.
+
+    Raises
+    ------
+    ValueError
+        When it is not 4 x 4, holds NaN/inf, its last row is not 0 0 0 1, or its rotation part is
+        not orthonormal with determinant +1 (to 1e-6).
+    """
+    matrix = np.array(pose, dtype=np.float64)
+    if matrix.shape != (4, 4):
+        raise ValueError(f"{name} must be a 4 x 4 rigid transform; got shape {matrix.shape}")
+    if not np.all(np.isfinite(matrix)):
+        raise ValueError(f"{name} must be finite; it holds NaN or inf")
+    if not np.array_equal(matrix[3], [0.0, 0.0, 0.0, 1.0]):
+        raise ValueError(f"{name}'s last row must be 0 0 0 1; got {matrix[3].tolist()}")
+    rotation = matrix[:3, :3]
+    if not np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-6) or not np.linalg.det(rotation) > 0.0:
+        raise ValueError(f"{name}'s upper-left 3 x 3 block must be a rotation (orthonormal, determinant +1)")
+    matrix.setflags(write=False)
+    return matrix
 
 
 def scene_from_array(depth: ArrayLike, *, name: str = "array", valid: ArrayLike | None = None,

@@ -38,6 +38,7 @@ from .twostage import TwoStageOptions, measure_twostage, measure_twostage_rgb
 if TYPE_CHECKING:
     from ..acquisition import Acquisition
     from ..sensor import SimulatedLidar
+    from .previous import PreviousFrame
 
 
 # --- how a decoder rebuilds positions ----------------------------------------------------------
@@ -138,6 +139,9 @@ class Sampler:
     #: The option the CLI's ``--ratio`` fills.
     ratio_option: str = "ratio"
     needs_ground_truth: bool = False
+    #: A temporal sampler: its function takes (lidar, record, rng, previous), ``previous`` being the
+    #: frame loop's :class:`~sparsescan.sampling.previous.PreviousFrame` (None on a first frame).
+    uses_previous: bool = False
     option_names: frozenset[str] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -152,7 +156,7 @@ class Sampler:
                              "and 'representatives'; an irregular ('full') pattern stores its own map")
         if not issubclass(self.options, OptionsRecord):
             raise TypeError(f"sampler {self.name!r}: options must be an OptionsRecord dataclass")
-        if not _takes_three_positionals(self.function):
+        if not _takes_positionals(self.function, 4 if self.uses_previous else 3):
             raise TypeError(f"sampler {self.name!r}: function must take (lidar, options record, rng) "
                             "positionally, as sampling.grid.measure_grid does; a keyword-options function "
                             "such as sample_grid is what it wraps")
@@ -188,7 +192,8 @@ class Sampler:
         rng = options.pop("rng", None) if self.randomised else None
         return self.run(lidar, self.options_from(options), rng)
 
-    def run(self, lidar: SimulatedLidar, record: OptionsRecord, rng: RngLike = None) -> Acquisition:
+    def run(self, lidar: SimulatedLidar, record: OptionsRecord, rng: RngLike = None,
+            previous: PreviousFrame | None = None) -> Acquisition:
         """Sample through ``lidar`` with the checked options ``record``.
 
         Parameters
@@ -199,6 +204,8 @@ class Sampler:
             The checked options (:meth:`options_from`): the sampler checks none of them again.
         rng : numpy.random.Generator, int or None
             The randomness of a sampler that draws at random; the others ignore it.
+        previous : PreviousFrame or None
+            The frame before (the frame loop's); only a sampler with ``uses_previous`` reads it.
 
         Returns
         -------
@@ -210,16 +217,18 @@ class Sampler:
         TypeError
             When ``record`` is not this sampler's options record (the sampler refuses it).
         """
+        if self.uses_previous:
+            return self.function(lidar, record, rng if self.randomised else None, previous)  # type: ignore[call-arg]
         return self.function(lidar, record, rng if self.randomised else None)
 
 
-def _takes_three_positionals(function: Callable[..., Any]) -> bool:
+def _takes_positionals(function: Callable[..., Any], count: int) -> bool:
     try:
         signature = inspect.signature(function)
     except (TypeError, ValueError):  # a builtin without a signature: taken on trust
         return True
     try:
-        signature.bind(None, None, None)
+        signature.bind(*([None] * count))
     except TypeError:
         return False
     return True
