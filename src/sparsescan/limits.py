@@ -36,6 +36,10 @@ MAX_SAMPLES_FILE_BYTES = 40 * MAX_SAMPLES + (1 << 20)
 #: The largest depth file (PNG, PFM, NPY) a loader reads: a float64 map of MAX_IMAGE_PIXELS
 #: (a colour PFM is 12 bytes a pixel, under this) plus its header.
 MAX_DEPTH_FILE_BYTES = 8 * MAX_IMAGE_PIXELS + (1 << 20)
+#: The most frames of one sequence (a drive, an odometry sequence, a recording): about 29 hours
+#: of a 10 Hz sensor. A sequence's listing and its per-frame text files (timestamps, poses) are
+#: counted against it before they are read.
+MAX_SEQUENCE_FRAMES = 1 << 20
 
 
 def check_image_size(height: object, width: object, *, what: str = "image") -> tuple[int, int]:
@@ -134,4 +138,5 @@ def _short(number) -> str:
 
 
 __all__ = ["MAX_DEPTH_FILE_BYTES", "MAX_FRAME_SAMPLES", "MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE", "MAX_POINTS",
-           "MAX_SAMPLES", "MAX_SAMPLES_FILE_BYTES", "check_file_bytes", "check_image_size", "check_sample_count"]
+           "MAX_SAMPLES", "MAX_SAMPLES_FILE_BYTES", "MAX_SEQUENCE_FRAMES", "check_file_bytes", "check_image_size",
+           "check_sample_count"]

@@ -10,6 +10,7 @@ from .npy_depth import load_npy
 from .pfm import PfmImage, load_pfm, read_pfm, write_pfm
 from .png_depth import load_kitti_depth, load_middlebury
 from .kitti import load_kitti_camera, load_kitti_range
+from .kitti_raw import KittiRawDrive
 from .pointcloud import MAX_POINTS, PointCloud, read_kitti_bin, read_pcd, read_ply, read_point_cloud, write_ply
 from .points_out import write_scene_points
 from .range_image import RangeImageGeometry, bin_range_image, range_image_scene, recover_beams
@@ -21,7 +22,7 @@ from .synthetic import FIG6_PILOT_POSITIONS, default_scene, ellipse, fig6_exampl
 
 __all__ = [
     "KittiCalibration", "read_kitti_calibration", "CameraGeometry", "camera_scene", "project_to_camera",
-    "load_kitti_camera", "load_kitti_range", "MAX_POINTS", "PointCloud", "read_kitti_bin", "read_pcd", "read_ply",
+    "load_kitti_camera", "load_kitti_range", "KittiRawDrive", "MAX_POINTS", "PointCloud", "read_kitti_bin", "read_pcd", "read_ply",
     "read_point_cloud", "write_ply", "write_scene_points", "RangeImageGeometry", "bin_range_image",
     "range_image_scene", "recover_beams",
     "ChecksumError", "CorruptFileError", "DataError", "OfflineError", "SceneNotFoundError",

@@ -8,8 +8,9 @@ Tr_velo_to_cam padded to 4x4).
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +21,8 @@ from .pointcloud import StrPath, _existing
 #: The matrices a KITTI object calibration file holds, with their shapes.
 KITTI_MATRIX_SHAPES = {"P0": (3, 4), "P1": (3, 4), "P2": (3, 4), "P3": (3, 4), "R0_rect": (3, 3),
                        "Tr_velo_to_cam": (3, 4), "Tr_imu_to_velo": (3, 4)}
+#: The largest calibration file read (a KITTI one is under 6 kB).
+MAX_CALIBRATION_BYTES = 1 << 20
 #: What a projection into camera ``c`` needs.
 PROJECTION_MATRICES = ("R0_rect", "Tr_velo_to_cam")
 
@@ -54,40 +57,76 @@ class KittiCalibration:
         return self.matrix(f"P{camera}")
 
 
-def read_kitti_calibration(path: StrPath, *,
-                           required: Iterable[str] = ("P2",) + PROJECTION_MATRICES) -> KittiCalibration:
-    """Read a KITTI calibration file; a matrix named in ``required`` that is missing, or any
-    matrix with the wrong number of values, is refused naming it."""
-    path = _existing(path, what="KITTI calibration file")
+def read_named_matrices(path: StrPath, shapes: Mapping[str, tuple[int, int]], *,
+                        what: str) -> tuple[Path, dict[str, NDArray[np.float64]]]:
+    """The ``NAME: v1 v2 ...`` lines of a KITTI calibration file whose names ``shapes`` lists,
+    each as a float64 matrix of its shape; other lines (``calib_time: 09-Jan-2012 ...``, a
+    tool's own additions) are skipped unread.
+
+    Parameters
+    ----------
+    path
+        The file.
+    shapes
+        The names to read, with the (rows, columns) of each.
+    what
+        What the file is, for messages ("KITTI calibration file").
+
+    Returns
+    -------
+    tuple
+        The file's path and ``{name: matrix}`` of the names found.
+
+    Raises
+    ------
+    SceneNotFoundError
+        The file does not exist.
+    CorruptFileError
+        It is larger than MAX_CALIBRATION_BYTES, not ASCII, a line has no colon, or a listed
+        name holds a value that is not a number or the wrong count of finite numbers.
+    """
+    path = _existing(path, what=what)
+    size = path.stat().st_size
+    if size > MAX_CALIBRATION_BYTES:
+        raise CorruptFileError(f"{what} {path} is {size} bytes; a calibration file is at most "
+                               f"{MAX_CALIBRATION_BYTES} bytes")
     matrices = {}
     try:
         text = path.read_text(encoding="ascii")
     except UnicodeDecodeError as exc:
-        raise CorruptFileError(f"KITTI calibration file {path} is not ASCII text ({exc})") from exc
+        raise CorruptFileError(f"{what} {path} is not ASCII text ({exc})") from exc
     for number, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
         name, colon, values = line.partition(":")
         name = name.strip()
         if not colon:
-            raise CorruptFileError(f"KITTI calibration file {path}, line {number}: expected 'NAME: values'")
+            raise CorruptFileError(f"{what} {path}, line {number}: expected 'NAME: values'")
+        shape = shapes.get(name)
+        if shape is None:
+            continue  # other tools add their own lines (e.g. Tr_cam_to_road): not ours to judge
         try:
             numbers = np.array([float(v) for v in values.split()], dtype=np.float64)
         except ValueError:
-            raise CorruptFileError(f"KITTI calibration file {path}: {name} holds a value that is not a number") from None
-        shape = KITTI_MATRIX_SHAPES.get(name)
-        if shape is None:
-            continue  # other tools add their own lines (e.g. Tr_cam_to_road): not ours to judge
+            raise CorruptFileError(f"{what} {path}: {name} holds a value that is not a number") from None
         if numbers.size != shape[0] * shape[1] or not np.isfinite(numbers).all():
             raise CorruptFileError(
-                f"KITTI calibration file {path}: {name} must hold {shape[0] * shape[1]} finite numbers "
+                f"{what} {path}: {name} must hold {shape[0] * shape[1]} finite numbers "
                 f"({shape[0]}x{shape[1]}); got {numbers.size}"
             )
         matrices[name] = numbers.reshape(shape)
+    return path, matrices
+
+
+def read_kitti_calibration(path: StrPath, *,
+                           required: Iterable[str] = ("P2",) + PROJECTION_MATRICES) -> KittiCalibration:
+    """Read a KITTI calibration file; a matrix named in ``required`` that is missing, or any
+    matrix with the wrong number of values, is refused naming it."""
+    path, matrices = read_named_matrices(path, KITTI_MATRIX_SHAPES, what="KITTI calibration file")
     calibration = KittiCalibration(matrices=matrices, source=str(path))
     for name in required:
         calibration.matrix(name)
     return calibration
 
 
-__all__ = ["KITTI_MATRIX_SHAPES", "KittiCalibration", "read_kitti_calibration"]
+__all__ = ["KITTI_MATRIX_SHAPES", "KittiCalibration", "read_kitti_calibration", "read_named_matrices"]

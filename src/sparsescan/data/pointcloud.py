@@ -126,6 +126,35 @@ def read_kitti_bin(path: StrPath) -> PointCloud:
     TypeError
         When ``path`` is neither a str nor an os.PathLike.
     """
+    raw = read_kitti_bin_array(path)
+    return PointCloud(xyz=raw[:, :3], reflectance=raw[:, 3], source=str(path),
+                      metadata={"format": "kitti-bin"})
+
+
+def read_kitti_bin_array(path: StrPath) -> NDArray[np.float32]:
+    """A KITTI Velodyne scan as the file holds it: (N, 4) float32 x, y, z, reflectance.
+
+    The size is checked (a multiple of 16 bytes, at most MAX_POINTS points, not empty) before
+    anything is read, and every coordinate must be finite.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 4) float32, metres (reflectance in [0, 1] as KITTI writes it).
+
+    Raises
+    ------
+    SceneNotFoundError
+        When the file does not exist.
+    CorruptFileError
+        When its size is not whole points, it is empty or over MAX_POINTS, or a coordinate is
+        NaN or infinite.
+    """
     path = _existing(path, what="KITTI .bin scan")
     size = path.stat().st_size
     if size % KITTI_BIN_POINT_BYTES:
@@ -136,9 +165,14 @@ def read_kitti_bin(path: StrPath) -> PointCloud:
     count = _check_count(size // KITTI_BIN_POINT_BYTES, path=path, what="KITTI .bin scan")
     if count == 0:
         raise CorruptFileError(f"KITTI .bin scan {path} is empty")
-    raw = np.fromfile(path, dtype="<f4", count=count * 4).reshape(count, 4)
-    return PointCloud(xyz=raw[:, :3], reflectance=raw[:, 3], source=str(path),
-                      metadata={"format": "kitti-bin"})
+    raw = np.fromfile(path, dtype="<f4", count=count * 4).reshape(count, 4).astype(np.float32, copy=False)
+    bad = ~np.isfinite(raw[:, :3]).all(axis=1)
+    if bad.any():
+        raise CorruptFileError(
+            f"point {int(np.flatnonzero(bad)[0])} in {path} has a NaN or infinite coordinate "
+            f"({int(bad.sum())} such points); every x, y, z must be finite"
+        )
+    return raw
 
 
 # --------------------------------------------------------------------------------------------
@@ -375,4 +409,4 @@ def write_ply(path: StrPath, xyz: ArrayLike, *, properties: Mapping[str, ArrayLi
     return path
 
 
-__all__ = ["MAX_POINTS", "PointCloud", "read_kitti_bin", "read_ply", "read_pcd", "read_point_cloud", "write_ply"]
+__all__ = ["MAX_POINTS", "PointCloud", "read_kitti_bin", "read_kitti_bin_array", "read_ply", "read_pcd", "read_point_cloud", "write_ply"]
