@@ -112,6 +112,17 @@ class SimulatedLidar:
         """The colour view: a camera beside the LiDAR sees it without measuring depth."""
         return self._scene.color
 
+    @property
+    def pose(self) -> np.ndarray | None:
+        """The sensor's pose (4 x 4 sensor-to-world, read-only) or None: what an IMU or odometry
+        beside the LiDAR tells it before it measures anything (a temporal sampler's ego-motion)."""
+        return self._scene.pose
+
+    @property
+    def timestamp(self) -> float | None:
+        """The frame's time in seconds, or None: the sensor's own clock, known before measuring."""
+        return self._scene.timestamp
+
     def reset_clock(self) -> None:
         """Start counting t_pos from now (a sampler calls this when it starts work)."""
         self._last = self._clock()

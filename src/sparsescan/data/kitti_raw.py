@@ -36,9 +36,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..limits import MAX_SEQUENCE_FRAMES
+from ..scene import Scene
 from .calibration import KittiCalibration, read_named_matrices
 from .errors import CorruptFileError, SceneNotFoundError
 from .pointcloud import PointCloud, read_kitti_bin_array
+from .range_image import (DEFAULT_FOV_DEG, DEFAULT_MAX_RANGE_M, RangeImageGeometry, bin_range_image, fixed_layout,
+                          range_image_scene)
 
 #: The earth's radius of KITTI's devkit (WGS84's equatorial radius), metres.
 EARTH_RADIUS_M = 6378137.0
@@ -189,6 +192,7 @@ class KittiRawDrive:
             raise SceneNotFoundError(f"KITTI raw drive {self.path}: velodyne_points/data holds no scan")
         self.frame_numbers = np.array(sorted(numbers), dtype=np.int64)
         self.frame_numbers.setflags(write=False)
+        self._layouts: dict[tuple[tuple[float, float], int | None], RangeImageGeometry] = {}
 
     def __len__(self) -> int:
         return int(self.frame_numbers.size)
@@ -299,6 +303,53 @@ class KittiRawDrive:
         poses = imu_poses @ np.linalg.inv(imu_to_velo)
         poses.setflags(write=False)
         return poses
+
+    def range_layout(self, *, fov_deg: tuple[float, float] = DEFAULT_FOV_DEG,
+                     columns: int | None = None) -> RangeImageGeometry:
+        """The drive's one range-image layout (:func:`~sparsescan.data.range_image.fixed_layout`):
+        the beams and azimuth bins of its first frame, each row at its median elevation there.
+
+        Parameters
+        ----------
+        fov_deg
+            The horizontal field of view (MIN, MAX) in degrees.
+        columns
+            Azimuth bins (default: the field of view over the first scan's azimuth step).
+
+        Returns
+        -------
+        RangeImageGeometry
+            The layout every frame of the drive is binned into.
+        """
+        key = (tuple(float(v) for v in fov_deg), columns)
+        if key not in self._layouts:
+            first = bin_range_image(self.cloud(0), fov_deg=fov_deg, columns=columns)
+            self._layouts[key] = fixed_layout(first.geometry, first.beam_of_row)
+        return self._layouts[key]
+
+    def range_scene(self, i: int, *, fov_deg: tuple[float, float] = DEFAULT_FOV_DEG, columns: int | None = None,
+                    max_range_m: float = DEFAULT_MAX_RANGE_M) -> Scene:
+        """Frame ``i`` as a range-image scene in the drive's layout, with its pose and time.
+
+        Parameters
+        ----------
+        i
+            The frame, 0 .. len - 1.
+        fov_deg, columns
+            The layout's field of view and azimuth bins (:meth:`range_layout`).
+        max_range_m
+            The range that normalised depth 1 stands for, in metres.
+
+        Returns
+        -------
+        Scene
+            Range in [0, 1] (NaN where no return), ``pose`` velodyne-to-world, ``timestamp`` in s.
+        """
+        i = self._index(i)
+        layout = self.range_layout(fov_deg=fov_deg, columns=columns)
+        return range_image_scene(self.cloud(i), layout=layout, max_range_m=max_range_m,
+                                 name=f"{self.path.name}/{int(self.frame_numbers[i]):010d}",
+                                 pose=self.poses[i], timestamp=float(self.timestamps[i]))
 
 
 __all__ = ["EARTH_RADIUS_M", "KittiRawDrive", "oxts_to_poses", "parse_timestamp_seconds"]

@@ -82,6 +82,9 @@ class RangeImageGeometry:
     azimuth_step_deg: float
     elevation_rad: np.ndarray
     kind: str = "range-image"
+    #: A sequence's layout (:func:`fixed_layout`) fixes which beam (its place in the scan's
+    #: order, :func:`recover_beams`) each row holds; a frame's own geometry leaves it None.
+    beam_of_row: np.ndarray | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -102,6 +105,45 @@ class RangeImageGeometry:
             azimuth_step_deg=self.azimuth_step_deg,
             elevation_rad=self.elevation_rad[row0:row0 + height, col0:col0 + width].copy(),
         )
+
+
+def fixed_layout(geometry: RangeImageGeometry, beam_of_row: ArrayLike) -> RangeImageGeometry:
+    """A layout for a whole sequence from one frame's: the same azimuth bins, and each row at one
+    elevation (the median of the row's cells), the same in every column.
+
+    A frame's own geometry takes each cell's elevation from that frame's return, so it changes
+    from frame to frame and, where a cell has no return, is interpolated from the returns beside
+    it. A sequence needs a layout that is the sensor's, not the frame's: fixed, and known before
+    anything is measured (a planner projects into it, a receiver rebuilds from it). One elevation
+    per beam is the sensor's beam table; what it leaves out is the drift of a beam's apparent
+    elevation with range (its laser sits off the rotation axis), so a point of a near surface comes
+    back up to the laser's offset from where it was measured. The rows keep their beams: a frame
+    orders its rows by each beam's median elevation in that frame, which for the lowest beams
+    (on the road, a fraction of a degree apart) changes from frame to frame.
+
+    Parameters
+    ----------
+    geometry
+        A frame's range-image geometry.
+    beam_of_row
+        That frame's beam of each row (:attr:`RangeImage.beam_of_row`).
+
+    Returns
+    -------
+    RangeImageGeometry
+        The layout, its ``elevation_rad`` constant along each row.
+    """
+    if not isinstance(geometry, RangeImageGeometry):
+        raise TypeError(f"geometry must be a RangeImageGeometry; got {type(geometry).__name__}")
+    beams = np.array(beam_of_row, dtype=np.int64)
+    if beams.shape != (geometry.shape[0],) or sorted(beams.tolist()) != list(range(geometry.shape[0])):
+        raise ValueError(f"beam_of_row must be a permutation of the {geometry.shape[0]} rows; got shape {beams.shape}")
+    rows = np.median(geometry.elevation_rad, axis=1)
+    elevation = np.repeat(rows[:, None], geometry.shape[1], axis=1)
+    elevation.setflags(write=False)
+    beams.setflags(write=False)
+    return RangeImageGeometry(azimuth_max_deg=geometry.azimuth_max_deg, azimuth_step_deg=geometry.azimuth_step_deg,
+                              elevation_rad=elevation, beam_of_row=beams)
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,7 +180,8 @@ def measured_azimuth_step_deg(xyz: NDArray[np.float64], beams: NDArray[np.int64]
 
 
 def bin_range_image(cloud: PointCloud, *, fov_deg: tuple[float, float] = DEFAULT_FOV_DEG, columns: int | None = None,
-                    max_range_m: float = DEFAULT_MAX_RANGE_M, wrap_deg: float = DEFAULT_WRAP_DEG) -> RangeImage:
+                    max_range_m: float = DEFAULT_MAX_RANGE_M, wrap_deg: float = DEFAULT_WRAP_DEG,
+                    layout: RangeImageGeometry | None = None) -> RangeImage:
     """Bin ``cloud`` into a (beams, columns) range image over the azimuth field ``fov_deg``
     (closed: azimuths in [min, max] count, ``max`` in column 0 and ``min`` in the last).
 
@@ -146,9 +189,20 @@ def bin_range_image(cloud: PointCloud, *, fov_deg: tuple[float, float] = DEFAULT
     are ordered by the beam's median elevation, highest first. ``columns`` defaults to the field
     of view divided by the measured azimuth step. Points farther than ``max_range_m`` are dropped
     (counted). A scan with no point in the field of view is refused.
+
+    With ``layout`` (a sequence's, :func:`fixed_layout`) the azimuth bins and the geometry are
+    the layout's (``fov_deg`` and ``columns`` must not be given beside it), and the scan must have
+    as many beams as the layout has rows.
     """
     if not isinstance(cloud, PointCloud):
         raise TypeError(f"cloud must be a sparsescan PointCloud; got {type(cloud).__name__}")
+    if layout is not None:
+        if not isinstance(layout, RangeImageGeometry):
+            raise TypeError(f"layout must be a RangeImageGeometry; got {type(layout).__name__}")
+        if columns is not None or tuple(fov_deg) != DEFAULT_FOV_DEG:
+            raise ValueError("give either layout or fov_deg/columns: a layout fixes the azimuth bins")
+        columns = layout.shape[1]
+        fov_deg = (layout.azimuth_max_deg - columns * layout.azimuth_step_deg, layout.azimuth_max_deg)
     low, high = _check_fov(fov_deg)
     max_range_m = check_positive_real(max_range_m, name="max_range_m")
     xyz = cloud.xyz
@@ -169,6 +223,12 @@ def bin_range_image(cloud: PointCloud, *, fov_deg: tuple[float, float] = DEFAULT
     median_elevation = np.array([np.median(elevation[returned & (beams == b)]) if np.any(returned & (beams == b))
                                  else 0.0 for b in range(n_beams)])
     beam_of_row = np.argsort(-median_elevation, kind="stable")
+    if layout is not None:
+        if layout.shape[0] != n_beams:
+            raise DataError(f"the scan {cloud.source or '(in memory)'} has {n_beams} beams; its sequence's layout "
+                            f"has {layout.shape[0]} rows")
+        if layout.beam_of_row is not None:
+            beam_of_row = layout.beam_of_row
     row_of_beam = np.empty(n_beams, dtype=np.int64)
     row_of_beam[beam_of_row] = np.arange(n_beams)
 
@@ -207,6 +267,8 @@ def bin_range_image(cloud: PointCloud, *, fov_deg: tuple[float, float] = DEFAULT
         else:
             line[:] = median_elevation[beam_of_row[row]]
     geometry = RangeImageGeometry(azimuth_max_deg=high, azimuth_step_deg=step, elevation_rad=cell_elevation)
+    if layout is not None:
+        geometry = layout
     return RangeImage(
         range_m=range_m.reshape(n_beams, columns), source_index=source_index.reshape(n_beams, columns),
         geometry=geometry, beam_of_row=beam_of_row,
@@ -217,21 +279,24 @@ def bin_range_image(cloud: PointCloud, *, fov_deg: tuple[float, float] = DEFAULT
 
 def range_image_scene(cloud: PointCloud, *, fov_deg: tuple[float, float] = DEFAULT_FOV_DEG, columns: int | None = None,
                       max_range_m: float = DEFAULT_MAX_RANGE_M, wrap_deg: float = DEFAULT_WRAP_DEG,
-                      name: str | None = None) -> Scene:
+                      layout: RangeImageGeometry | None = None, name: str | None = None,
+                      pose: ArrayLike | None = None, timestamp: float | None = None) -> Scene:
     """The range image of ``cloud`` (see :func:`bin_range_image`) as a Scene in metres.
 
     ``depth = range / max_range_m`` (``unit="m"``, ``unit_scale=max_range_m``); cells without a
     return are unknown. ``scene.geometry`` is the way back to points; ``scene.metadata`` records
-    the fill share, the beams and what was dropped.
+    the fill share, the beams and what was dropped. ``layout`` fixes the azimuth bins and the
+    geometry (a sequence's); ``pose`` and ``timestamp`` are the frame's (:class:`Scene`).
     """
-    image = bin_range_image(cloud, fov_deg=fov_deg, columns=columns, max_range_m=max_range_m, wrap_deg=wrap_deg)
+    image = bin_range_image(cloud, fov_deg=fov_deg, columns=columns, max_range_m=max_range_m, wrap_deg=wrap_deg,
+                            layout=layout)
     known = np.isfinite(image.range_m)
     original_valid = known.copy()
     original_valid.setflags(write=False)
     return Scene(
         depth=np.where(known, image.range_m / max_range_m, np.nan), valid=known,
         name=name or f"{cloud.source or 'scan'}#range", unit="m", unit_scale=float(max_range_m),
-        geometry=image.geometry,
+        geometry=image.geometry, pose=pose, timestamp=timestamp,
         metadata={
             "format": "range-image", "source": cloud.source, "original_valid": original_valid,
             "beams": int(known.shape[0]), "columns": int(known.shape[1]),
@@ -247,4 +312,4 @@ def range_image_scene(cloud: PointCloud, *, fov_deg: tuple[float, float] = DEFAU
 
 
 __all__ = ["DEFAULT_FOV_DEG", "DEFAULT_MAX_RANGE_M", "RangeImage", "RangeImageGeometry", "azimuth_deg",
-           "bin_range_image", "measured_azimuth_step_deg", "range_image_scene", "recover_beams"]
+           "bin_range_image", "fixed_layout", "measured_azimuth_step_deg", "range_image_scene", "recover_beams"]

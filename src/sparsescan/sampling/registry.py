@@ -33,6 +33,8 @@ from .knn import KnnAdditiveOptions, KnnOptions, measure_knn, measure_knn_additi
 from .oracle import OracleOptions, measure_oracle
 from .random import RandomOptions, measure_random
 from .streaming import KnnStreamingOptions, measure_knn_streaming
+from .temporal import TemporalOptions, measure_temporal
+from .temporal_knn import TemporalKnnOptions, measure_temporal_knn
 from .twostage import TwoStageOptions, measure_twostage, measure_twostage_rgb
 
 if TYPE_CHECKING:
@@ -285,6 +287,12 @@ for _entry in (
     Sampler("knn-streaming", measure_knn_streaming, KnnStreamingOptions, "representatives", "knn", True,
             label="k-NN streaming", layout=_knn_layout,
             help="Alg. 1 in a single pass: each pilot row refined as the next one is measured."),
+    Sampler("temporal", measure_temporal, TemporalOptions, "full", "irregular", True, label="Temporal planner",
+            uses_previous=True,
+            help="One sweep: a floor grid plus the cells the previous frame, brought forward, marks hardest."),
+    Sampler("temporal-knn", measure_temporal_knn, TemporalKnnOptions, "full", "irregular", True,
+            label="k-NN on the prediction", uses_previous=True,
+            help="One sweep: Alg. 1's pilot and expansion drawn on the previous frame brought forward."),
     Sampler("twostage", measure_twostage, TwoStageOptions, "full", "irregular", True, label="[13] two-stage",
             help="Two-stage sampling [13]: random pilot, reconstruction, gradient refinement."),
     Sampler("twostage-rgb", measure_twostage_rgb, TwoStageOptions, "full", "irregular", True,

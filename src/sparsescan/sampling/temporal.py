@@ -1,0 +1,192 @@
+"""The temporal planner: one sweep, the whole budget placed with the previous frame brought forward.
+
+The k-NN sampler (Alg. 1) needs two sweeps: a pilot grid, then the refinement around it. In a
+sequence the previous frame already predicts the current one (:mod:`.bring_forward`), so the
+planner places the whole budget before it measures anything and measures it in one sweep:
+
+1. a floor share (``floor_share``, default 0.5) of the budget on the uniform grid (eq. 25-26);
+2. the rest on the cells the prediction marks hardest, never on a cell predicted to give no
+   return (unless every predicted return is taken already). ``hardness="error"`` (the default)
+   is where the real-time reconstruction from the floor grid alone (the biharmonic one,
+   :mod:`sparsescan.reconstruct.biharmonic`) would be most wrong on the prediction:
+   ``|prediction - biharmonic(prediction at the grid)|``; ``"bilinear-error"`` the same with a
+   bilinear reconstruction (cheaper, blind to the overshoot a smooth fill has at edges);
+   ``"gradient"`` the prediction's gradient magnitude (the paper's own criterion).
+   ``benchmarks/bench_sequences.py --ablation`` measures the three on the shared drive: the
+   choice of the default is made there.
+
+The budget is spent exactly: ``floor(xi N + 1/2)`` samples, grid included. On a first frame, a
+lost pose, a layout that is not a range image or a scene cut (a time gap, an impossible move;
+:func:`.bring_forward.predict_from_previous`) there is nothing to bring forward and the frame is
+the k-NN sampler's (``info["fallback"]`` says why). A wrong prediction (a pose off by metres, a
+frame of another drive spliced in with a plausible time) costs at most what the floor grid leaves
+undone: the frame keeps a grid of ``floor_share * xi``, and the planned cells add to it, so its
+error stays within the grid's at ``floor_share * xi`` (the stated bound; tests/test_temporal.py
+checks it on both cases).
+
+The plan reads only what a receiver holds (the previous reconstruction and samples, both poses,
+the layout), deterministically, so a receiver rebuilds it bit for bit; the sensor is read only at
+the cells planned.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._validate import RngLike
+from ..acquisition import Acquisition
+from ..options import OptionsRecord, option
+from ..reconstruct.biharmonic import biharmonic
+from ..sensor import SimulatedLidar
+from .bring_forward import Prediction, fill_from_nearest, predict_from_previous
+from .declarations import RATIO, check_record
+from .kernel.grid import grid_pattern
+from .knn import KnnOptions, measure_knn
+from .previous import PreviousFrame
+
+#: The planner's hardness measures (module docstring).
+HARDNESS = ("error", "bilinear-error", "gradient")
+
+
+@dataclass(frozen=True)
+class TemporalOptions(OptionsRecord):
+    """The options of the temporal planner; see :mod:`sparsescan.sampling.temporal`."""
+
+    ratio: float = option(**RATIO)
+    floor_share: float = option(0.5, check="fraction",
+                                help="Share of the budget on the uniform grid; the rest on the hardest cells.")
+    hardness: str = option("error", check="choice", choices=HARDNESS,
+                           help="Where the rest goes: the grid-only reconstruction's error on the prediction, "
+                                "or the prediction's gradient.")
+
+
+def budget_count(ratio: float, size: int) -> int:
+    """The samples a frame of ``size`` cells spends at ``ratio``: ``floor(ratio * size + 1/2)``."""
+    return int(min(size, math.floor(ratio * size + 0.5)))
+
+
+def bilinear_from_grid(values: NDArray[np.float64], rows: NDArray[np.int64],
+                       cols: NDArray[np.int64]) -> NDArray[np.float64]:
+    """``values`` (H, W) rebuilt from its grid cells ``rows x cols`` alone, bilinearly (flat
+    beyond the outer grid lines): what a reconstruction from the grid would give."""
+    height, width = values.shape
+    return _weights(height, rows) @ values[np.ix_(rows, cols)] @ _weights(width, cols).T
+
+
+def _weights(length: int, positions: NDArray[np.int64]) -> NDArray[np.float64]:
+    """(length, len(positions)) linear-interpolation weights of every pixel from the positions."""
+    weights = np.zeros((length, positions.size))
+    if positions.size == 1:
+        weights[:, 0] = 1.0
+        return weights
+    x = np.clip(np.arange(length, dtype=np.float64), positions[0], positions[-1])
+    upper = np.clip(np.searchsorted(positions, x, side="right"), 1, positions.size - 1)
+    lower = upper - 1
+    share = (x - positions[lower]) / (positions[upper] - positions[lower])
+    weights[np.arange(length), lower] = 1.0 - share
+    weights[np.arange(length), upper] += share
+    return weights
+
+
+def hardness_map(prediction: Prediction, rows: NDArray[np.int64], cols: NDArray[np.int64], grid: NDArray[np.int64],
+                 *, measure: str, scale: float) -> NDArray[np.float64]:
+    """How hard each cell is by ``measure`` (module docstring), from the prediction alone;
+    ``scale`` (metres) is the frame's normalisation (its ``unit_scale``), ``grid`` the floor grid's
+    flat cells on ``rows x cols``."""
+    returns = prediction.returns
+    if not returns.any():
+        return np.zeros(returns.shape)
+    if measure == "error":
+        values = prediction.range_m.ravel()[grid] / scale  # NaN: a no-return, left out as the sensor's
+        estimate, _ = biharmonic(Acquisition(shape=returns.shape, indices=grid, values=values, stages=(),
+                                             sampler="prediction", ratio_target=grid.size / returns.size))
+        return np.abs(np.nan_to_num(prediction.range_m / scale) - estimate)
+    # A no-return carries no depth: the reconstruction spans it from the returns beside it.
+    predicted = fill_from_nearest(prediction.range_m, returns) / scale
+    if measure == "bilinear-error":
+        return np.abs(predicted - bilinear_from_grid(predicted, rows, cols))
+    down, across = np.gradient(predicted)
+    return np.hypot(down, across)
+
+
+def plan_cells(prediction: Prediction, shape: tuple[int, int], ratio: float, *, floor_share: float,
+               hardness: str, scale: float) -> tuple[NDArray[np.int64], int]:
+    """The planned cells in raster order (flat indices) and how many of them are the grid's.
+
+    Deterministic: the same prediction gives the same plan (ties between equally hard cells go to
+    the lower index), so a receiver that holds the prediction (and runs the same reconstruction
+    engine) rebuilds it.
+    """
+    size = shape[0] * shape[1]
+    total = budget_count(ratio, size)
+    rows, cols, grid = grid_pattern(shape, floor_share * ratio)
+    if grid.size >= total:
+        return np.asarray(grid[:total], dtype=np.int64), int(min(grid.size, total))
+    score = hardness_map(prediction, rows, cols, grid, measure=hardness, scale=scale).ravel()
+    # Order: predicted returns first, hardest first; then the predicted no-returns; never the grid.
+    key = np.where(prediction.returns.ravel(), score, -1.0)
+    key[grid] = -np.inf
+    wanted = total - grid.size
+    # The wanted largest keys, ties to the lower index: a stable sort of the candidates above the
+    # threshold (argpartition alone leaves ties to its pivoting).
+    threshold = np.partition(key, size - wanted)[size - wanted]
+    above = np.flatnonzero(key > threshold)
+    tied = np.flatnonzero(key == threshold)[:wanted - above.size]
+    chosen = np.concatenate([grid, above, tied])
+    chosen.sort()
+    return chosen.astype(np.int64, copy=False), int(grid.size)
+
+
+def measure_temporal(lidar: SimulatedLidar, options: TemporalOptions, rng: RngLike = None,
+                     previous: PreviousFrame | None = None) -> Acquisition:
+    """The temporal planner (module docstring) with a checked options record: one sweep.
+
+    Parameters
+    ----------
+    lidar : SimulatedLidar
+        The sensor over the current frame; read only at the planned cells. Its ``pose`` and
+        ``timestamp`` (the IMU's and the clock's) give the ego-motion.
+    options : TemporalOptions
+        The checked options.
+    rng : numpy.random.Generator, int or None
+        The k-NN fallback's randomness; the plan itself draws nothing.
+    previous : PreviousFrame or None
+        The frame loop's previous frame.
+
+    Returns
+    -------
+    Acquisition
+        One stage "sweep" of exactly ``floor(xi N + 1/2)`` samples, or the k-NN sampler's frame
+        with ``info["fallback"]`` naming the reason.
+    """
+    options = check_record(options, TemporalOptions)
+    lidar.reset_clock()
+    prediction, reason = predict_from_previous(previous, shape=lidar.shape, pose_now=lidar.pose,
+                                               timestamp_now=lidar.timestamp)
+    if prediction is None:
+        return fallback_to_knn(lidar, options.ratio, rng, reason=reason, sampler="temporal")
+    assert previous is not None  # a prediction was made from it
+    cells, grid_count = plan_cells(prediction, lidar.shape, options.ratio, floor_share=options.floor_share,
+                                   hardness=options.hardness, scale=previous.unit_scale)
+    lidar.measure(cells, stage="sweep")
+    return Acquisition.measured_by(
+        lidar, sampler="temporal", ratio_target=options.ratio, pattern_kind="full",
+        params={"ratio": options.ratio, "floor_share": options.floor_share, "hardness": options.hardness},
+        info={"fallback": None, "grid_samples": grid_count, "planned_samples": int(cells.size - grid_count),
+              "predicted_returns": float(prediction.returns.mean())},
+    )
+
+
+def fallback_to_knn(lidar: SimulatedLidar, ratio: float, rng: RngLike, *, reason: str, sampler: str) -> Acquisition:
+    """The k-NN sampler's frame at ``ratio`` (its defaults otherwise), marked as ``sampler``'s
+    fallback for ``reason``: what a temporal sampler does with nothing to bring forward."""
+    acquisition = measure_knn(lidar, KnnOptions.from_options({"ratio": ratio}, owner=sampler), rng)
+    return replace(acquisition, info={**acquisition.info, "fallback": reason, "fallback_of": sampler})
+
+
+__all__ = ["HARDNESS", "TemporalOptions", "bilinear_from_grid", "budget_count", "fallback_to_knn", "hardness_map",
+           "measure_temporal", "plan_cells"]

@@ -1,0 +1,92 @@
+"""The ablation of the temporal planner: the paper's pilot-and-expand operator fed by the prediction.
+
+Alg. 1 measures a pilot grid and expands k neighbours around the representatives drawn on its
+gradient. Here the pilot's values are not measured but read off the previous frame brought
+forward (:mod:`.bring_forward`), so the pilot grid, the draw and the expansion are all known
+before the sweep, and the whole frame is measured in one sweep, as the temporal planner's is.
+It differs from the planner (:mod:`.temporal`) in where the budget goes: at the resolution of the
+pilot grid (each representative's k neighbours) rather than on single cells at full resolution.
+``benchmarks/bench_sequences.py`` sets the two side by side, to show where the planner's gain
+comes from. The first frame, a lost pose or a scene cut falls back to the k-NN sampler.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validate import RngLike, seed_from_rng
+from ..acquisition import Acquisition
+from ..options import OptionsRecord, option
+from ..sensor import SimulatedLidar
+from .bring_forward import fill_from_nearest, predict_from_previous
+from .declarations import ALPHA, DRAW, K, NEIGHBOURHOOD, RATIO, NeighbourhoodChecks, check_record
+from .kernel.grid import grid_pattern
+from .kernel.pipeline import eta_for, refine_knn
+from .previous import PreviousFrame
+from .temporal import fallback_to_knn
+
+
+@dataclass(frozen=True)
+class TemporalKnnOptions(NeighbourhoodChecks, OptionsRecord):
+    """The options of the prediction-fed k-NN sampler; see :mod:`sparsescan.sampling.temporal_knn`."""
+
+    ratio: float = option(**RATIO)
+    k: int = option(4, **K)
+    neighbourhood: str | None = option(None, **NEIGHBOURHOOD)
+    alpha: float = option(0.5, **ALPHA)
+    draw: str = option("random", **DRAW)
+
+
+def measure_temporal_knn(lidar: SimulatedLidar, options: TemporalKnnOptions, rng: RngLike = None,
+                         previous: PreviousFrame | None = None) -> Acquisition:
+    """Alg. 1's pilot, draw and expansion on the predicted frame, measured in one sweep.
+
+    Parameters
+    ----------
+    lidar : SimulatedLidar
+        The sensor over the current frame; read only at the cells chosen.
+    options : TemporalKnnOptions
+        The checked options.
+    rng : numpy.random.Generator, int or None
+        The draw's randomness (its seed is recorded in ``params``, so a receiver redraws it).
+    previous : PreviousFrame or None
+        The frame loop's previous frame.
+
+    Returns
+    -------
+    Acquisition
+        One stage "sweep" (pilot and expansion), or the k-NN sampler's frame with
+        ``info["fallback"]`` naming the reason.
+    """
+    options = check_record(options, TemporalKnnOptions)
+    lidar.reset_clock()
+    prediction, reason = predict_from_previous(previous, shape=lidar.shape, pose_now=lidar.pose,
+                                               timestamp_now=lidar.timestamp)
+    if prediction is None:
+        return fallback_to_knn(lidar, options.ratio, rng, reason=reason, sampler="temporal-knn")
+    seed = seed_from_rng(rng)
+    height, width = lidar.shape
+    rows, cols, pilot = grid_pattern(lidar.shape, options.alpha * options.ratio, minimum=2)
+    predicted = fill_from_nearest(prediction.range_m, prediction.returns)
+    if not prediction.returns.any():
+        predicted = np.zeros(lidar.shape)
+    x1 = predicted[np.ix_(rows, cols)]
+    count = int(min(max(math.floor(eta_for(options.alpha, options.k) * pilot.size + 0.5), 0), pilot.size))
+    selected, s2, tau, _ = refine_knn(x1, rows, cols, height, width, count=count,
+                                      neighbourhood=options.neighbourhood, draw=options.draw, seed=seed)
+    cells = np.concatenate([pilot, s2])
+    cells.sort()
+    lidar.measure(cells, stage="sweep")
+    return Acquisition.measured_by(
+        lidar, sampler="temporal-knn", ratio_target=options.ratio, pattern_kind="full",
+        params={"ratio": options.ratio, "k": options.k, "neighbourhood": options.neighbourhood,
+                "alpha": options.alpha, "draw": options.draw, "seed": seed},
+        info={"fallback": None, "tau": float(tau), "representatives_target": count,
+              "representatives_selected": int(np.count_nonzero(selected))},
+    )
+
+
+__all__ = ["TemporalKnnOptions", "measure_temporal_knn"]
