@@ -53,9 +53,12 @@ def test_synthetic_names_with_options():
 
 
 @pytest.mark.parametrize("source, message", [
-    ("synthetic/spheres", "unknown synthetic scene"),
-    ("synthetic/planes?colour=red", "option 'colour=red'"),
-    ("synthetic/planes?seed=x", "seed must be int"),
+    ("synthetic/spheres", "nor the name of a scene family: .*synthetic/planes, synthetic/ellipse"),
+    ("synthetic/planes?colour=red", "colour is not an option of scene family 'synthetic/planes'; it takes seed, "
+                                    "n_planes, shape, size, resample"),
+    ("synthetic/planes?seed=x", "seed must be an integer; got 'x'"),
+    ("synthetic/planes?seed=-1", "seed must be an integer >= 0"),
+    ("synthetic/planes?seed=1&seed=2", "seed must be given once"),
     ("synthetic/planes?shape=40", "shape must be HEIGHTxWIDTH"),
     ("synthetic/planes?seed", "key=value"),
 ])
@@ -65,7 +68,7 @@ def test_bad_synthetic_names_say_what_is_allowed(source, message):
 
 
 def test_unknown_source_lists_what_exists(tmp_path):
-    with pytest.raises(SceneNotFoundError, match="neither a file, a registered scene nor a synthetic name"):
+    with pytest.raises(SceneNotFoundError, match="neither a file, a folder nor the name of a scene family.*Aloe"):
         load_scene("Teddy", data_dir=tmp_path)
     with pytest.raises(SceneNotFoundError, match="missing.pfm"):
         load_scene(str(tmp_path / "missing.pfm"))

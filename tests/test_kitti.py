@@ -172,10 +172,27 @@ def test_query_options_and_point_cloud_paths(data_dir, kitti_dir):
     assert load_scene(str(kitti_dir / "velodyne/000000.bin")).shape == (65, 502)
     with pytest.raises(ValueError, match="fov must be MIN,MAX"):
         load_scene("kitti/000000/range?fov=wide", data_dir=data_dir)
-    with pytest.raises(ValueError, match="key one of max_depth"):
+    with pytest.raises(ValueError, match="columns is not an option of scene family 'kitti'; it takes max_depth"):
         load_scene("kitti/000000/camera?columns=3", data_dir=data_dir)
-    with pytest.raises(DataError, match="names no registered KITTI scene"):
+    with pytest.raises(DataError, match=r"kitti/000001/range is not in the data directory .*frames there: 000000"):
         load_scene("kitti/000001/range", data_dir=data_dir)
+    with pytest.raises(ValueError, match="FRAME six digits"):
+        load_scene("kitti/1/range", data_dir=data_dir)
+
+
+def test_any_frame_present_in_the_data_directory_loads_by_its_number(data_dir, kitti_dir, tmp_path):
+    # A second frame made from the shared one: its files under the number 000001.
+    root = tmp_path / "kitti" / "object" / "training"
+    for folder, suffix in (("velodyne", ".bin"), ("calib", ".txt"), ("image_2", ".png")):
+        (root / folder).mkdir(parents=True)
+        (root / folder / f"000001{suffix}").symlink_to(kitti_dir / folder / f"000000{suffix}")
+    camera = load_scene("kitti/000001/camera", data_dir=tmp_path)
+    shared = load_scene("kitti/000000/camera", data_dir=data_dir)
+    assert camera.name == "kitti/000001/camera" and camera.shape == shared.shape
+    np.testing.assert_array_equal(camera.depth, shared.depth)
+    assert load_scene("kitti/000001/range?columns=300", data_dir=tmp_path).shape == (65, 300)
+    with pytest.raises(DataError, match="frames there: 000001"):
+        load_scene("kitti/000000/range", data_dir=tmp_path)
 
 
 def test_missing_frame_says_it_is_not_downloaded(tmp_path):
@@ -251,7 +268,7 @@ def test_points_out_through_the_beam_layout_mark_the_measured_ones(range_scene, 
     acq = sparsescan.sample(range_scene, sampler="grid", ratio=0.2)
     depth, _ = reconstruct(acq, method="nearest")
     measured = acq.mask & np.isfinite(acq.sparse_image())
-    count = write_scene_points(tmp_path / "out.ply", range_scene, depth, measured=measured)
+    count = write_scene_points(tmp_path / "out.ply", range_scene, depth, measured=measured).points
     cloud = read_ply(tmp_path / "out.ply")
     assert count == len(cloud) == np.count_nonzero(depth > 0)
     from plyfile import PlyData
@@ -268,7 +285,7 @@ def test_points_out_through_the_beam_layout_mark_the_measured_ones(range_scene, 
 
 
 def test_points_out_through_the_intrinsics(camera, tmp_path):
-    count = write_scene_points(tmp_path / "cam.ply", camera, np.nan_to_num(camera.depth))
+    count = write_scene_points(tmp_path / "cam.ply", camera, np.nan_to_num(camera.depth)).points
     assert count == camera.valid.sum()
     back = read_ply(tmp_path / "cam.ply")
     u, v, w = camera.geometry.project(back.xyz)

@@ -23,6 +23,7 @@ LAYERS = (
     ("reconstruct",),
     ("sampling",),
     ("timing", "container", "completion", "samples_file"),
+    ("pipeline",),
     ("experiments",),
     ("commands", "cli"),
 )

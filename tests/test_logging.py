@@ -99,8 +99,8 @@ def test_quiet_hides_warnings_but_not_errors(monkeypatch, kitti_range):
         kitti.logger.error("an error the library logs")
         return original(*args, **kwargs)
 
-    original = kitti.load_registered_kitti
-    monkeypatch.setattr(kitti, "load_registered_kitti", loud)
+    original = kitti.load_kitti_object
+    monkeypatch.setattr(kitti, "load_kitti_object", loud)
     default = _invoke(*kitti_range)
     assert "WARNING: a warning the library gives" in default.stderr and "ERROR: an error" in default.stderr
     quiet = _invoke("-q", *kitti_range)

@@ -5,7 +5,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import sparsescan as ss
-from sparsescan.data.resize import ResizeRequest, parse_size, resize_query, resize_scene, split_resize_query
+from sparsescan.data.resize import ResizeRequest, parse_size, resize_query, resize_scene
+from sparsescan.data.source import format_source, parse_source
 
 
 def _scene_with_hole(value=0.6, shape=(40, 50)):
@@ -35,18 +36,18 @@ def test_bad_kernel_and_orphan_resample_are_refused():
     with pytest.raises(ValueError, match="resample must be one of"):
         parse_size("64", resample="lanczos")
     with pytest.raises(ValueError, match="resample needs a size"):
-        split_resize_query("synthetic/planes?resample=bicubic")
+        parse_source("synthetic/planes?resample=bicubic")
     with pytest.raises(ValueError, match="once"):
-        split_resize_query("Art?size=64&size=32")
+        parse_source("Art?size=64&size=32")
     with pytest.raises(ValueError, match="resample needs a size"):
         resize_query(None, "bilinear")
 
 
 def test_query_splits_off_and_keeps_the_other_options():
-    rest, request = split_resize_query("synthetic/planes?seed=3&size=60x80&resample=nearest&n_planes=4")
-    assert rest == "synthetic/planes?seed=3&n_planes=4"
-    assert request == ResizeRequest(shape=(60, 80), resample="nearest")
-    assert split_resize_query("middlebury/2005/Art") == ("middlebury/2005/Art", None)
+    source = parse_source("synthetic/planes?seed=3&size=60x80&resample=nearest&n_planes=4")
+    assert format_source(source) == "synthetic/planes?seed=3&n_planes=4&size=60x80&resample=nearest"
+    assert source.resize == ResizeRequest(shape=(60, 80), resample="nearest")
+    assert parse_source("middlebury/2005/Art").resize is None
     assert resize_query("512x512", None) == "?size=512x512&resample=bicubic"
     assert resize_query(None, None) == ""
 

@@ -79,8 +79,9 @@ def test_a_folder_is_streamed_in_name_order_and_the_plot_is_written(tmp_path):
 
 
 @pytest.mark.parametrize(("source", "message"), [
-    ("synthetic/planes-moving?frames=3&frame=1", "frames=, not frame="),
-    ("synthetic/planes-moving?frames=0", "frames must be in"),
+    ("synthetic/planes-moving?frames=3&frame=1", "takes no frame= here: a sequence is streamed whole"),
+    ("synthetic/planes-moving?frames=0", "frames must be an integer >= 1"),
+    ("synthetic/planes-moving?frames=100001", r"frames must be in [1, 100000]"),
     ("synthetic/planes-moving?frames=x", "frames must be an integer"),
     ("no/such/folder", "neither a folder"),
 ])

@@ -150,6 +150,14 @@ class Acquisition:
         """Which samples came back with an echo (finite value)."""
         return np.isfinite(self.values)
 
+    @property
+    def returned_mask(self) -> NDArray[np.bool_]:
+        """The pixels measured with a return, as a bool (H, W) array (the points a point cloud
+        out marks as measured)."""
+        mask = np.zeros(self.size, dtype=bool)
+        mask[self.indices[self.returned]] = True
+        return mask.reshape(self.shape)
+
     def sparse_image(self, fill: float = np.nan) -> NDArray[np.float64]:
         """b = S x (eq. 3) as an (H, W) image, ``fill`` where nothing was measured.
 

@@ -8,13 +8,15 @@ chosen sampler or reconstructor does not take, given explicitly, is refused with
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import inspect
+import itertools
 import json
 import math
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -27,6 +29,7 @@ from ..sampling.registry import SAMPLERS
 
 if TYPE_CHECKING:  # loaded when a command runs, so that `--help` stays quick
     from ..acquisition import Acquisition
+    from ..data.points_out import WrittenPoints
     from ..reconstruct.result import ReconstructionInfo
     from ..scene import Scene
 
@@ -334,37 +337,52 @@ def reconstructor_options(command: Command) -> Command:
     return wrapper
 
 
+@contextlib.contextmanager
+def reconstruction_progress(reconstruction: ReconstructorRequest) -> Iterator[Callable[..., None] | None]:
+    """The reconstructor's progress callback drawing a bar on stderr (``--progress``), or None."""
+    entry = RECONSTRUCTORS[reconstruction.method]
+    if not (reconstruction.progress and entry.iterative):
+        yield None
+        return
+    from tqdm import tqdm
+
+    total = reconstruction.given.get("max_iterations") if entry.total_iterations else None
+    if entry.total_iterations and total is None:
+        from ..reconstruct.l1_tv2 import DEFAULT_MAX_ITERATIONS
+
+        total = DEFAULT_MAX_ITERATIONS
+    bar = tqdm(total=total, desc=reconstruction.method, unit="it", leave=False)
+
+    def callback(iteration, estimate, record):
+        bar.update(iteration - bar.n)
+        if record.get("objective") is not None:
+            bar.set_postfix(objective=f"{record['objective']:.4g}", refresh=False)
+
+    try:
+        yield callback
+    finally:
+        bar.close()
+
+
 def run_reconstruction(acquisition: Acquisition, reconstruction: ReconstructorRequest
                        ) -> tuple[npt.NDArray[np.float64], ReconstructionInfo]:
     """reconstruct() with the CLI's options; library errors become click errors."""
     from ..reconstruct import reconstruct
 
     method = reconstruction.method
-    entry = RECONSTRUCTORS[method]
-    bar = None
-    callback = None
-    if reconstruction.progress and entry.iterative:
-        from tqdm import tqdm
-
-        total = reconstruction.given.get("max_iterations") if entry.total_iterations else None
-        if entry.total_iterations and total is None:
-            from ..reconstruct.l1_tv2 import DEFAULT_MAX_ITERATIONS
-
-            total = DEFAULT_MAX_ITERATIONS
-        bar = tqdm(total=total, desc=method, unit="it", leave=False)
-
-        def callback(iteration, estimate, record):
-            bar.update(iteration - bar.n)
-            if record.get("objective") is not None:
-                bar.set_postfix(objective=f"{record['objective']:.4g}", refresh=False)
-
-    try:
+    with reconstruction_progress(reconstruction) as callback, library_errors(f"{method}: "):
         return reconstruct(acquisition, method=method, callback=callback, **reconstruction.given)
-    except (ValueError, TypeError) as exc:
-        raise click.ClickException(f"{method}: {exc}") from None
-    finally:
-        if bar is not None:
-            bar.close()
+
+
+@contextlib.contextmanager
+def library_errors(prefix: str = "") -> Iterator[None]:
+    """The library's errors (ValueError, TypeError, RuntimeError, OSError) as one-line click errors."""
+    try:
+        yield
+    except click.ClickException:
+        raise
+    except (ValueError, TypeError, RuntimeError, OSError) as exc:
+        raise click.ClickException(f"{prefix}{exc}") from None
 
 
 # --- input and output files ----------------------------------------------------------------------
@@ -411,6 +429,54 @@ def load_scene_or_fail(scene: str | None, data_dir: str | None, unknown: str) ->
         return load_scene(scene, data_dir=data_dir, unknown=unknown)
     except (ValueError, FileNotFoundError, OSError, TypeError) as exc:
         raise click.ClickException(str(exc)) from None
+
+
+def open_sequence(sequence: str | None, data_dir: str | None, unknown: str) -> tuple[int, Iterator[Scene]]:
+    """The number of frames of the sequence ``stream`` names (its default when None) and its
+    frames, loaded as they are reached; the first is loaded now, so that a bad source fails before
+    the stream starts."""
+    from ..data.resolve import finish_scene
+    from ..data.source import parse_sequence
+
+    try:
+        source = parse_sequence(sequence)
+        count = source.frame_count(data_dir=data_dir)
+    except (ValueError, TypeError, OSError) as exc:
+        raise click.BadParameter(str(exc), param_hint="SEQUENCE") from None
+    frames = (finish_scene(scene, unknown=unknown) for scene in source.frames(data_dir=data_dir))
+    with library_errors():
+        first = next(frames)
+    return count, itertools.chain((first,), frames)
+
+
+def check_points_target(scene: Scene, path: str) -> None:
+    """Refuse --points before any work when the scene has no way back to points or the file is no .ply."""
+    from pathlib import Path
+
+    if Path(path).suffix.lower() != ".ply":
+        raise click.BadParameter(f"the point cloud is written as PLY: the file must end in .ply; got {path!r}",
+                                 param_hint="--points")
+    if scene.geometry is None:
+        raise click.ClickException(f"--points needs a scene made from a point cloud (a range image or a camera "
+                                   f"plane, such as kitti/000000/range); {scene.name} has no geometry")
+
+
+def write_points_or_fail(path: str, scene: Scene, depth: npt.NDArray[np.float64],
+                         measured: npt.NDArray[np.bool_]) -> WrittenPoints:
+    """``--points``: the library's point-cloud writer; its errors as one line."""
+    from ..data.points_out import write_scene_points
+
+    try:
+        return write_scene_points(path, scene, depth, measured=measured)
+    except (ValueError, TypeError) as exc:
+        raise click.ClickException(f"--points: {exc}") from None
+    except OSError as exc:
+        raise click.ClickException(f"cannot write {path}: {exc}") from None
+
+
+def points_record(written: WrittenPoints) -> dict[str, Any]:
+    """The record fields of ``--points``."""
+    return {"points": str(written.path), "points_written": written.points, "points_measured": written.measured}
 
 
 def to_jsonable(value: object) -> object:

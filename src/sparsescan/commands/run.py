@@ -14,15 +14,14 @@ except ``sampler``, which is reported.
 from __future__ import annotations
 
 import time
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import click
-import numpy as np
 
-from .common import (FIGURE_SUFFIXES, ReconstructorRequest, SamplerRequest, check_output_path, echo_json,
-                     load_samples, load_scene_or_fail, reconstructor_options, run_reconstruction,
-                     sample_from_request, sampler_options, scene_options)
+from .common import (FIGURE_SUFFIXES, ReconstructorRequest, SamplerRequest, check_output_path, check_points_target,
+                     echo_json, library_errors, load_samples, load_scene_or_fail, points_record,
+                     reconstruction_progress, reconstructor_options, run_reconstruction, sampler_options,
+                     sampler_request_options, scene_options, write_points_or_fail)
 from .figures import save_heldout_figure, save_run_figure
 
 if TYPE_CHECKING:
@@ -32,8 +31,7 @@ if TYPE_CHECKING:
 _POINTS_HELP = ("Also write the reconstruction as a PLY point cloud in the sensor's frame, the measured "
                 "points marked (property measured = 1); the scene must come from a point cloud "
                 "(a range image or a camera plane, e.g. kitti/000000/range).")
-#: Which pixels the field metrics of a plain run count (a held-out run says its own).
-_FIELD_PIXELS_RUN = "pixels with a return (known truth)"
+#: Which pixels the field metrics of a held-out run count (a plain run's: the library's).
 _FIELD_PIXELS_HELDOUT = "held-out returns only (never given to the reconstructor)"
 
 
@@ -61,7 +59,7 @@ def run(scene: str | None, data_dir: str | None, unknown: str, request: SamplerR
     LiDAR scan) also gets KITTI depth completion's field metrics -- RMSE and MAE in mm, iRMSE and
     iMAE in 1/km, the accuracies delta < 1.25^k -- over its pixels with a return.
     """
-    from ..metrics import score
+    from ..pipeline import run_frame
 
     check_output_path(output, FIGURE_SUFFIXES)
     loaded = load_scene_or_fail(scene, data_dir, unknown)
@@ -71,14 +69,16 @@ def run(scene: str | None, data_dir: str | None, unknown: str, request: SamplerR
         refuse_sampling_options_with_heldout(request, reconstruction)
         run_heldout(loaded, request.seed, reconstruction, heldout_share, points, output, as_json)
         return
-    acq = sample_from_request(loaded, request)
-    depth, info = run_reconstruction(acq, reconstruction)
-    scores = score(depth, loaded)
+    options = sampler_request_options(request, request.sampler)
+    rng = options.pop("rng")
+    with reconstruction_progress(reconstruction) as callback, library_errors():
+        result = run_frame(loaded, request.sampler, reconstruction.method, sampler_options=options,
+                           reconstructor_options=reconstruction.given, rng=rng, bits=None, callback=callback)
+    acq, depth, info, scores = result.acquisition, result.depth, result.info, result.scores
     record = {"scene": loaded.name, "seed": request.seed, **acq.summary(), **info.summary(), **scores}
     if info.options.get("constraint_violation") is not None:
         record["constraint_violation"] = info.options["constraint_violation"]
-    if loaded.unit == "m":
-        record.update(field_record(depth, loaded.with_unknown_policy("mask"), None, _FIELD_PIXELS_RUN))
+    record.update(result.field)
     if output:
         try:
             save_run_figure(loaded, acq, depth, record, output)
@@ -86,7 +86,7 @@ def run(scene: str | None, data_dir: str | None, unknown: str, request: SamplerR
             raise click.ClickException(f"cannot write {output}: {exc}") from None
         record["figure"] = output
     if points:
-        record.update(write_points(points, loaded, depth, acq.mask & np.isfinite(acq.sparse_image())))
+        record.update(points_record(write_points_or_fail(points, loaded, depth, result.measured)))
     if as_json:
         echo_json(record)
         return
@@ -146,7 +146,7 @@ def run_heldout(scene: Scene, seed: int, reconstruction: ReconstructorRequest, h
             raise click.ClickException(f"cannot write {output}: {exc}") from None
         record["figure"] = output
     if points:
-        record.update(write_points(points, scene, depth, returned_scene.valid & ~heldout))
+        record.update(points_record(write_points_or_fail(points, scene, depth, returned_scene.valid & ~heldout)))
     if as_json:
         echo_json(record)
         return
@@ -158,15 +158,6 @@ def run_heldout(scene: Scene, seed: int, reconstruction: ReconstructorRequest, h
         click.echo(f"figure: {output}")
     if points:
         click.echo(points_line(record))
-
-
-def field_record(depth: np.ndarray, scene: Scene, mask: np.ndarray | None, scored_on: str) -> dict[str, Any]:
-    """The field metrics (metrics.field_score) of ``depth`` as flat record keys, PSNR left to the caller."""
-    from ..metrics import field_score
-
-    field = field_score(depth, scene, mask=mask)
-    record = {key: value for key, value in field.items() if key not in ("psnr_db", "pixels_scored")}
-    return {**record, "field_pixels_scored": field["pixels_scored"], "field_scored_on": scored_on}
 
 
 def field_line(record: dict) -> str:
@@ -182,48 +173,9 @@ def field_line(record: dict) -> str:
                f"metrics and accuracies" if record["floored_pixels"] else ""))
 
 
-def check_points_target(scene: Scene, path: str) -> None:
-    """Refuse --points before any work when the scene has no way back to points or the file is no .ply."""
-    if Path(path).suffix.lower() != ".ply":
-        raise click.BadParameter(f"the point cloud is written as PLY: the file must end in .ply; got {path!r}",
-                                 param_hint="--points")
-    if scene.geometry is None:
-        raise click.ClickException(f"--points needs a scene made from a point cloud (a range image or a camera "
-                                   f"plane, such as kitti/000000/range); {scene.name} has no geometry")
-
-
-def write_points(path: str, scene: Scene, depth: np.ndarray, measured: np.ndarray) -> dict[str, Any]:
-    """Write the reconstruction as points (--points); the record's fields for it."""
-    from ..data import write_scene_points
-
-    try:
-        written = write_scene_points(path, scene, depth, measured=measured)
-    except OSError as exc:
-        raise click.ClickException(f"cannot write {path}: {exc}") from None
-    original = scene.to_original(depth)
-    measured_written = measured & np.isfinite(original) & (original > 0)
-    return {"points": str(path), "points_written": written, "points_measured": int(np.count_nonzero(measured_written))}
-
-
 def points_line(record: dict) -> str:
     return (f"points: {record['points']} ({record['points_written']} points in the sensor's frame, "
             f"{record['points_measured']} measured)")
-
-
-def save_depth(depth: np.ndarray, path: str, png_bits: int) -> str:
-    """DEPTH.npy: float64 as is; DEPTH.png: round(clip(z, 0, 1) * (2**bits - 1)), gray."""
-    suffix = Path(path).suffix.lower()
-    if suffix == ".npy":
-        np.save(path, depth)
-        return "npy float64 (normalised depth)"
-    if suffix == ".png":
-        import imageio.v3 as iio
-
-        peak = 2**png_bits - 1
-        scaled = np.rint(np.clip(depth, 0.0, 1.0) * peak).astype(np.uint8 if png_bits == 8 else np.uint16)
-        iio.imwrite(path, scaled)
-        return f"png {png_bits}-bit (value / {peak} = normalised depth)"
-    raise click.BadParameter(f"the output must end in .png or .npy; got {path!r}", param_hint="-o/--output")
 
 
 @click.command("reconstruct", short_help="Reconstruct dense depth from a samples file (.npz).")
@@ -256,17 +208,17 @@ def reconstruct_command(samples: str, reconstruction: ReconstructorRequest, outp
     if scene is not None and scene.shape != acq.shape:
         raise click.ClickException(f"{samples} holds samples of a {acq.shape[0]}x{acq.shape[1]} image; --scene "
                                    f"{scene_name} is {scene.shape[0]}x{scene.shape[1]}")
+    from ..data.depth_out import write_depth_map
+
     start = time.perf_counter()
     depth, info = run_reconstruction(acq, reconstruction)
-    try:
-        written = save_depth(depth, output, int(png_bits))
-    except OSError as exc:
-        raise click.ClickException(f"cannot write {output}: {exc}") from None
+    with library_errors(f"cannot write {output}: "):
+        written = write_depth_map(output, depth, png_bits=int(png_bits))
     record = {"samples_file": samples, "height": acq.shape[0], "width": acq.shape[1], "samples": acq.samples,
               "no_returns": int((~acq.returned).sum()), "sampler": acq.sampler, **info.summary(),
               "output": output, "output_format": written, "total_s": time.perf_counter() - start}
     if points and scene is not None:  # --points was refused above without --scene
-        record.update(write_points(points, scene, depth, acq.mask & np.isfinite(acq.sparse_image())))
+        record.update(points_record(write_points_or_fail(points, scene, depth, acq.returned_mask)))
     if as_json:
         echo_json(record)
         return

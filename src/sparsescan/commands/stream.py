@@ -5,109 +5,19 @@ The frame total is what a real system would run per frame: sample (the sampler a
 sensor), pack, unpack and reconstruct. Loading the truth and scoring against it are reported
 apart: a scanner has no ground truth to load or compare with. A frame whose total exceeds 1/fps
 is a miss; misses are counted and listed, never dropped.
+
+The loop itself is the library's (:func:`sparsescan.pipeline.stream`) and the sequence a typed
+source (:func:`sparsescan.data.source.parse_sequence`); this command parses, calls and formats.
 """
 
 from __future__ import annotations
 
 import math
-import statistics
-import time
-from collections.abc import Iterator
-from pathlib import Path
-from urllib.parse import parse_qs
 
 import click
 
-from .common import (FIGURE_SUFFIXES, check_output_path, echo_json, load_scene_or_fail, reconstructor_options,
-                     run_reconstruction, sample_from_request, sampler_request_options)
-from .common import sampler_options
-
-#: The built-in moving scene, and the synthetic names that are sequences (they take frame=).
-DEFAULT_SEQUENCE = "synthetic/planes-moving?frames=60&seed=0"
-_SEQUENCE_PREFIXES = ("synthetic/planes-moving",)
-#: Depth-map and point-cloud files a folder sequence takes, in name order (a point cloud becomes
-#: a range image with its geometry, so --points can write it back as points).
-_FRAME_SUFFIXES = (".png", ".pfm", ".npy", ".bin", ".ply", ".pcd")
-#: The stages of a frame's total, in pipeline order.
-STAGES = ("sample", "pack", "unpack", "reconstruct")
-#: Most frames a sequence may have (a folder or frames=); checked before any frame is made.
-MAX_FRAMES = 100_000
-
-
-def sequence_frames(source: str | None, data_dir, unknown) -> tuple[int, Iterator]:
-    """The number of frames of ``source`` and an iterator over its scenes (loaded lazily)."""
-    source = DEFAULT_SEQUENCE if source is None else source
-    lowered = source.strip().lower()
-    if lowered.startswith(_SEQUENCE_PREFIXES):
-        query = source.partition("?")[2]
-        options = parse_qs(query, keep_blank_values=True)
-        if "frame" in options:
-            raise click.BadParameter("a sequence name takes frames=, not frame=: every frame is streamed",
-                                     param_hint="SEQUENCE")
-        text = options.get("frames", ["60"])[-1]
-        try:
-            count = int(text)
-        except ValueError:
-            raise click.BadParameter(f"frames must be an integer; got {text!r}", param_hint="SEQUENCE") from None
-        if not 1 <= count <= MAX_FRAMES:
-            raise click.BadParameter(f"frames must be in [1, {MAX_FRAMES}]; got {count}", param_hint="SEQUENCE")
-        joiner = "&" if query else "?"
-        names = [f"{source}{joiner}frame={k}" for k in range(count)]
-        # The first frame is made now so that a bad option fails before the stream starts.
-        first = load_scene_or_fail(names[0], data_dir, unknown)
-        return count, _lazy(first, names[1:], data_dir, unknown)
-    folder = Path(source)
-    if not folder.is_dir():
-        raise click.BadParameter(f"{source!r} is neither a folder of depth maps nor a sequence name "
-                                 f"({', '.join(_SEQUENCE_PREFIXES)}?frames=N&seed=S)", param_hint="SEQUENCE")
-    files = sorted(path for path in folder.iterdir() if path.is_file() and path.suffix.lower() in _FRAME_SUFFIXES)
-    if not files:
-        raise click.BadParameter(f"folder {source!r} holds no depth map ({', '.join(_FRAME_SUFFIXES)})",
-                                 param_hint="SEQUENCE")
-    if len(files) > MAX_FRAMES:
-        raise click.BadParameter(f"folder {source!r} holds {len(files)} frames; at most {MAX_FRAMES}",
-                                 param_hint="SEQUENCE")
-    first = load_scene_or_fail(str(files[0]), data_dir, unknown)
-    return len(files), _lazy(first, [str(path) for path in files[1:]], data_dir, unknown)
-
-
-def _lazy(first, names, data_dir, unknown) -> Iterator:
-    yield first
-    for name in names:
-        yield load_scene_or_fail(name, data_dir, unknown)
-
-
-def run_frame(scene, request, reconstruction, *, bits: int) -> tuple[dict, object, object]:
-    """One frame through the pipeline; returns its record, the decoded acquisition and the depth."""
-    from ..container import pack_frame, unpack_frame
-    from ..metrics import score
-
-    latency = {}
-    start = time.perf_counter()
-    acquisition = sample_from_request(scene, request)
-    latency["sample"] = time.perf_counter() - start
-    start = time.perf_counter()
-    try:
-        frame_bytes = pack_frame(acquisition, bits=bits)
-    except (ValueError, TypeError) as exc:
-        raise click.ClickException(f"pack: {exc}") from None
-    latency["pack"] = time.perf_counter() - start
-    start = time.perf_counter()
-    decoded = unpack_frame(frame_bytes).to_acquisition()
-    latency["unpack"] = time.perf_counter() - start
-    start = time.perf_counter()
-    depth, info = run_reconstruction(decoded, reconstruction)
-    latency["reconstruct"] = time.perf_counter() - start
-    start = time.perf_counter()
-    scores = score(depth, scene)
-    score_s = time.perf_counter() - start
-    total = sum(latency.values())
-    record = {"kind": "frame", "scene": scene.name, "samples": acquisition.samples,
-              "frame_bytes": len(frame_bytes), **{f"{stage}_s": latency[stage] for stage in STAGES},
-              "total_s": total, "fps": math.inf if total <= 0 else 1.0 / total,
-              "psnr_db": scores["psnr_db"], "rmse": scores["rmse"], "unit": scores["unit"], "score_s": score_s,
-              "reconstructor": info.method}
-    return record, decoded, depth
+from .common import (FIGURE_SUFFIXES, check_output_path, echo_json, library_errors, open_sequence,
+                     reconstructor_options, sampler_options, sampler_request_options, write_points_or_fail)
 
 
 @click.command(short_help="Run a sequence frame by frame: sample, pack, unpack, reconstruct, score.", context_settings={"default_map": {"reconstructor_method": "biharmonic"}})
@@ -131,19 +41,23 @@ def stream(sequence, data_dir, unknown, request, reconstruction, fps, bits, bar,
     """Stream SEQUENCE frame by frame: sample, pack (.ssf), unpack, reconstruct, score.
 
     SEQUENCE is a folder of depth maps or point clouds (.png, .pfm, .npy, .bin, .ply, .pcd; taken
-    in name order) or a moving synthetic scene such as synthetic/planes-moving?frames=60&seed=0
-    (the default). Per frame: each stage's
+    in name order), a moving synthetic scene such as synthetic/planes-moving?frames=60&seed=0
+    (the default), or any sequence family's source. Per frame: each stage's
     latency, the frame total (sample + pack + unpack + reconstruct; loading and scoring the truth
     are not part of it), the fps it allows and the PSNR. A frame whose total exceeds 1/fps is a
     miss. The reconstructor defaults to biharmonic here (the real-time one).
     """
+    from ..pipeline import stream as run_stream
+    from ..pipeline import summarise
+
     if not (math.isfinite(fps) and fps > 0):
         raise click.BadParameter(f"--fps must be a positive number; got {fps}", param_hint="--fps")
     check_output_path(output, FIGURE_SUFFIXES)
     check_output_path(points, (".ply",), option="--points")
     budget = 1.0 / fps
-    sampler_request_options(request, request.sampler)  # every option checked before the first frame
-    count, scenes = sequence_frames(sequence, data_dir, unknown)
+    options = sampler_request_options(request, request.sampler)  # every option checked before the first frame
+    rng = options.pop("rng")
+    count, scenes = open_sequence(sequence, data_dir, unknown)
     records = []
     last = None
     progress = None
@@ -152,25 +66,26 @@ def stream(sequence, data_dir, unknown, request, reconstruction, fps, bits, bar,
 
         progress = tqdm(total=count, desc="stream", unit="frame", leave=False)
     try:
-        for number, scene in enumerate(scenes):
-            record, decoded, depth = run_frame(scene, request, reconstruction, bits=bits)
-            record["frame"] = number
-            record["miss"] = record["total_s"] > budget
-            records.append(record)
-            last = (scene, decoded, depth)
-            if as_json:
-                echo_json(record)
-            if progress is not None:
-                progress.update(1)
-                progress.set_postfix(total_ms=f"{1e3 * record['total_s']:.1f}",
-                                     misses=sum(r["miss"] for r in records), refresh=False)
+        with library_errors():
+            for result in run_stream(scenes, request.sampler, reconstruction.method, sampler_options=options,
+                                     reconstructor_options=reconstruction.given, rng=rng, bits=bits):
+                record = result.record()
+                record["miss"] = result.misses(budget)
+                records.append(record)
+                last = result
+                if as_json:
+                    echo_json(record)
+                if progress is not None:
+                    progress.update(1)
+                    progress.set_postfix(total_ms=f"{1e3 * record['total_s']:.1f}",
+                                         misses=sum(r["miss"] for r in records), refresh=False)
     finally:
         if progress is not None:
             progress.close()
-    summary = summarise(records, fps=fps, sampler=request.sampler, ratio=request.ratio,
-                        reconstructor=reconstruction.method)
+    summary = {**summarise(records, fps=fps), "sampler": request.sampler, "ratio": request.ratio,
+               "reconstructor": reconstruction.method}
     if points and last is not None:
-        summary["points"] = _write_points(points, *last)
+        summary["points"] = write_points_or_fail(points, last.scene, last.depth, last.measured).points
         summary["points_file"] = points
     if output:
         try:
@@ -185,35 +100,9 @@ def stream(sequence, data_dir, unknown, request, reconstruction, fps, bits, bar,
     _echo_table(records, summary, budget)
 
 
-def summarise(records: list, *, fps: float, sampler: str, ratio, reconstructor: str) -> dict:
-    """Medians of each stage and of the total, achieved fps over the stream, misses, mean PSNR."""
-    totals = [r["total_s"] for r in records]
-    elapsed = sum(totals)
-    misses = [r["frame"] for r in records if r["miss"]]
-    return {"kind": "summary", "frames": len(records), "sampler": sampler, "ratio": ratio,
-            "reconstructor": reconstructor, "fps_target": fps, "budget_s": 1.0 / fps,
-            **{f"median_{stage}_s": statistics.median(r[f"{stage}_s"] for r in records) for stage in STAGES},
-            "median_total_s": statistics.median(totals), "max_total_s": max(totals),
-            "achieved_fps": math.inf if elapsed <= 0 else len(records) / elapsed,
-            "misses": len(misses), "missed_frames": misses,
-            "mean_psnr_db": statistics.fmean(r["psnr_db"] for r in records)}
-
-
-def _write_points(path, scene, decoded, depth) -> int:
-    import numpy as np
-
-    from ..data import write_scene_points
-
-    measured = decoded.mask & np.isfinite(decoded.sparse_image())
-    try:
-        return write_scene_points(path, scene, depth, measured=measured)
-    except (ValueError, TypeError) as exc:
-        raise click.ClickException(f"--points: {exc}") from None
-    except OSError as exc:
-        raise click.ClickException(f"cannot write {path}: {exc}") from None
-
-
 def _echo_table(records: list, summary: dict, budget: float) -> None:
+    from ..pipeline import STAGES
+
     click.echo(f"{'frame':>5}{'samples':>8}" + "".join(f"{stage + ' ms':>15}" for stage in STAGES)
                + f"{'total ms':>10}{'fps':>8}{'PSNR dB':>9}")
     for r in records:
@@ -235,6 +124,8 @@ def _echo_table(records: list, summary: dict, budget: float) -> None:
 
 def save_stream_plot(records: list, budget: float, path, *, title: str) -> None:
     import matplotlib
+
+    from ..pipeline import STAGES
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

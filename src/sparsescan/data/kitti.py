@@ -1,4 +1,4 @@
-"""KITTI frames as scenes: the registered frame by name, or any frame's files by path.
+"""KITTI frames as scenes: any object frame of the data directory by its number, or any frame's files by path.
 
 ``kitti/<frame>/range`` is the scan as a range image (:mod:`sparsescan.data.range_image`),
 ``kitti/<frame>/camera`` the scan projected into the left colour camera (image_2) with its colour
@@ -10,23 +10,39 @@ from __future__ import annotations
 
 import logging
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from ..options import OptionsRecord, option
 from ..scene import Scene
 from .calibration import read_kitti_calibration
 from .camera import camera_scene
-from .errors import CorruptFileError, DataError
+from .errors import CorruptFileError, DataError, SceneNotFoundError
 from .pointcloud import read_kitti_bin
 from .range_image import DEFAULT_FOV_DEG, DEFAULT_MAX_RANGE_M, range_image_scene
-from .registry import RegistryScene, find_scene_file
+from .registry import DATA_DIR_ENV, KITTI_OBJECT_DIR, resolve_data_dir
 
 logger = logging.getLogger(__name__)
 
-#: Query keys of each view, with the keyword argument each sets.
-RANGE_OPTIONS = {"fov": "fov_deg", "columns": "columns", "max_range": "max_range_m"}
-CAMERA_OPTIONS = {"max_depth": "max_depth_m"}
+@dataclass(frozen=True)
+class KittiRangeOptions(OptionsRecord):
+    """The options of a KITTI frame's range image (``kitti/000000/range?fov=-90,90&columns=1000``)."""
+
+    fov: tuple[float, float] = option(DEFAULT_FOV_DEG, help="Horizontal field of view MIN,MAX in degrees.")
+    columns: int | None = option(None, help="Azimuth bins (default: the field of view over the scan's step).",
+                                 check="positive_int", optional=True)
+    max_range: float = option(DEFAULT_MAX_RANGE_M, help="The range (m) normalised depth 1 stands for.",
+                              check="positive")
+
+
+@dataclass(frozen=True)
+class KittiCameraOptions(OptionsRecord):
+    """The options of a KITTI frame projected into the camera (``kitti/000000/camera?max_depth=80``)."""
+
+    max_depth: float = option(DEFAULT_MAX_RANGE_M, help="The depth (m) normalised depth 1 stands for.",
+                              check="positive")
 
 
 def kitti_frame_paths(velodyne_path: str | os.PathLike[str]) -> dict[str, Path]:
@@ -127,65 +143,54 @@ def load_kitti_camera(velodyne_path: str | os.PathLike[str], *, calib_path: str 
                         camera=camera, max_depth_m=max_depth_m, name=name)
 
 
-def _parse_query(query: str, allowed: dict, *, source: str) -> dict:
-    options = {}
-    for part in filter(None, query.split("&")):
-        key, equals, text = part.partition("=")
-        if key not in allowed or not equals:
-            raise ValueError(f"scene {source!r}: option {part!r} must be key=value with key one of {', '.join(allowed)}")
-        value: tuple[float, float] | int | float
-        try:
-            if key == "fov":
-                low, high = text.split(",")
-                value = (float(low), float(high))
-            elif key == "columns":
-                value = int(text)
-            else:
-                value = float(text)
-        except ValueError:
-            expected = "MIN,MAX in degrees" if key == "fov" else ("an integer" if key == "columns" else "a number")
-            raise ValueError(f"scene {source!r}: {key} must be {expected}; got {text!r}") from None
-        options[allowed[key]] = value
-    return options
-
-
-def load_registered_kitti(entry: RegistryScene, *, query: str = "", data_dir: str | os.PathLike | None = None,
-                          source: str | None = None) -> Scene:
-    """The registered KITTI frame as the scene its entry names (range or camera).
+def load_kitti_object(frame: str, view: str, record: KittiRangeOptions | KittiCameraOptions, *,
+                      data_dir: str | os.PathLike[str] | None = None) -> Scene:
+    """Any KITTI object frame of the data directory as the scene ``view`` makes of it.
 
     Parameters
     ----------
-    entry
-        The registry's entry (``kitti/<frame>/range`` or ``kitti/<frame>/camera``).
-    query
-        Options after "?" in the scene name: ``fov=-45,45``, ``columns=512``, ``max_range=80``
-        (range) or ``max_depth=80`` (camera).
+    frame
+        The frame's number, six digits (``"000001"``).
+    view
+        ``"range"`` (the scan as a range image) or ``"camera"`` (projected into image_2).
+    record
+        The view's options (:class:`KittiRangeOptions` or :class:`KittiCameraOptions`).
     data_dir
-        The data directory (default: ``$SPARSESCAN_DATA``).
-    source
-        The name as written, for messages.
+        The data directory (default: ``$SPARSESCAN_DATA``); the frame's files are under
+        ``kitti/object/training/`` as the benchmark unpacks.
 
     Returns
     -------
     Scene
-        The range image or the camera view.
+        The range image or the camera view, named ``kitti/<frame>/<view>``.
 
     Raises
     ------
-    ValueError
-        An option the entry does not take, or a value that is not a number.
+    SceneNotFoundError
+        The frame's scan is not in the data directory (the frames that are are listed).
     DataError
-        The frame's files are missing or damaged.
+        A file of the frame is missing or damaged.
     """
-    scan = find_scene_file(entry.name, data_dir=data_dir)
-    source = source or entry.name
-    if entry.view == "range":
-        scene = load_kitti_range(scan, name=entry.name, **_parse_query(query, RANGE_OPTIONS, source=source))
+    root = resolve_data_dir(data_dir) / KITTI_OBJECT_DIR
+    scan = root / "velodyne" / f"{frame}.bin"
+    name = f"kitti/{frame}/{view}"
+    if not scan.is_file():
+        present = sorted(path.stem for path in (root / "velodyne").glob("*.bin")) if (root / "velodyne").is_dir() else []
+        raise SceneNotFoundError(
+            f"scene {name} is not in the data directory {resolve_data_dir(data_dir)} (looked for {scan}; frames "
+            f"there: {', '.join(present[:20]) or 'none'}); KITTI frames are not downloaded: put the object "
+            f"benchmark's files there or set {DATA_DIR_ENV}")
+    if view == "range":
+        assert isinstance(record, KittiRangeOptions)  # the family picks the record by the view
+        scene = load_kitti_range(scan, name=name, fov_deg=record.fov, columns=record.columns,
+                                 max_range_m=record.max_range)
     else:
-        scene = load_kitti_camera(scan, name=entry.name, **_parse_query(query, CAMERA_OPTIONS, source=source))
+        assert isinstance(record, KittiCameraOptions)
+        scene = load_kitti_camera(scan, name=name, max_depth_m=record.max_depth)
     logger.info("%s: %dx%d from %s, %.1f %% of pixels with a return", scene.name, *scene.shape, scan,
                 100.0 * scene.metadata["fill_share"])
     return scene
 
 
-__all__ = ["kitti_frame_paths", "load_kitti_camera", "load_kitti_range", "load_registered_kitti"]
+__all__ = ["KITTI_OBJECT_DIR", "KittiCameraOptions", "KittiRangeOptions", "kitti_frame_paths", "load_kitti_camera",
+           "load_kitti_object", "load_kitti_range"]

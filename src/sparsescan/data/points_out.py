@@ -7,6 +7,7 @@ through the intrinsics (:attr:`sparsescan.Scene.geometry`). The points are in th
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -15,14 +16,38 @@ from ..scene import Scene
 from .pointcloud import write_ply
 
 
-def write_scene_points(path, scene: Scene, depth, *, measured=None, text: bool = False) -> int:
+@dataclass(frozen=True)
+class WrittenPoints:
+    """What :func:`write_scene_points` wrote: the file, its points, and how many were measured."""
+
+    path: Path
+    points: int
+    measured: int
+
+
+def write_scene_points(path, scene: Scene, depth, *, measured=None, text: bool = False) -> WrittenPoints:
     """Write ``depth`` (normalised like ``scene.depth``, (H, W)) as a PLY point cloud in the
-    sensor's frame; returns the number of points written.
+    sensor's frame.
 
     Every pixel with a finite, positive depth becomes a point with the properties ``row``, ``col``
     and ``measured`` (1 where ``measured`` -- the sampled pixels with a return, e.g.
-    ``acquisition.mask & np.isfinite(acquisition.sparse_image())`` -- is True, else 0: a
-    reconstructed point). ``measured`` defaults to the scene's known pixels.
+    ``FrameResult.measured`` -- is True, else 0: a reconstructed point). ``measured`` defaults to
+    the scene's known pixels. This is the library's one point-cloud writer (``run``, ``stream``
+    and ``reconstruct --points`` call it).
+
+    Returns
+    -------
+    WrittenPoints
+        The path, the number of points written and of those marked measured.
+
+    Raises
+    ------
+    TypeError
+        When ``scene`` is no Scene.
+    ValueError
+        When the scene has no geometry or an array's shape is not the scene's.
+    OSError
+        When the file cannot be written.
     """
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a sparsescan.Scene; got {type(scene).__name__}")
@@ -42,7 +67,7 @@ def write_scene_points(path, scene: Scene, depth, *, measured=None, text: bool =
     write_ply(Path(path), xyz, text=text, properties={
         "row": rows.astype(np.int32), "col": cols.astype(np.int32), "measured": measured[rows, cols].astype(np.uint8),
     })
-    return int(xyz.shape[0])
+    return WrittenPoints(Path(path), int(xyz.shape[0]), int(np.count_nonzero(measured[rows, cols])))
 
 
-__all__ = ["write_scene_points"]
+__all__ = ["WrittenPoints", "write_scene_points"]

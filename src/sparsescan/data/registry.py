@@ -142,6 +142,8 @@ def _load_registry() -> dict[str, RegistryScene]:
     return registry
 
 
+#: Where the KITTI object benchmark's training frames lie under the data directory.
+KITTI_OBJECT_DIR = "kitti/object/training"
 #: The KITTI object benchmark frame in the test data: (path under kitti/object/training, sha256,
 #: bytes, width, height), from MANIFEST.tsv.
 _KITTI_FRAME_FILES = (
@@ -161,7 +163,7 @@ def _kitti_entries() -> dict[str, RegistryScene]:
     for view, shape in (("range", _KITTI_RANGE_SHAPE), ("camera", None)):
         name = f"kitti/000000/{view}"
         entries[name] = RegistryScene(name=name, collection="kitti", year=None, scene="000000", url=None, files=files,
-                                      directory="kitti/object/training", view=view, scene_shape=shape)
+                                      directory=KITTI_OBJECT_DIR, view=view, scene_shape=shape)
     return entries
 
 

@@ -97,28 +97,6 @@ def resize_query(size: str | None, resample: str | None) -> str:
     return f"?size={request.size_text}&resample={request.resample}"
 
 
-def split_resize_query(source: str) -> tuple[str, ResizeRequest | None]:
-    """Split ``size=``/``resample=`` off a source's query; the rest of the query stays on it."""
-    base, question, query = source.partition("?")
-    if not question:
-        return source, None
-    kept, found = [], {}
-    for part in query.split("&"):
-        key, equals, value = part.partition("=")
-        if key in ("size", "resample"):
-            if not equals or key in found:
-                raise ValueError(f"source {source!r}: {key} must be given once, as {key}=VALUE")
-            found[key] = value
-        elif part:
-            kept.append(part)
-    rest = base + ("?" + "&".join(kept) if kept else "")
-    if not found:
-        return rest, None
-    if "size" not in found:
-        raise ValueError(f"source {source!r}: resample needs a size (e.g. size=512x512)")
-    return rest, parse_size(found["size"], resample=found.get("resample", RESAMPLE_KERNELS[0]))
-
-
 def _pillow_filter(resample: str):
     from PIL import Image
 
@@ -178,4 +156,4 @@ def resize_scene(scene: Scene, request: ResizeRequest) -> Scene:
     return resized.with_unknown_policy(scene.unknown_policy)
 
 
-__all__ = ["RESAMPLE_KERNELS", "ResizeRequest", "parse_size", "resize_query", "resize_scene", "split_resize_query"]
+__all__ = ["RESAMPLE_KERNELS", "ResizeRequest", "parse_size", "resize_query", "resize_scene"]

@@ -13,13 +13,55 @@ All values lie in [0, 1] and every pixel is valid; unit ``"normalised"``.
 from __future__ import annotations
 
 import numbers
+from dataclasses import dataclass
 
 import numpy as np
 
 from .._validate import check_positive_int
+from ..options import OptionsRecord, option
 from ..scene import Scene
 
 DEFAULT_SHAPE = (240, 320)
+
+_SEED_HELP = "Seed of the scene's random layout."
+_SHAPE_HELP = "Image shape HEIGHTxWIDTH."
+
+
+@dataclass(frozen=True)
+class PlanesOptions(OptionsRecord):
+    """The options of :func:`piecewise_planar` (``synthetic/planes?seed=3&n_planes=4&shape=120x160``)."""
+
+    seed: int = option(0, help=_SEED_HELP, check="nonnegative_int")
+    n_planes: int = option(6, help="Planes, the background included (1-64).", check="positive_int")
+    shape: tuple[int, int] = option(DEFAULT_SHAPE, help=_SHAPE_HELP)
+
+
+@dataclass(frozen=True)
+class EllipseOptions(OptionsRecord):
+    """The options of :func:`ellipse` (``synthetic/ellipse?seed=1``)."""
+
+    seed: int = option(0, help=_SEED_HELP, check="nonnegative_int")
+    n_ellipses: int = option(5, help="Ellipses on the background (1-64).", check="positive_int")
+    shape: tuple[int, int] = option(DEFAULT_SHAPE, help=_SHAPE_HELP)
+
+
+@dataclass(frozen=True)
+class Fig6Options(OptionsRecord):
+    """The options of :func:`fig6_example` (``synthetic/fig6?plateau=0.9``)."""
+
+    background: float = option(0.2, help="Depth of the background.", check="nonnegative")
+    plateau: float = option(0.8, help="Depth of the raised square.", check="nonnegative")
+
+
+@dataclass(frozen=True)
+class MovingPlanesOptions(OptionsRecord):
+    """The options of :func:`moving_planes` (``synthetic/planes-moving?frames=60&seed=0``)."""
+
+    seed: int = option(0, help=_SEED_HELP, check="nonnegative_int")
+    frames: int = option(60, help="Frames of the sequence (1-100000).", check="positive_int")
+    frame: int = option(0, help="The frame a single load takes, in [0, frames).", check="nonnegative_int")
+    n_planes: int = option(5, help="Planes, the background included (1-64).", check="positive_int")
+    shape: tuple[int, int] = option(DEFAULT_SHAPE, help=_SHAPE_HELP)
 
 
 def _check_shape(shape, *, minimum: int = 4) -> tuple[int, int]:
