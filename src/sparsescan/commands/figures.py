@@ -17,7 +17,6 @@ import textwrap
 from collections.abc import Mapping
 from pathlib import PurePath
 from typing import TYPE_CHECKING, Any
-from urllib.parse import parse_qsl
 
 import numpy as np
 
@@ -54,22 +53,12 @@ def pattern_rgba(acquisition: Acquisition) -> np.ndarray:
 
 
 def readable_scene_name(scene: Scene) -> str:
-    """The scene's name for a reader: "Aloe (Middlebury 2006)", "KITTI 000000, range image",
-    "synthetic planes (seed 2, n_planes 4)", a file's stem, rather than the raw query string."""
-    name = str(scene.name)
-    base, _, query = name.partition("?")
-    options = ", ".join(f"{key} {value}" for key, value in parse_qsl(query))
-    parts = base.split("/")
-    if len(parts) == 3 and parts[0].lower() == "middlebury":
-        readable = f"{parts[2]} (Middlebury {parts[1]})"
-    elif len(parts) == 3 and parts[0].lower() == "kitti":
-        view = {"range": "range image", "camera": "camera plane"}.get(parts[2], parts[2])
-        readable = f"KITTI {parts[1]}, {view}"
-    elif len(parts) == 2 and parts[0].lower() == "synthetic":
-        readable = f"synthetic {parts[1]}"
-    else:
-        readable = PurePath(base).stem or base
-    return f"{readable} ({options})" if options else readable
+    """The scene's name for a reader (:func:`sparsescan.data.source.readable_name`): "Aloe
+    (Middlebury 2006)", "KITTI 000000, range image", "synthetic planes (seed 2, n_planes 4)", a
+    file's stem, rather than the raw query string."""
+    from ..data.source import readable_name
+
+    return readable_name(str(scene.name))
 
 
 def _wrapped(text: str, width_in: float, font_size: float = TITLE_FONT_SIZE) -> str:

@@ -99,6 +99,9 @@ class SceneFamily:
         or None.
     frame_count:
         A sequence: ``(identifier, record, data_dir) -> number of frames``; None for a still scene.
+    title:
+        ``identifier -> readable name`` for figures ("Aloe (Middlebury 2006)"), None for the
+        family's name and the identifier in words; it may return None to fall back to a path's stem.
     frames:
         A sequence's frames in order, ``(identifier, record, data_dir) -> iterator of Scene``,
         where reading them in order is cheaper than one by one; None: ``load`` per frame.
@@ -118,6 +121,7 @@ class SceneFamily:
     alias: Callable[[str], str | None] | None = None
     frame_count: Callable[[str, Any, "Path | None"], int] | None = None
     frames: Callable[[str, Any, "Path | None"], Iterator[Scene]] | None = None
+    title: Callable[[str], str | None] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not re.fullmatch(r"[a-z0-9][a-z0-9_.-]*(/[a-z0-9][a-z0-9_.-]*)*",
@@ -219,6 +223,11 @@ def _middlebury_alias(name: str) -> str | None:
     return f"{entry.year}/{entry.scene}" if entry.collection == "middlebury" else None
 
 
+def _middlebury_title(identifier: str) -> str | None:
+    parts = identifier.split("/")
+    return f"{parts[1]} (Middlebury {parts[0]})" if len(parts) == 2 else None
+
+
 def _load_middlebury(identifier: str, record: NoOptions, data_dir: Path | None) -> Scene:
     from .png_depth import load_middlebury
 
@@ -240,6 +249,16 @@ def _kitti_canonical(identifier: str) -> str:
 
 def _kitti_options(identifier: str) -> type[OptionsRecord]:
     return _KITTI_VIEWS[_kitti_canonical(identifier).split("/")[1]]
+
+
+def _kitti_title(identifier: str) -> str | None:
+    parts = identifier.split("/")
+    if len(parts) != 2:
+        return None
+    return f"KITTI {parts[0]}, {_KITTI_VIEW_WORDS.get(parts[1], parts[1])}"
+
+
+_KITTI_VIEW_WORDS = {"range": "range image", "camera": "camera plane"}
 
 
 def _load_kitti(identifier: str, record: KittiRangeOptions | KittiCameraOptions, data_dir: Path | None) -> Scene:
@@ -344,10 +363,10 @@ def _folder_frames(identifier: str, record: FolderOptions, data_dir: Path | None
 for _entry in (
     SceneFamily("middlebury", NoOptions, _load_middlebury, identifiers="YEAR/SCENE",
                 help="A registered Middlebury 2005/2006 scene (its disparity map and colour view).",
-                canonical=_middlebury_canonical, alias=_middlebury_alias),
+                canonical=_middlebury_canonical, alias=_middlebury_alias, title=_middlebury_title),
     SceneFamily("kitti", KittiRangeOptions, _load_kitti, identifiers="FRAME/VIEW",
                 help="A KITTI object frame in the data directory: its scan as a range image or in the camera.",
-                canonical=_kitti_canonical, options_for=_kitti_options, codecs={"fov": PAIR_CODEC}),
+                canonical=_kitti_canonical, options_for=_kitti_options, codecs={"fov": PAIR_CODEC}, title=_kitti_title),
     SceneFamily("synthetic/planes", synthetic.PlanesOptions, _synthetic(synthetic.piecewise_planar),
                 help="Slanted planes with occlusion edges (the default scene).", codecs={"shape": SHAPE_CODEC}),
     SceneFamily("synthetic/ellipse", synthetic.EllipseOptions, _synthetic(synthetic.ellipse),

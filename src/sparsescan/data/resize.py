@@ -87,14 +87,19 @@ def parse_size(text: str, *, resample: str = "bicubic") -> ResizeRequest:
     raise ValueError(f"size must be HxW (e.g. 512x512) or the longer side N (e.g. 512); got {text!r}")
 
 
-def resize_query(size: str | None, resample: str | None) -> str:
-    """The query suffix (``?size=...&resample=...``) naming a resize, or "" for none; checked."""
+def resize_request(size: str | None, resample: str | None) -> ResizeRequest | None:
+    """The resize ``size`` and ``resample`` ask for (None for none); checked."""
     if size is None:
         if resample is not None:
             raise ValueError("resample needs a size: give size too (e.g. size=512x512)")
-        return ""
-    request = parse_size(size, resample=resample or RESAMPLE_KERNELS[0])
-    return f"?size={request.size_text}&resample={request.resample}"
+        return None
+    return parse_size(size, resample=resample or RESAMPLE_KERNELS[0])
+
+
+def resize_query(size: str | None, resample: str | None) -> str:
+    """The query suffix (``?size=...&resample=...``) naming a resize, or "" for none; checked."""
+    request = resize_request(size, resample)
+    return "" if request is None else f"?size={request.size_text}&resample={request.resample}"
 
 
 def _pillow_filter(resample: str):
@@ -156,4 +161,4 @@ def resize_scene(scene: Scene, request: ResizeRequest) -> Scene:
     return resized.with_unknown_policy(scene.unknown_policy)
 
 
-__all__ = ["RESAMPLE_KERNELS", "ResizeRequest", "parse_size", "resize_query", "resize_scene"]
+__all__ = ["RESAMPLE_KERNELS", "ResizeRequest", "parse_size", "resize_query", "resize_request", "resize_scene"]

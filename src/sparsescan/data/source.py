@@ -21,7 +21,7 @@ import dataclasses
 import os
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from pathlib import Path
+from pathlib import Path, PurePath
 from typing import Any
 
 from ..options import OptionsRecord
@@ -192,13 +192,10 @@ def parse_source(text: str | os.PathLike[str] | SceneSource) -> SceneSource:
     if not isinstance(text, str):
         raise TypeError(f"a scene source must be a str, an os.PathLike or a SceneSource; got {type(text).__name__}")
     written = text.strip()
-    base, _, query = written.partition("?")
-    lowered = base.lower().rstrip("/")
-    prefixed = sorted((entry for entry in FAMILIES.values() if entry.prefixed), key=lambda e: -len(e.name))
-    for entry in prefixed:
-        if lowered == entry.name or lowered.startswith(entry.name + "/"):
-            identifier = base.strip("/")[len(entry.name):].strip("/")
-            return _build(entry, identifier, query, written)
+    base, query = split_name(written)
+    named = _named_family(base)
+    if named is not None:
+        return _build(named[0], named[1], query, written)
     path = Path(base).expanduser()
     for entry in path_families():
         assert entry.claims_path is not None  # path_families() holds only claimants
@@ -246,6 +243,68 @@ def parse_sequence(text: str | os.PathLike[str] | SceneSource | None = None) -> 
     return source
 
 
+def split_name(text: str) -> tuple[str, str]:
+    """A scene name's base and its query as written (``"synthetic/planes?seed=2"`` ->
+    ``("synthetic/planes", "seed=2")``; the query "" when there is none). The one place the
+    name syntax is cut; it reads names of scenes that need not exist here (a store's)."""
+    if not isinstance(text, str):
+        raise TypeError(f"a scene name must be a str; got {type(text).__name__}")
+    base, _, query = text.partition("?")
+    return base, query
+
+
+def query_pairs(query: str) -> list[tuple[str, str]]:
+    """The ``key=value`` pairs of a query as written, in order (a part without ``=`` is refused)."""
+    pairs = []
+    for part in filter(None, query.split("&")):
+        key, equals, value = part.partition("=")
+        if not equals or not key:
+            raise ValueError(f"query part {part!r} must be key=value")
+        pairs.append((key, value))
+    return pairs
+
+
+def _named_family(base: str) -> tuple[SceneFamily, str] | None:
+    """The prefixed family a name's base starts with (the longest), with the identifier after it."""
+    lowered = base.lower().rstrip("/")
+    prefixed = sorted((entry for entry in FAMILIES.values() if entry.prefixed), key=lambda e: -len(e.name))
+    for entry in prefixed:
+        if lowered == entry.name or lowered.startswith(entry.name + "/"):
+            return entry, base.strip("/")[len(entry.name):].strip("/")
+    return None
+
+
+def readable_name(name: str) -> str:
+    """A scene's name for a reader: "Aloe (Middlebury 2006)", "KITTI 000000, range image",
+    "synthetic planes (seed 2, n_planes 4)", a file's stem; the query's options follow in
+    brackets. Only the text is read (the scene need not exist here).
+
+    Parameters
+    ----------
+    name : str
+        A scene's name (``Scene.name``) or source.
+
+    Returns
+    -------
+    str
+        The readable name.
+    """
+    base, query = split_name(str(name))
+    try:
+        pairs = query_pairs(query)
+    except ValueError:
+        pairs = [(query, "")]
+    options = ", ".join(f"{key} {value}".strip() for key, value in pairs)
+    named = _named_family(base)
+    readable = None
+    if named is not None:
+        entry, identifier = named
+        readable = entry.title(identifier) if entry.title is not None else " ".join([*entry.name.split("/"), identifier]).strip()
+    if readable is None:
+        readable = PurePath(base).stem or base
+    return f"{readable} ({options})" if options else readable
+
+
 def _claimed(path: Path, identifier: str, query: str, written: str) -> SceneSource:
     for entry in path_families():
         assert entry.claims_path is not None
@@ -271,11 +330,11 @@ def _build(entry: SceneFamily, identifier: str, query: str, written: str) -> Sce
     fields = {item.name: item for item in dataclasses.fields(record_type)}
     values: dict[str, Any] = {}
     resize: dict[str, str] = {}
-    for part in filter(None, query.split("&")):
-        key, equals, text = part.partition("=")
-        if not equals or not key:
-            raise ValueError(f"scene {written!r}: option {part!r} must be key=value with key one of "
-                             f"{', '.join(_keys(record_type))}")
+    try:
+        pairs = query_pairs(query)
+    except ValueError as exc:
+        raise ValueError(f"scene {written!r}: {exc} with key one of {', '.join(_keys(record_type))}") from None
+    for key, text in pairs:
         if key in values or key in resize:
             raise ValueError(f"scene {written!r}: {key} must be given once, as {key}=VALUE")
         if key in RESIZE_KEYS:
@@ -378,4 +437,4 @@ def source_options(source: SceneSource) -> Mapping[str, Any]:
 
 
 __all__ = ["DEFAULT_SEQUENCE", "RESIZE_KEYS", "SceneSource", "format_source", "parse_sequence", "parse_source",
-           "source_options"]
+           "query_pairs", "readable_name", "source_options", "split_name"]

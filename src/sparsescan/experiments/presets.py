@@ -41,7 +41,8 @@ from __future__ import annotations
 import dataclasses
 from typing import TypedDict
 
-from ..data.resize import resize_query
+from ..data.resize import resize_request
+from ..data.source import format_source, parse_source
 from ..sampling.kernel.grid import GRID_PHASES
 from .spec_axes import Budget, ReconstructorSpec, SamplerSpec
 from .spec_grid import ExperimentSpec
@@ -319,7 +320,7 @@ def preset_specs(name: str, *, quick: bool = False, unknown=None, size: str | No
                                                                     resample=resample, grid_phase=grid_phase)]
     if name not in PRESETS + EXTRA_PRESETS:
         raise ValueError(f"preset must be one of {', '.join(PRESETS + EXTRA_PRESETS + ('all',))}; got {name!r}")
-    query = resize_query(size, resample)
+    resize = resize_request(size, resample)
     if grid_phase is not None and grid_phase not in GRID_PHASES:
         raise ValueError(f"grid_phase must be one of {', '.join(GRID_PHASES)}; got {grid_phase!r}")
     if unknown is not None:
@@ -331,12 +332,13 @@ def preset_specs(name: str, *, quick: bool = False, unknown=None, size: str | No
         # Another convention is another grid: give it its own name, so that it sits in the same
         # store beside the default run instead of being refused as a changed spec.
         spec = dataclasses.replace(spec, name=f"{spec.name}-{'-'.join(spec.unknown)}")
-    if query:
-        request = query[1:].replace("size=", "").replace("&resample=", "-")
+    if resize is not None:
+        request = f"{resize.size_text}-{resize.resample}"
         spec = dataclasses.replace(
-            spec, name=f"{spec.name}-{request}", scenes=tuple(scene + query for scene in spec.scenes),
+            spec, name=f"{spec.name}-{request}",
+            scenes=tuple(format_source(dataclasses.replace(parse_source(scene), resize=resize)) for scene in spec.scenes),
             notes=spec.notes + (f"Ground truth resized to {request} before sampling (data/resize.py).",),
-            metadata={**spec.metadata, "size": query[1:].split("&")[0][5:], "resample": query.rsplit("=", 1)[1]})
+            metadata={**spec.metadata, "size": resize.size_text, "resample": resize.resample})
     if grid_phase not in (None, "centred"):
         spec = dataclasses.replace(
             spec, name=f"{spec.name}-{grid_phase}",

@@ -19,8 +19,9 @@ def _registry_name(source: str) -> str | None:
     """The registry name of a source that is one ("2006/aloe" -> "middlebury/2006/Aloe") or a path
     to a registered scene's disparity file (".../middlebury/2005/Art/disp1.png"); else None."""
     from ..data.registry import REGISTRY, lookup_scene
+    from ..data.source import split_name
 
-    if "?" in source:
+    if split_name(source)[1]:
         return None
     try:
         return lookup_scene(source).name
@@ -76,13 +77,15 @@ def image_labels(scenes: Iterable[str]) -> dict[str, str]:
     dict
         Source -> label.
     """
+    from ..data.source import split_name
+
     sources = list(dict.fromkeys(scenes))
 
     def components(source):
-        base, mark, query = source.partition("?")
+        base, query = split_name(source)
         readable = _registry_name(source) or base
         parts = [p for p in readable.replace("\\", "/").split("/") if p] or [base or source]
-        parts[-1] += mark + query
+        parts[-1] += f"?{query}" if query else ""
         return parts
 
     parts = {s: components(s) for s in sources}
@@ -90,7 +93,7 @@ def image_labels(scenes: Iterable[str]) -> dict[str, str]:
     for source in sources:
         mine = parts[source]
         # A file name alone ("disp1.png") says little: start from its folder when it has one.
-        shortest = 2 if len(mine) > 1 and "." in mine[-1].partition("?")[0] and _registry_name(source) is None else 1
+        shortest = 2 if len(mine) > 1 and "." in split_name(mine[-1])[0] and _registry_name(source) is None else 1
         for length in range(shortest, len(mine) + 1):
             label = "/".join(mine[-length:])
             if all("/".join(parts[o][-length:]) != label for o in sources if o != source):
