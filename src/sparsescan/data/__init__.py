@@ -1,5 +1,6 @@
 """The data layer: loaders, point clouds (range-image and camera-plane scenes), the registry,
-downloads and synthetic scenes."""
+downloads, synthetic scenes, and scene sources as typed values (``SceneSource``, the scene
+families)."""
 
 from .calibration import KittiCalibration, read_kitti_calibration
 from .camera import CameraGeometry, camera_scene, project_to_camera
@@ -17,6 +18,8 @@ from .registry import (DATA_DIR_ENV, PAPER_TESTBEDS, REGISTRY, RegistryFile, Reg
                        default_data_dir, find_scene_file, lookup_scene, registry_names, scene_status)
 from .registry import resolve_data_dir as data_dir
 from .resolve import crop_scene, load_scene, synthetic_names
+from .family import FAMILIES, SceneFamily, register_family
+from .source import DEFAULT_SEQUENCE, SceneSource, format_source, parse_sequence, parse_source
 from .synthetic import FIG6_PILOT_POSITIONS, default_scene, ellipse, fig6_example, piecewise_planar
 
 __all__ = [
@@ -31,5 +34,7 @@ __all__ = [
     "DATA_DIR_ENV", "PAPER_TESTBEDS", "REGISTRY", "RegistryFile", "RegistryScene", "SceneStatus",
     "data_dir", "default_data_dir", "find_scene_file", "lookup_scene", "registry_names", "scene_status",
     "crop_scene", "load_scene", "synthetic_names",
+    "FAMILIES", "SceneFamily", "register_family",
+    "DEFAULT_SEQUENCE", "SceneSource", "format_source", "parse_sequence", "parse_source",
     "FIG6_PILOT_POSITIONS", "default_scene", "ellipse", "fig6_example", "piecewise_planar",
 ]

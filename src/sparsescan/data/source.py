@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path, PurePath
 from typing import Any
@@ -84,8 +84,9 @@ class SceneSource:
         """Whether the source is a sequence of frames."""
         return self.entry.is_sequence
 
-    def replace(self, **options: Any) -> SceneSource:
-        """The source with ``options`` changed (checked by the record), marked as given."""
+    def with_options(self, **options: Any) -> SceneSource:
+        """The source with ``options`` changed (checked by the record) and marked as given
+        (``source.with_options(frame=3)``)."""
         record = self.entry.record_type(self.identifier).from_options(
             {**self.options.as_kwargs(), **options}, owner=f"scene family {self.family!r}")
         given = self.given + tuple(name for name in options if name not in self.given)
@@ -428,13 +429,5 @@ def _to_text(entry: SceneFamily, name: str, value: Any) -> str:
     return str(value)
 
 
-def source_options(source: SceneSource) -> Mapping[str, Any]:
-    """The options ``source`` was given, by name, in their own types (``size``/``resample`` as text)."""
-    given = {name: getattr(source.options, name) for name in source.given}
-    if source.resize is not None:
-        given.update(size=source.resize.size_text, resample=source.resize.resample)
-    return given
-
-
 __all__ = ["DEFAULT_SEQUENCE", "RESIZE_KEYS", "SceneSource", "format_source", "parse_sequence", "parse_source",
-           "query_pairs", "readable_name", "source_options", "split_name"]
+           "query_pairs", "readable_name", "split_name"]
