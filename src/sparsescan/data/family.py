@@ -24,7 +24,10 @@ from typing import Any
 
 from ..options import OptionsRecord, option
 from ..scene import Scene
-from . import kitti, synthetic
+from . import kitti, ouster, synthetic
+from .kitti_odometry import KittiOdometrySequence, is_odometry_sequence
+from .kitti_raw import KittiRawDrive, is_kitti_raw_drive
+from .range_sequence import RangeSequenceOptions, sequence_loaders
 from .errors import SceneNotFoundError
 from .kitti import KittiCameraOptions, KittiRangeOptions
 from .registry import REGISTRY, find_scene_file, lookup_scene, registry_names
@@ -360,6 +363,9 @@ def _folder_frames(identifier: str, record: FolderOptions, data_dir: Path | None
 
 # --- the built-in families -------------------------------------------------------------------------------
 
+_raw_load, _raw_count, _raw_frames = sequence_loaders(KittiRawDrive)
+_odometry_load, _odometry_count, _odometry_frames = sequence_loaders(KittiOdometrySequence)
+
 for _entry in (
     SceneFamily("middlebury", NoOptions, _load_middlebury, identifiers="YEAR/SCENE",
                 help="A registered Middlebury 2005/2006 scene (its disparity map and colour view).",
@@ -379,6 +385,20 @@ for _entry in (
     SceneFamily("file", NoOptions, _load_file, prefixed=False, claims_path=_claims_file, claim_priority=10,
                 help="A depth file (.png, .pfm, .npy), a point cloud (.bin, .ply, .pcd: its range image) or a "
                      "Middlebury scene folder holding disp1.png."),
+    SceneFamily("kitti-raw", RangeSequenceOptions, _raw_load, prefixed=False, claims_path=is_kitti_raw_drive,
+                claim_priority=30, frame_count=_raw_count, frames=_raw_frames, codecs={"fov": PAIR_CODEC},
+                help="A KITTI raw drive folder (<date>_drive_<NNNN>_sync): its scans as range images in one "
+                     "layout, with the OXTS poses and the sweeps' times."),
+    SceneFamily("kitti-odometry", RangeSequenceOptions, _odometry_load, prefixed=False,
+                claims_path=is_odometry_sequence, claim_priority=30, frame_count=_odometry_count,
+                frames=_odometry_frames, codecs={"fov": PAIR_CODEC},
+                help="A KITTI odometry sequence folder (sequences/NN): its scans as range images in one layout, "
+                     "with poses/NN.txt and times.txt."),
+    SceneFamily("ouster", ouster.OusterOptions, ouster.load_ouster_frame, prefixed=False,
+                claims_path=ouster.is_ouster_recording, claim_priority=30, frame_count=ouster.count_ouster_frames,
+                frames=ouster.ouster_frames,
+                help="An Ouster recording (.pcap with its metadata JSON beside it; needs ouster-sdk): its "
+                     "destaggered frames, RANGE in mm, in the sensor's layout."),
     SceneFamily("folder", FolderOptions, _load_folder_frame, prefixed=False, claims_path=Path.is_dir,
                 claim_priority=-100, frame_count=_folder_count, frames=_folder_frames,
                 help="A folder of depth maps or point clouds, one frame each, in name order."),

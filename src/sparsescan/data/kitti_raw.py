@@ -36,12 +36,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..limits import MAX_SEQUENCE_FRAMES
-from ..scene import Scene
 from .calibration import KittiCalibration, read_named_matrices
 from .errors import CorruptFileError, SceneNotFoundError
-from .pointcloud import PointCloud, read_kitti_bin_array
-from .range_image import (DEFAULT_FOV_DEG, DEFAULT_MAX_RANGE_M, RangeImageGeometry, bin_range_image, fixed_layout,
-                          range_image_scene)
+from .range_sequence import RangeSequence, list_frame_numbers
 
 #: The earth's radius of KITTI's devkit (WGS84's equatorial radius), metres.
 EARTH_RADIUS_M = 6378137.0
@@ -138,7 +135,7 @@ def parse_timestamp_seconds(text: str, *, where: str) -> float:
     return float(nanoseconds) * 1e-9
 
 
-class KittiRawDrive:
+class KittiRawDrive(RangeSequence):
     """One KITTI raw drive: ``len(drive)`` sweeps with their points, poses, times and calibration.
 
     Parameters
@@ -165,59 +162,27 @@ class KittiRawDrive:
 
     Notes
     -----
-    Files are read when asked for (``points(i)`` reads one scan; ``poses`` reads every OXTS line
+    ``range_scene(i)`` is frame ``i`` as a range image in the drive's one layout
+    (:class:`~sparsescan.data.range_sequence.RangeSequence`). Files are read when asked for (``points(i)`` reads one scan; ``poses`` reads every OXTS line
     once; ``timestamps`` the timestamps file once), each checked before it is read.
     """
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         if not isinstance(path, (str, os.PathLike)):
             raise TypeError(f"path must be a str or os.PathLike; got {type(path).__name__}")
-        self.path = Path(path)
-        scans = self.path / "velodyne_points" / "data"
-        if not scans.is_dir():
-            raise SceneNotFoundError(f"KITTI raw drive {self.path}: no velodyne_points/data folder "
+        path = Path(path)
+        if not (path / "velodyne_points" / "data").is_dir():
+            raise SceneNotFoundError(f"KITTI raw drive {path}: no velodyne_points/data folder "
                                      "(expected <date>/<date>_drive_<NNNN>_sync)")
-        numbers = []
-        with os.scandir(scans) as entries:
-            for entry in entries:
-                if len(numbers) >= MAX_SEQUENCE_FRAMES:
-                    raise CorruptFileError(f"KITTI raw drive {self.path} holds more than {MAX_SEQUENCE_FRAMES} "
-                                           "scans (sparsescan.limits.MAX_SEQUENCE_FRAMES)")
-                match = FRAME_NAME.match(entry.name)
-                if match is None:
-                    raise CorruptFileError(f"KITTI raw drive {self.path}: velodyne_points/data/{entry.name} is "
-                                           "not a scan named <10 digits>.bin")
-                numbers.append(int(match.group(1)))
-        if not numbers:
-            raise SceneNotFoundError(f"KITTI raw drive {self.path}: velodyne_points/data holds no scan")
-        self.frame_numbers = np.array(sorted(numbers), dtype=np.int64)
-        self.frame_numbers.setflags(write=False)
-        self._layouts: dict[tuple[tuple[float, float], int | None], RangeImageGeometry] = {}
-
-    def __len__(self) -> int:
-        return int(self.frame_numbers.size)
-
-    def __repr__(self) -> str:
-        return f"KittiRawDrive({str(self.path)!r}, frames={len(self)})"
-
-    def _index(self, i: object) -> int:
-        if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not 0 <= int(i) < len(self):
-            raise IndexError(f"frame index must be an integer in [0, {len(self) - 1}]; got {i!r}")
-        return int(i)
+        super().__init__(path, list_frame_numbers(path / "velodyne_points" / "data", FRAME_NAME,
+                                                  what=f"KITTI raw drive {path}"))
 
     def _frame_file(self, folder: str, i: int, suffix: str) -> Path:
         return self.path / folder / "data" / f"{int(self.frame_numbers[i]):010d}{suffix}"
 
-    def points(self, i: int) -> NDArray[np.float32]:
-        """Frame ``i``'s scan: (K, 4) float32 x, y, z (metres, velodyne frame), reflectance."""
-        return read_kitti_bin_array(self._frame_file("velodyne_points", self._index(i), ".bin"))
-
-    def cloud(self, i: int) -> PointCloud:
-        """Frame ``i``'s scan as a :class:`PointCloud` (file order kept, so its beams can be recovered)."""
-        raw = self.points(i)
-        return PointCloud(xyz=raw[:, :3], reflectance=raw[:, 3],
-                          source=str(self._frame_file("velodyne_points", int(i), ".bin")),
-                          metadata={"format": "kitti-bin"})
+    def scan_path(self, i: int) -> Path:
+        """Frame ``i``'s scan, ``velodyne_points/data/<10 digits>.bin``."""
+        return self._frame_file("velodyne_points", i, ".bin")
 
     def image_path(self, i: int) -> Path | None:
         """Frame ``i``'s left colour image (``image_02``), or None where the drive lacks it."""
@@ -304,52 +269,10 @@ class KittiRawDrive:
         poses.setflags(write=False)
         return poses
 
-    def range_layout(self, *, fov_deg: tuple[float, float] = DEFAULT_FOV_DEG,
-                     columns: int | None = None) -> RangeImageGeometry:
-        """The drive's one range-image layout (:func:`~sparsescan.data.range_image.fixed_layout`):
-        the beams and azimuth bins of its first frame, each row at its median elevation there.
 
-        Parameters
-        ----------
-        fov_deg
-            The horizontal field of view (MIN, MAX) in degrees.
-        columns
-            Azimuth bins (default: the field of view over the first scan's azimuth step).
-
-        Returns
-        -------
-        RangeImageGeometry
-            The layout every frame of the drive is binned into.
-        """
-        key = (tuple(float(v) for v in fov_deg), columns)
-        if key not in self._layouts:
-            first = bin_range_image(self.cloud(0), fov_deg=fov_deg, columns=columns)
-            self._layouts[key] = fixed_layout(first.geometry, first.beam_of_row)
-        return self._layouts[key]
-
-    def range_scene(self, i: int, *, fov_deg: tuple[float, float] = DEFAULT_FOV_DEG, columns: int | None = None,
-                    max_range_m: float = DEFAULT_MAX_RANGE_M) -> Scene:
-        """Frame ``i`` as a range-image scene in the drive's layout, with its pose and time.
-
-        Parameters
-        ----------
-        i
-            The frame, 0 .. len - 1.
-        fov_deg, columns
-            The layout's field of view and azimuth bins (:meth:`range_layout`).
-        max_range_m
-            The range that normalised depth 1 stands for, in metres.
-
-        Returns
-        -------
-        Scene
-            Range in [0, 1] (NaN where no return), ``pose`` velodyne-to-world, ``timestamp`` in s.
-        """
-        i = self._index(i)
-        layout = self.range_layout(fov_deg=fov_deg, columns=columns)
-        return range_image_scene(self.cloud(i), layout=layout, max_range_m=max_range_m,
-                                 name=f"{self.path.name}/{int(self.frame_numbers[i]):010d}",
-                                 pose=self.poses[i], timestamp=float(self.timestamps[i]))
+def is_kitti_raw_drive(path: Path) -> bool:
+    """Whether ``path`` is laid out as a KITTI raw drive (``velodyne_points/data`` and ``oxts``)."""
+    return (path / "velodyne_points" / "data").is_dir() and (path / "oxts").is_dir()
 
 
-__all__ = ["EARTH_RADIUS_M", "KittiRawDrive", "oxts_to_poses", "parse_timestamp_seconds"]
+__all__ = ["EARTH_RADIUS_M", "is_kitti_raw_drive", "KittiRawDrive", "oxts_to_poses", "parse_timestamp_seconds"]

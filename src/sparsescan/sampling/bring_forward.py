@@ -222,7 +222,10 @@ def _cells(points: NDArray[np.float64], distance: NDArray[np.float64], layout: R
     """The flat cell of each point (azimuth column, nearest row by elevation), for those in the field."""
     width = layout.shape[1]
     azimuth = np.degrees(np.arctan2(points[:, 1], points[:, 0]))
-    column = np.floor((layout.azimuth_max_deg - azimuth) / layout.azimuth_step_deg)
+    offset = layout.azimuth_max_deg - azimuth
+    if width * layout.azimuth_step_deg >= 360.0 - 1e-9:  # a whole turn (an Ouster frame): azimuth wraps
+        offset = np.mod(offset, 360.0)
+    column = np.floor(offset / layout.azimuth_step_deg)
     with np.errstate(invalid="ignore", divide="ignore"):
         elevation = np.arcsin(np.clip(points[:, 2] / distance, -1.0, 1.0))
     inside = (column >= 0) & (column < width) & (distance > 0)
