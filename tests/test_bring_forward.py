@@ -1,0 +1,115 @@
+"""Bringing the previous frame forward: exact where the motion is known exactly (no motion, a turn
+by whole columns of a full-turn layout), the z-buffer's nearest return, the holes filled, the
+no-returns estimated from the samples, and the shared drive's frames predicted within centimetres
+at the median."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sparsescan.data.kitti_raw import KittiRawDrive
+from sparsescan.data.range_image import RangeImageGeometry
+from sparsescan.sampling.bring_forward import (bring_forward, fill_from_nearest, no_returns_from_samples,
+                                               relative_pose)
+
+DRIVE = "kitti/raw/2011_09_26/2011_09_26_drive_0009_sync"
+
+
+def full_turn_layout(height=8, width=90):
+    elevation = np.repeat(np.radians(np.linspace(10.0, -20.0, height))[:, None], width, axis=1)
+    return RangeImageGeometry(azimuth_max_deg=180.0, azimuth_step_deg=360.0 / width, elevation_rad=elevation,
+                              beam_of_row=np.arange(height))
+
+
+def yaw(degrees):
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+    pose = np.eye(4)
+    pose[:2, :2] = [[c, -s], [s, c]]
+    return pose
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(-89, 89), st.integers(0, 2**31 - 1))
+def test_a_turn_by_whole_columns_shifts_the_image_by_those_columns(columns, seed):
+    layout = full_turn_layout()
+    rng = np.random.default_rng(seed)
+    range_m = rng.uniform(1.0, 50.0, layout.shape)
+    no_return = rng.random(layout.shape) < 0.2
+    # The sensor turns left by `columns` steps: a point keeps its place in the world, so in the
+    # sensor's frame it is `columns` steps further right (columns count from the left).
+    relative = relative_pose(np.eye(4), yaw(columns * 360.0 / layout.shape[1]))
+    predicted = bring_forward(np.where(no_return, 1.0, range_m), no_return, layout, relative)
+    expected = np.roll(np.where(no_return, np.nan, range_m), columns, axis=1)
+    np.testing.assert_allclose(predicted.range_m, expected, rtol=1e-12)
+    assert predicted.landed.all()
+
+
+def test_no_motion_gives_the_frame_back_and_the_nearest_return_wins():
+    layout = full_turn_layout()
+    range_m = np.full(layout.shape, 30.0)
+    no_return = np.zeros(layout.shape, dtype=bool)
+    no_return[0, :5] = True
+    same = bring_forward(np.where(no_return, 1.0, range_m), no_return, layout, np.eye(4))
+    assert np.isnan(same.range_m[0, :5]).all()
+    np.testing.assert_allclose(same.range_m[~no_return], 30.0, rtol=1e-12)
+    # A step straight ahead: the cell ahead (azimuth 0, the middle column) sees its own point
+    # nearer; what was behind the sensor falls away, nearest first.
+    ahead = relative_pose(np.eye(4), np.array([[1, 0, 0, 2.0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]))
+    moved = bring_forward(range_m, np.zeros(layout.shape, dtype=bool), layout, ahead)
+    middle = layout.shape[1] // 2
+    assert moved.range_m[3, middle] < 30.0 and moved.range_m[3, 0] > 30.0
+
+
+def test_holes_take_the_nearest_landed_cell_of_their_row_or_the_nearest_row():
+    values = np.array([[np.nan, 1.0, np.nan, np.nan, 4.0], [np.nan] * 5, [7.0, np.nan, np.nan, np.nan, np.nan]])
+    landed = np.isfinite(values)
+    filled = fill_from_nearest(values, landed)
+    assert filled[0].tolist() == [1.0, 1.0, 1.0, 4.0, 4.0]
+    assert filled[1].tolist() == filled[0].tolist()  # the nearest row with a landed cell (ties: the upper)
+    assert filled[2].tolist() == [7.0] * 5
+
+
+def test_no_returns_come_from_the_nearest_sample():
+    shape = (4, 6)
+    indices = np.array([0, 5, 18, 23])
+    values = np.array([0.5, np.nan, 0.5, np.nan])
+    mask = no_returns_from_samples(shape, indices, values)
+    assert mask[0, 5] and mask[3, 5] and not mask[0, 0] and not mask[3, 0]
+    assert not no_returns_from_samples(shape, indices[[0, 2]], values[[0, 2]]).any()
+    with pytest.raises(ValueError, match="indices must lie"):
+        no_returns_from_samples(shape, [24], [0.1])
+
+
+def test_bad_arguments_are_refused():
+    layout = full_turn_layout()
+    with pytest.raises(TypeError, match="RangeImageGeometry"):
+        bring_forward(np.ones((2, 2)), np.zeros((2, 2), bool), object(), np.eye(4))
+    with pytest.raises(ValueError, match="layout's shape"):
+        bring_forward(np.ones((2, 2)), np.zeros((2, 2), bool), layout, np.eye(4))
+    with pytest.raises(ValueError, match="finite and > 0"):
+        bring_forward(np.zeros(layout.shape), np.zeros(layout.shape, bool), layout, np.eye(4))
+    with pytest.raises(ValueError, match="relative"):
+        bring_forward(np.ones(layout.shape), np.zeros(layout.shape, bool), layout, np.ones((4, 4)))
+
+
+def test_the_drive_is_predicted_within_centimetres_at_the_median(data_dir):
+    if not (data_dir / DRIVE).is_dir():
+        pytest.skip("the KITTI raw drive is not in the test data")
+    drive = KittiRawDrive(data_dir / DRIVE)
+    before, now = drive.range_scene(4), drive.range_scene(5)
+    range_m = before.depth * before.unit_scale
+    no_return = ~np.isfinite(range_m)
+    predicted = bring_forward(np.where(no_return, 1.0, range_m), no_return, before.geometry,
+                              relative_pose(before.pose, now.pose))
+    truth = now.depth * now.unit_scale
+    both = predicted.returns & np.isfinite(truth)
+    unmoved = np.isfinite(range_m) & np.isfinite(truth)
+    # Measured: 7 cm at the median brought forward (the 1 m the car moved not brought: the same).
+    assert np.median(np.abs(predicted.range_m[both] - truth[both])) < 0.15
+    assert np.mean(np.abs(predicted.range_m[both] - truth[both])) < np.mean(np.abs(range_m - truth)[unmoved])
+    assert (predicted.returns == np.isfinite(truth)).mean() > 0.8

@@ -1,0 +1,140 @@
+"""The temporal samplers on the shared drive: one sweep, the budget spent exactly, the fallbacks to
+k-NN, the floor grid's bound on a wrong prediction (a pose off by 2 m, a frame of another drive
+spliced in), a plan a receiver rebuilds, and no sampler reading a cell it did not measure."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import sparsescan as ss
+from sparsescan.acquisition import Acquisition
+from sparsescan.data import read_kitti_bin
+from sparsescan.data.kitti_raw import KittiRawDrive
+from sparsescan.data.range_image import range_image_scene
+from sparsescan.metrics import score
+from sparsescan.pipeline import run_frame
+from sparsescan.reconstruct import reconstruct
+from sparsescan.sampling.bring_forward import predict_from_previous
+from sparsescan.sampling.registry import SAMPLERS
+from sparsescan.sampling.temporal import budget_count, plan_cells
+from sparsescan.sensor import SimulatedLidar
+
+DRIVE = "kitti/raw/2011_09_26/2011_09_26_drive_0009_sync"
+OTHER_DRIVE_SCAN = "kitti/object/training/velodyne/000000.bin"
+
+
+@pytest.fixture(scope="module")
+def drive(data_dir):
+    if not (data_dir / DRIVE).is_dir():
+        pytest.skip("the KITTI raw drive is not in the test data")
+    return KittiRawDrive(data_dir / DRIVE)
+
+
+@pytest.fixture(scope="module")
+def frames(drive):
+    return [drive.range_scene(i) for i in (6, 7)]
+
+
+@pytest.fixture(scope="module")
+def previous(frames):
+    """Frame 6 as the frame loop hands it on: the k-NN frame's decoded reconstruction."""
+    return run_frame(frames[0], "knn", "biharmonic", sampler_options={"ratio": 0.1}, rng=0).previous()
+
+
+def temporal(scene, previous, *, name="temporal", ratio=0.1, **options):
+    entry = SAMPLERS[name]
+    return entry.run(SimulatedLidar(scene), entry.options_from({"ratio": ratio, **options}), 0, previous)
+
+
+def rmse_of(acquisition, scene):
+    depth, _ = reconstruct(acquisition, method="biharmonic")
+    return score(depth, scene)["rmse"]
+
+
+@pytest.mark.parametrize("ratio", [0.05, 0.1, 0.2])
+def test_one_sweep_spends_the_budget_exactly(frames, previous, ratio):
+    acquisition = temporal(frames[1], previous, ratio=ratio)
+    assert [stage.name for stage in acquisition.stages] == ["sweep"]
+    assert acquisition.samples == budget_count(ratio, frames[1].depth.size) == int(ratio * 65 * 502 + 0.5)
+    assert np.all(np.diff(acquisition.indices) > 0)  # one raster sweep
+    assert acquisition.info["fallback"] is None and acquisition.info["grid_samples"] > 0
+
+
+def test_the_planner_beats_knn_on_the_next_frame(frames, previous):
+    knn = SAMPLERS["knn"]
+    knn_rmse = rmse_of(knn.run(SimulatedLidar(frames[1]), knn.options_from({"ratio": 0.1}), 0), frames[1])
+    assert rmse_of(temporal(frames[1], previous), frames[1]) < knn_rmse
+
+
+@pytest.mark.parametrize("name", ["temporal", "temporal-knn"])
+def test_nothing_to_bring_forward_falls_back_to_knn(frames, previous, name):
+    scene = frames[1]
+    cases = {
+        "first frame": (scene, None),
+        "lost pose": (dataclasses.replace(scene, pose=None), previous),
+        "scene cut": (dataclasses.replace(scene, timestamp=scene.timestamp + 5.0), previous),
+    }
+    for reason, (frame, before) in cases.items():
+        acquisition = temporal(frame, before, name=name)
+        assert acquisition.sampler == "knn" and acquisition.info["fallback"] == reason
+        assert acquisition.info["fallback_of"] == name
+    jumped = scene.pose.copy()
+    jumped[0, 3] += 30.0
+    assert temporal(dataclasses.replace(scene, pose=jumped), previous, name=name).info["fallback"] == "scene cut"
+
+
+def test_a_wrong_prediction_stays_within_the_floor_grids_bound(data_dir, drive, frames, previous):
+    """The stated bound: never worse than the grid at floor_share * xi (the planned cells add to it)."""
+    if not (data_dir / OTHER_DRIVE_SCAN).is_file():
+        pytest.skip("the KITTI object frame is not in the test data")
+    scene = frames[1]
+    off = scene.pose.copy()
+    off[:3, 3] += [2.0, 0.0, 0.0]  # the pose off by 2 m
+    other = range_image_scene(read_kitti_bin(data_dir / OTHER_DRIVE_SCAN), layout=scene.geometry,
+                              pose=scene.pose, timestamp=scene.timestamp, name="spliced")
+    grid = SAMPLERS["grid"]
+    for frame in (dataclasses.replace(scene, pose=off), other):
+        planned = temporal(frame, previous)
+        assert planned.info["fallback"] is None  # nothing tells the planner that the prediction is wrong
+        floor = grid.run(SimulatedLidar(frame), grid.options_from({"ratio": 0.05}))
+        assert rmse_of(planned, frame) <= rmse_of(floor, frame)
+
+
+def test_a_receiver_rebuilds_the_plan_from_what_it_holds(frames, previous):
+    scene = frames[1]
+    sent = temporal(scene, previous)
+    prediction, reason = predict_from_previous(previous, shape=scene.shape, pose_now=scene.pose,
+                                               timestamp_now=scene.timestamp)
+    assert reason == ""
+    rebuilt, _ = plan_cells(prediction, scene.shape, 0.1, floor_share=0.5, hardness="error",
+                            scale=previous.unit_scale)
+    assert np.array_equal(rebuilt, sent.indices)
+
+
+@pytest.mark.parametrize("name", sorted(name for name, entry in SAMPLERS.items() if not entry.needs_ground_truth))
+def test_no_sampler_reads_a_cell_it_did_not_measure(name, frames, previous):
+    """The leak test: truth changed at every cell a sampler did not measure changes nothing it does."""
+    entry = SAMPLERS[name]
+    if entry.uses_previous:
+        scene, before, options = frames[1], previous, {"ratio": 0.1}
+    else:
+        planes = ss.load_scene("synthetic/planes?seed=4&shape=48x64").depth
+        scene = ss.scene_from_array(planes, color=np.dstack([planes, 1 - planes, planes ** 2]))
+        before = None
+        options = {"pilot_ratio": 0.1, "extra_ratio": 0.05} if name == "knn-additive" else {"ratio": 0.2}
+        if name.startswith("twostage"):
+            options["reconstructor"] = "nearest"
+    record = entry.options_from(options)
+    first = entry.run(SimulatedLidar(scene), record, 5, before)
+    depth = np.random.default_rng(1).uniform(0.0, 1.0, scene.shape)
+    depth[np.random.default_rng(2).random(scene.shape) < 0.2] = np.nan
+    depth.ravel()[first.indices] = first.values
+    altered = dataclasses.replace(scene, depth=depth, valid=np.isfinite(depth),
+                                  metadata={**scene.metadata, "original_valid": np.isfinite(depth)})
+    second = entry.run(SimulatedLidar(altered), record, 5, before)
+    assert np.array_equal(first.indices, second.indices)
+    assert np.array_equal(first.values, second.values, equal_nan=True)
+    assert isinstance(second, Acquisition)
