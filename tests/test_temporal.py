@@ -138,3 +138,40 @@ def test_no_sampler_reads_a_cell_it_did_not_measure(name, frames, previous):
     assert np.array_equal(first.indices, second.indices)
     assert np.array_equal(first.values, second.values, equal_nan=True)
     assert isinstance(second, Acquisition)
+
+
+@pytest.mark.parametrize("name", ["temporal", "temporal-knn"])
+def test_a_receiver_unpacks_the_sequence_with_only_its_previous_frame_and_the_pose(drive, name):
+    """The temporal frame kind: 0 pattern bits; the receiver rebuilds each plan from its own
+    previous decoded frame (reconstruction, samples), the layout and the pose and time."""
+    from sparsescan.container import FrameFormatError, HEADER_BYTES, CRC_BYTES, pack_frame, unpack_frame
+    from sparsescan.sampling.previous import PreviousFrame
+
+    entry = SAMPLERS[name]
+    record = entry.options_from({"ratio": 0.1})
+    sender_previous = receiver_previous = None
+    for i in range(4):
+        scene = drive.range_scene(i)
+        sent = entry.run(SimulatedLidar(scene), record, 0, sender_previous)
+        data = pack_frame(sent, bits=8)
+        # The receiver: the bytes, its own previous frame, the layout, this frame's pose and time.
+        frame = unpack_frame(data, previous=receiver_previous, pose=scene.pose, timestamp=scene.timestamp)
+        assert np.array_equal(np.sort(frame.indices), np.sort(sent.indices))
+        if i == 0:
+            assert frame.pattern_kind == "representatives"  # the first frame is k-NN's, S_eta and all
+        else:
+            assert frame.pattern_kind == "predicted" and frame.pattern_bits == 0
+            metadata = len(data) - HEADER_BYTES - CRC_BYTES - (frame.samples * 8 + 7) // 8
+            assert 0 < metadata < 200  # the small header: sampler, ratio, options, the previous frame's CRC
+        decoded = frame.to_acquisition()
+        depth, _ = reconstruct(decoded, method="biharmonic")
+        receiver_previous = PreviousFrame(depth=depth, unit_scale=scene.unit_scale, unit_offset=scene.unit_offset,
+                                          geometry=scene.geometry, pose=scene.pose, timestamp=scene.timestamp,
+                                          acquisition=decoded, index=i)
+        # The sender plans from the same decoded reconstruction the receiver holds.
+        sender_previous = dataclasses.replace(receiver_previous, acquisition=sent)
+    with pytest.raises(FrameFormatError, match="previous="):
+        unpack_frame(data)
+    stale = dataclasses.replace(receiver_previous, depth=receiver_previous.depth * 0.5)
+    with pytest.raises(FrameFormatError, match="not the one the sender planned from"):
+        unpack_frame(data, previous=stale, pose=scene.pose, timestamp=scene.timestamp)

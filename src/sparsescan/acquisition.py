@@ -13,8 +13,10 @@ from .sensor import SimulatedLidar, Stage
 
 #: How the sampling pattern is coded for storage or transmission (Sec. III-B, IV-E):
 #: "none" for a grid (it is fixed, eq. 20), "representatives" for the k-NN sampler's S_eta
-#: bitmap of M_alpha bits (eq. 31), "full" for an irregular pattern's N-bit map (eq. 15).
-PATTERN_KINDS = ("none", "representatives", "full")
+#: bitmap of M_alpha bits (eq. 31), "full" for an irregular pattern's N-bit map (eq. 15),
+#: "predicted" for a temporal planner's plan, which a receiver rebuilds from its previous decoded
+#: frame and the pose (no bits; sparsescan.sampling.temporal).
+PATTERN_KINDS = ("none", "representatives", "full", "predicted")
 
 _INT64 = np.dtype(np.int64)
 _FLOAT64 = np.dtype(np.float64)
@@ -115,7 +117,7 @@ class Acquisition:
     @property
     def pattern_bits(self) -> int:
         """Bits needed to store the pattern: 0 (grid), M_alpha (k-NN), N (irregular)."""
-        if self.pattern_kind == "none":
+        if self.pattern_kind in ("none", "predicted"):
             return 0
         if self.pattern_kind == "full":
             return self.size

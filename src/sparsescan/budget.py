@@ -6,6 +6,9 @@ For an image of N pixels with n bits per sample:
 - irregular pattern, eq. 15: G = n xi N + N             -> xi <= chi - 1/n         (eq. 17, 19)
   (random, oracle [12] and two-stage [13] sampling all store the N-bit map)
 - k-NN expanding, eq. 31:    G = n xi N + alpha xi N    -> xi <= chi n / (n + alpha) (eq. 32)
+- temporal plan (beyond the paper): G = n xi N             -> xi <= chi
+  (the receiver rebuilds the plan from its previous decoded frame and the pose, so the pattern
+  costs no bits; a first frame, a lost pose or a scene cut is the k-NN sampler's frame, with its G)
 
 where chi = C / (n N) is the target compression ratio (eq. 18). A method whose largest xi is not
 positive is infeasible ("N/A" in Table IV).
@@ -21,7 +24,7 @@ from ._validate import check_fraction, check_int_range, check_positive_int, chec
 from .limits import MAX_IMAGE_PIXELS
 
 #: The memory models (storage families) of eq. 20, 15 and 31.
-MEMORY_MODELS = ("grid", "irregular", "knn")
+MEMORY_MODELS = ("grid", "irregular", "knn", "temporal")
 #: Sampler name -> memory model. Filled by the sampler registry (``sparsescan.sampling.registry``),
 #: which holds the fact; importing any part of sparsescan imports it first.
 _SAMPLER_MODELS: dict[str, str] = {}
@@ -193,7 +196,7 @@ def memory_bits(method: str, ratio: float, *, bits: int = 8, size: int, alpha: f
     bits = check_bits(bits)
     size = check_size(size)
     samples = bits * ratio * size
-    if cls == "grid":
+    if cls in ("grid", "temporal"):
         return samples
     if cls == "irregular":
         return samples + size
@@ -228,7 +231,7 @@ def max_ratio(method: str, chi: float, *, bits: int = 8, alpha: float = 0.5) -> 
     cls = memory_model_of(method)
     chi = check_positive_real(chi, name="chi")
     bits = check_bits(bits)
-    if cls == "grid":
+    if cls in ("grid", "temporal"):
         xi = chi
     elif cls == "irregular":
         xi = chi - 1.0 / bits

@@ -285,7 +285,8 @@ def _run(scene: Scene, chosen: _Method, method: str, given: dict[str, Any], *, r
             raise failed("pack", "pack", exc) from exc
         latency["pack"] = time.perf_counter() - start
         start = time.perf_counter()
-        decoded = unpack_frame(packed).to_acquisition()
+        # The receiver holds the previous decoded frame and the pose: a temporal plan is rebuilt there.
+        decoded = unpack_frame(packed, previous=previous, pose=scene.pose, timestamp=scene.timestamp).to_acquisition()
         latency["unpack"] = time.perf_counter() - start
         frame_bytes = len(packed)
     start = time.perf_counter()

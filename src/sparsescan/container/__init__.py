@@ -9,7 +9,10 @@ samples quantised to n bits, in the *canonical order* the decoder regenerates fr
 - grid ("none"): raster order of the grid of ``params["ratio"]``;
 - k-NN ("representatives"): the pilot grid in raster order, then the k-NN expansion of S_eta in
   emission order (the "native kernel" page, sections 1 and 6);
-- irregular ("full"): raster order of the N-bit map.
+- irregular ("full"): raster order of the N-bit map;
+- temporal plan ("predicted"): raster order of the plan, which the decoder rebuilds itself from
+  the previous decoded frame and the current pose (``unpack_frame(data, previous=..., pose=...)``)
+  through the sampler's registry entry (its ``replan``): no pattern bits at all.
 
 How each sampler's positions are rebuilt is its registry entry's ``layout``
 (:mod:`sparsescan.sampling.registry`). The package is laid out by concern: ``header`` (fixed

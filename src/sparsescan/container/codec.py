@@ -16,6 +16,10 @@ import zlib
 
 import numpy as np
 
+from typing import TYPE_CHECKING
+
+from numpy.typing import ArrayLike
+
 from ..acquisition import Acquisition
 from .frame import Frame
 from .header import (_FIXED, CRC_BYTES, FLAG_NO_ECHO, HEADER_BYTES, MAGIC, MAX_METADATA_BYTES, MAX_PIXELS,
@@ -23,6 +27,9 @@ from .header import (_FIXED, CRC_BYTES, FLAG_NO_ECHO, HEADER_BYTES, MAGIC, MAX_M
                      check_frame_bits, check_header, read_header)
 from .positions import _canonical, _decode_positions
 from .quantization import dequantize, quantize
+
+if TYPE_CHECKING:
+    from ..sampling.previous import PreviousFrame
 
 
 def _jsonable(value, where: str):
@@ -107,13 +114,18 @@ def pack_frame(acquisition: Acquisition, *, bits: int = 8) -> bytes:
 
 
 
-def unpack_frame(data: bytes | bytearray | memoryview) -> Frame:
+def unpack_frame(data: bytes | bytearray | memoryview, *, previous: PreviousFrame | None = None,
+                 pose: ArrayLike | None = None, timestamp: float | None = None) -> Frame:
     """Decode one frame.
 
     Parameters
     ----------
     data
         The bytes of one whole frame.
+    previous, pose, timestamp
+        What a receiver holds for a temporal plan's frame (pattern "predicted"): its previous
+        decoded frame (its reconstruction, samples, layout, pose and time) and the current
+        frame's pose and time; the plan is rebuilt from them. Other frames need none of them.
 
     Returns
     -------
@@ -152,11 +164,12 @@ def unpack_frame(data: bytes | bytearray | memoryview) -> Frame:
     if used % 8 and payload[-1] & ((1 << (8 - used % 8)) - 1):
         raise FrameFormatError("the payload's padding bits are not zero")
     pattern = None
-    if kind != "none":
+    if kind not in ("none", "predicted"):
         pattern = np.unpackbits(payload[:(header.pattern_bits + 7) // 8], count=header.pattern_bits).view(bool)
 
     try:
-        indices, pilot = _decode_positions(kind, (height, width), metadata["sampler"], params, pattern, header)
+        indices, pilot = _decode_positions(kind, (height, width), metadata["sampler"], params, pattern, header,
+                                           {"previous": previous, "pose": pose, "timestamp": timestamp})
     except FrameFormatError:
         raise
     except (ValueError, TypeError, ArithmeticError) as exc:

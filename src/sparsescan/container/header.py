@@ -28,7 +28,7 @@ MAX_SAMPLES = MAX_FRAME_SAMPLES
 #: The longest metadata (UTF-8 JSON) a header may carry.
 MAX_METADATA_BYTES = 4096
 MIN_BITS, MAX_BITS = 1, 16
-PATTERN_CODES = {"none": 0, "representatives": 1, "full": 2}
+PATTERN_CODES = {"none": 0, "representatives": 1, "full": 2, "predicted": 3}
 _PATTERN_NAMES = {code: name for name, code in PATTERN_CODES.items()}
 #: The largest well-formed frame: metadata at its cap, a full N-bit map and MAX_SAMPLES samples of 16 bits.
 MAX_FRAME_BYTES = HEADER_BYTES + MAX_METADATA_BYTES + (MAX_PIXELS + MAX_SAMPLES * MAX_BITS + 7) // 8 + CRC_BYTES
@@ -133,7 +133,7 @@ def check_header(header: FrameHeader, length: int) -> str:
     Returns
     -------
     str
-        Its pattern kind's name: "none", "representatives" or "full".
+        Its pattern kind's name: "none", "representatives", "full" or "predicted".
 
     Raises
     ------
@@ -158,7 +158,7 @@ def check_header(header: FrameHeader, length: int) -> str:
     if header.sample_count > MAX_SAMPLES:
         raise FrameFormatError(f"{header.sample_count} samples is more than a frame holds ({MAX_SAMPLES} at "
                                "most, sparsescan.limits)")
-    expected_pattern = {"none": 0, "full": size}.get(kind)
+    expected_pattern = {"none": 0, "full": size, "predicted": 0}.get(kind)
     if expected_pattern is not None and header.pattern_bits != expected_pattern:
         raise FrameFormatError(f"pattern '{kind}' has {expected_pattern} pattern bits; the header says {header.pattern_bits}")
     if kind == "representatives" and not 1 <= header.pattern_bits <= size:

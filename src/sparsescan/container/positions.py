@@ -164,6 +164,8 @@ def _canonical(acquisition: Acquisition) -> tuple[np.ndarray, np.ndarray | None,
     if kind == "full":
         bitmap = acquisition.mask.ravel()
         return np.flatnonzero(bitmap).astype(np.int64), bitmap, 0
+    if kind == "predicted":  # the receiver rebuilds the plan: nothing is stored
+        return np.sort(acquisition.indices).astype(np.int64, copy=False), None, 0
     layout = pattern_layout(acquisition.sampler, kind, acquisition.params)
     rows, cols = _grid(shape, layout.grid_ratio, minimum=layout.minimum, phase=layout.phase, limit=acquisition.size)
     if kind == "none":
@@ -182,13 +184,35 @@ def _canonical(acquisition: Acquisition) -> tuple[np.ndarray, np.ndarray | None,
     return indices, selected, pilot
 
 
+def _replanned(shape: tuple[int, int], sampler: str, params: dict, receiver: dict[str, Any]) -> np.ndarray:
+    """The plan of a "predicted" frame, rebuilt from what the receiver holds (``receiver``: its
+    previous decoded frame, the current pose and time) by the sampler's registry entry."""
+    from ..sampling.registry import SAMPLERS
+
+    entry = SAMPLERS.get(sampler)
+    if entry is None or entry.replan is None:
+        replanners = ", ".join(name for name, e in SAMPLERS.items() if e.replan is not None)
+        raise FrameFormatError(f"a predicted pattern is rebuilt by the temporal sampler that planned it; "
+                               f"{sampler!r} is not one of those ({replanners})")
+    if receiver.get("previous") is None:
+        raise FrameFormatError(f"this {sampler!r} frame's positions are rebuilt from the previous decoded frame "
+                               "and the pose: unpack it with previous= (and pose=, timestamp=)")
+    try:
+        return np.asarray(entry.replan(shape, params, **receiver), dtype=np.int64)
+    except ValueError as exc:
+        raise FrameFormatError(f"the {sampler!r} plan cannot be rebuilt here: {exc}") from None
+
+
 def _decode_positions(kind: str, shape: tuple[int, int], sampler: str, params: dict, pattern,
-                      header: FrameHeader):
-    """The canonical positions a frame's pattern and params regenerate, checked against its header."""
+                      header: FrameHeader, receiver: dict[str, Any] | None = None):
+    """The canonical positions a frame's pattern and params regenerate (with what the
+    ``receiver`` holds, for a predicted pattern), checked against its header."""
     width = shape[1]
     pilot = 0
     if kind == "full":
         indices = np.flatnonzero(pattern).astype(np.int64, copy=False)
+    elif kind == "predicted":
+        indices = _replanned(shape, sampler, params, receiver or {})
     elif kind == "none":
         from ..sampling.kernel.grid import grid_indices
 

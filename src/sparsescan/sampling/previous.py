@@ -10,6 +10,7 @@ learned only through the sensor, at the cells the sampler chooses.
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -52,6 +53,11 @@ class PreviousFrame:
     timestamp: float | None
     acquisition: Acquisition
     index: int
+
+    def checksum(self) -> int:
+        """CRC-32 of the reconstruction's float64 bytes: what a temporal frame's header carries so
+        that a receiver knows it rebuilds the plan from the same previous frame as the sender."""
+        return zlib.crc32(np.ascontiguousarray(self.depth, dtype=np.float64).tobytes())
 
 
 __all__ = ["PreviousFrame"]

@@ -33,8 +33,8 @@ from .knn import KnnAdditiveOptions, KnnOptions, measure_knn, measure_knn_additi
 from .oracle import OracleOptions, measure_oracle
 from .random import RandomOptions, measure_random
 from .streaming import KnnStreamingOptions, measure_knn_streaming
-from .temporal import TemporalOptions, measure_temporal
-from .temporal_knn import TemporalKnnOptions, measure_temporal_knn
+from .temporal import TemporalOptions, measure_temporal, replan_temporal
+from .temporal_knn import TemporalKnnOptions, measure_temporal_knn, replan_temporal_knn
 from .twostage import TwoStageOptions, measure_twostage, measure_twostage_rgb
 
 if TYPE_CHECKING:
@@ -144,6 +144,9 @@ class Sampler:
     #: A temporal sampler: its function takes (lidar, record, rng, previous), ``previous`` being the
     #: frame loop's :class:`~sparsescan.sampling.previous.PreviousFrame` (None on a first frame).
     uses_previous: bool = False
+    #: How a receiver rebuilds a "predicted" pattern: ``replan(shape, params, previous=, pose=,
+    #: timestamp=) -> flat indices`` from its previous decoded frame and the current pose.
+    replan: Callable[..., Any] | None = None
     option_names: frozenset[str] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -153,9 +156,11 @@ class Sampler:
         if self.memory_model not in MEMORY_MODELS:
             raise ValueError(f"sampler {self.name!r}: memory_model must be one of {MEMORY_MODELS}; "
                              f"got {self.memory_model!r}")
-        if (self.layout is None) != (self.pattern_kind == "full"):
+        if (self.layout is None) != (self.pattern_kind in ("full", "predicted")):
             raise ValueError(f"sampler {self.name!r}: a layout rebuilds the positions of patterns 'none' "
                              "and 'representatives'; an irregular ('full') pattern stores its own map")
+        if (self.replan is None) == (self.pattern_kind == "predicted"):
+            raise ValueError(f"sampler {self.name!r}: a predicted pattern (and only one) is rebuilt by replan")
         if not issubclass(self.options, OptionsRecord):
             raise TypeError(f"sampler {self.name!r}: options must be an OptionsRecord dataclass")
         if not _takes_positionals(self.function, 4 if self.uses_previous else 3):
@@ -287,11 +292,11 @@ for _entry in (
     Sampler("knn-streaming", measure_knn_streaming, KnnStreamingOptions, "representatives", "knn", True,
             label="k-NN streaming", layout=_knn_layout,
             help="Alg. 1 in a single pass: each pilot row refined as the next one is measured."),
-    Sampler("temporal", measure_temporal, TemporalOptions, "full", "irregular", True, label="Temporal planner",
-            uses_previous=True,
+    Sampler("temporal", measure_temporal, TemporalOptions, "predicted", "temporal", True, label="Temporal planner",
+            uses_previous=True, replan=replan_temporal,
             help="One sweep: a floor grid plus the cells the previous frame, brought forward, marks hardest."),
-    Sampler("temporal-knn", measure_temporal_knn, TemporalKnnOptions, "full", "irregular", True,
-            label="k-NN on the prediction", uses_previous=True,
+    Sampler("temporal-knn", measure_temporal_knn, TemporalKnnOptions, "predicted", "temporal", True,
+            label="k-NN on the prediction", uses_previous=True, replan=replan_temporal_knn,
             help="One sweep: Alg. 1's pilot and expansion drawn on the previous frame brought forward."),
     Sampler("twostage", measure_twostage, TwoStageOptions, "full", "irregular", True, label="[13] two-stage",
             help="Two-stage sampling [13]: random pilot, reconstruction, gradient refinement."),

@@ -32,10 +32,12 @@ the cells planned.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .._validate import RngLike
 from ..acquisition import Acquisition
@@ -174,11 +176,62 @@ def measure_temporal(lidar: SimulatedLidar, options: TemporalOptions, rng: RngLi
                                    hardness=options.hardness, scale=previous.unit_scale)
     lidar.measure(cells, stage="sweep")
     return Acquisition.measured_by(
-        lidar, sampler="temporal", ratio_target=options.ratio, pattern_kind="full",
-        params={"ratio": options.ratio, "floor_share": options.floor_share, "hardness": options.hardness},
+        lidar, sampler="temporal", ratio_target=options.ratio, pattern_kind="predicted",
+        params={"ratio": options.ratio, "floor_share": options.floor_share, "hardness": options.hardness,
+                "previous_crc": previous.checksum()},
         info={"fallback": None, "grid_samples": grid_count, "planned_samples": int(cells.size - grid_count),
               "predicted_returns": float(prediction.returns.mean())},
     )
+
+
+def predict_for_receiver(shape: tuple[int, int], params: Mapping[str, Any], *, previous: PreviousFrame,
+                         pose: ArrayLike | None, timestamp: float | None) -> Prediction:
+    """The sender's prediction, made again by a receiver from its previous decoded frame and the
+    pose; a receiver whose previous frame is not the sender's (``params["previous_crc"]``) or
+    that has nothing to bring forward is refused (ValueError saying which)."""
+    if not isinstance(previous, PreviousFrame):
+        raise TypeError(f"previous must be a PreviousFrame; got {type(previous).__name__}")
+    if params.get("previous_crc") != previous.checksum():
+        raise ValueError("the previous frame held here is not the one the sender planned from "
+                         f"(reconstruction CRC-32 {previous.checksum():08x}, the frame says "
+                         f"{params.get('previous_crc')!r})")
+    prediction, reason = predict_from_previous(previous, shape=shape, pose_now=pose, timestamp_now=timestamp)
+    if prediction is None:
+        raise ValueError(f"nothing to bring forward ({reason}): the sender would have sent a k-NN frame")
+    return prediction
+
+
+def replan_temporal(shape: tuple[int, int], params: Mapping[str, Any], *, previous: PreviousFrame,
+                    pose: ArrayLike | None = None, timestamp: float | None = None) -> NDArray[np.int64]:
+    """The temporal planner's plan rebuilt by a receiver (the registry entry's ``replan``).
+
+    Parameters
+    ----------
+    shape
+        The frame's (H, W).
+    params
+        The frame's stored params (ratio, floor_share, hardness, previous_crc).
+    previous
+        The receiver's previous decoded frame.
+    pose, timestamp
+        The current frame's pose and time.
+
+    Returns
+    -------
+    numpy.ndarray
+        The planned cells in raster order, the sender's exactly.
+
+    Raises
+    ------
+    ValueError
+        Params the planner does not take, another previous frame, or nothing to bring forward.
+    """
+    options = TemporalOptions.from_options({key: params[key] for key in ("ratio", "floor_share", "hardness")
+                                            if key in params}, owner="a temporal frame's params")
+    prediction = predict_for_receiver(shape, params, previous=previous, pose=pose, timestamp=timestamp)
+    cells, _ = plan_cells(prediction, shape, options.ratio, floor_share=options.floor_share,
+                          hardness=options.hardness, scale=previous.unit_scale)
+    return cells
 
 
 def fallback_to_knn(lidar: SimulatedLidar, ratio: float, rng: RngLike, *, reason: str, sampler: str) -> Acquisition:
@@ -189,4 +242,4 @@ def fallback_to_knn(lidar: SimulatedLidar, ratio: float, rng: RngLike, *, reason
 
 
 __all__ = ["HARDNESS", "TemporalOptions", "bilinear_from_grid", "budget_count", "fallback_to_knn", "hardness_map",
-           "measure_temporal", "plan_cells"]
+           "measure_temporal", "plan_cells", "predict_for_receiver", "replan_temporal"]

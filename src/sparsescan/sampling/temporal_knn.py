@@ -13,20 +13,23 @@ comes from. The first frame, a lost pose or a scene cut falls back to the k-NN s
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .._validate import RngLike, seed_from_rng
 from ..acquisition import Acquisition
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
-from .bring_forward import fill_from_nearest, predict_from_previous
+from .bring_forward import Prediction, fill_from_nearest, predict_from_previous
 from .declarations import ALPHA, DRAW, K, NEIGHBOURHOOD, RATIO, NeighbourhoodChecks, check_record
 from .kernel.grid import grid_pattern
 from .kernel.pipeline import eta_for, refine_knn
 from .previous import PreviousFrame
-from .temporal import fallback_to_knn
+from .temporal import fallback_to_knn, predict_for_receiver
 
 
 @dataclass(frozen=True)
@@ -67,26 +70,49 @@ def measure_temporal_knn(lidar: SimulatedLidar, options: TemporalKnnOptions, rng
                                                timestamp_now=lidar.timestamp)
     if prediction is None:
         return fallback_to_knn(lidar, options.ratio, rng, reason=reason, sampler="temporal-knn")
+    assert previous is not None  # a prediction was made from it
     seed = seed_from_rng(rng)
-    height, width = lidar.shape
-    rows, cols, pilot = grid_pattern(lidar.shape, options.alpha * options.ratio, minimum=2)
+    cells, selected, tau, count = _plan(prediction, lidar.shape, options, seed)
+    lidar.measure(cells, stage="sweep")
+    return Acquisition.measured_by(
+        lidar, sampler="temporal-knn", ratio_target=options.ratio, pattern_kind="predicted",
+        params={"ratio": options.ratio, "k": options.k, "neighbourhood": options.neighbourhood,
+                "alpha": options.alpha, "draw": options.draw, "seed": seed, "previous_crc": previous.checksum()},
+        info={"fallback": None, "tau": float(tau), "representatives_target": count,
+              "representatives_selected": int(np.count_nonzero(selected))},
+    )
+
+
+def _plan(prediction: Prediction, shape: tuple[int, int], options: TemporalKnnOptions,
+          seed: int) -> tuple[NDArray[np.int64], NDArray[np.bool_], float, int]:
+    """Pilot and expansion (raster order), S_eta, tau and the representatives' count, on the prediction."""
+    height, width = shape
+    rows, cols, pilot = grid_pattern(shape, options.alpha * options.ratio, minimum=2)
     predicted = fill_from_nearest(prediction.range_m, prediction.returns)
     if not prediction.returns.any():
-        predicted = np.zeros(lidar.shape)
+        predicted = np.zeros(shape)
     x1 = predicted[np.ix_(rows, cols)]
     count = int(min(max(math.floor(eta_for(options.alpha, options.k) * pilot.size + 0.5), 0), pilot.size))
     selected, s2, tau, _ = refine_knn(x1, rows, cols, height, width, count=count,
                                       neighbourhood=options.neighbourhood, draw=options.draw, seed=seed)
     cells = np.concatenate([pilot, s2])
     cells.sort()
-    lidar.measure(cells, stage="sweep")
-    return Acquisition.measured_by(
-        lidar, sampler="temporal-knn", ratio_target=options.ratio, pattern_kind="full",
-        params={"ratio": options.ratio, "k": options.k, "neighbourhood": options.neighbourhood,
-                "alpha": options.alpha, "draw": options.draw, "seed": seed},
-        info={"fallback": None, "tau": float(tau), "representatives_target": count,
-              "representatives_selected": int(np.count_nonzero(selected))},
-    )
+    return cells, selected, float(tau), count
 
 
-__all__ = ["TemporalKnnOptions", "measure_temporal_knn"]
+def replan_temporal_knn(shape: tuple[int, int], params: Mapping[str, Any], *, previous: PreviousFrame,
+                        pose: ArrayLike | None = None, timestamp: float | None = None) -> NDArray[np.int64]:
+    """The prediction-fed k-NN plan rebuilt by a receiver (the registry entry's ``replan``; see
+    :func:`sparsescan.sampling.temporal.replan_temporal` for the parameters): the same draw from
+    the stored seed."""
+    options = TemporalKnnOptions.from_options(
+        {key: params[key] for key in ("ratio", "k", "neighbourhood", "alpha", "draw") if key in params},
+        owner="a temporal-knn frame's params")
+    seed = params.get("seed")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise ValueError(f"params['seed'] must be the sender's seed (an integer >= 0); got {seed!r}")
+    prediction = predict_for_receiver(shape, params, previous=previous, pose=pose, timestamp=timestamp)
+    return _plan(prediction, shape, options, seed)[0]
+
+
+__all__ = ["TemporalKnnOptions", "measure_temporal_knn", "replan_temporal_knn"]
