@@ -38,9 +38,10 @@ def test_every_entry_agrees_with_what_its_sampler_returns(name):
     scene = small_scene()
     acq = ss.sample(scene, sampler=name, rng=2, **options)
     # Without a previous frame a temporal sampler's frame is the k-NN sampler's, marked as its fallback.
-    made_by = "knn" if entry.uses_previous else name
+    planner = entry.pattern_kind == "predicted"
+    made_by = "knn" if planner else name
     assert acq.sampler == made_by and acq.pattern_kind == SAMPLERS[made_by].pattern_kind
-    assert not entry.uses_previous or acq.info["fallback"] == "first frame" and acq.info["fallback_of"] == name
+    assert not planner or acq.info["fallback"] == "first frame" and acq.info["fallback_of"] == name
     assert memory_model_of(name) == entry.memory_model
     again = ss.sample(scene, sampler=name, rng=3, **options)
     # A sampler that draws at random says so; one that does not gives one pattern whatever the seed.

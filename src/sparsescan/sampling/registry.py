@@ -290,7 +290,7 @@ for _entry in (
             ratio_option="pilot_ratio",
             help="Fig. 7-8: a grid at --ratio (xi0) plus --extra-ratio of N by k-NN expansion."),
     Sampler("knn-streaming", measure_knn_streaming, KnnStreamingOptions, "representatives", "knn", True,
-            label="k-NN streaming", layout=_knn_layout,
+            label="k-NN streaming", layout=_knn_layout, uses_previous=True,
             help="Alg. 1 in a single pass: each pilot row refined as the next one is measured."),
     Sampler("temporal", measure_temporal, TemporalOptions, "predicted", "temporal", True, label="Temporal planner",
             uses_previous=True, replan=replan_temporal,

@@ -3,9 +3,15 @@
 The two-pass sampler (Alg. 1) measures the whole pilot grid, then solves tau on its gradient,
 then measures the refinement. A scanner that sweeps row by row would rather refine as it goes:
 pilot row r's representatives are drawn, and their k-NN neighbours measured, as soon as pilot
-row r + 1 is in. tau is carried from the previous frame (``tau=...``) or estimated while
-streaming; the rule, and why the pattern matches the two-pass sampler's for the same tau, is in
-:mod:`sparsescan.sampling.kernel.streaming`. What the single pass costs in PSNR is measured by
+row r + 1 is in. tau is carried from the previous frame (``tau=...``, or ``carry_tau=True`` in the
+frame loop) or estimated while streaming; the rule, and why the pattern matches the two-pass
+sampler's for the same tau, is in :mod:`sparsescan.sampling.kernel.streaming`.
+
+What to carry is the previous frame's *solved* tau, ``info["tau_solved"]``: the root of eq. 8 on
+that frame's whole pilot gradient, solved once the frame is in (O(M_alpha)). ``info["tau_end"]``,
+the running estimate at the last pilot row, is no frame's tau: it is what the last row needed for
+the budget still unspent there, and carried to the next frame it overspends (1.6x on the shared
+drive; ``benchmarks/bench_sequences.py --streaming-tau`` measures both). What the single pass costs in PSNR is measured by
 ``benchmarks/bench_native.py --streaming``.
 
 ``sample_knn_streaming`` runs the refinement against a sensor, in the interleaved order a real
@@ -29,7 +35,10 @@ from .engine import native_kernel, resolve_engine
 from .kernel.expand import expand_representatives
 from .kernel.grid import grid_axes, grid_indices
 from .kernel.pipeline import eta_for
+from .kernel.gradient import gradient_magnitude
 from .kernel.streaming import stream_refine
+from .kernel.tau import solve_tau
+from .previous import PreviousFrame
 from .knn import _renamed
 
 
@@ -48,6 +57,8 @@ class KnnStreamingOptions(NeighbourhoodChecks, OptionsRecord):
     alpha: float = option(0.5, **ALPHA)
     tau: float | None = option(None, check="nonnegative", optional=True,
                                help="tau carried from the previous frame (default: estimated while streaming).")
+    carry_tau: bool = option(False, check="flag",
+                             help="In a sequence, use the previous knn-streaming frame's solved tau (info['tau_solved']).")
     engine: str | None = option(None, **ENGINE)
 
 
@@ -66,10 +77,16 @@ def sample_knn_streaming(lidar: SimulatedLidar, *, ratio: float, k: int = 4, nei
     return measure_knn_streaming(lidar, options, rng)
 
 
-def measure_knn_streaming(lidar: SimulatedLidar, options: KnnStreamingOptions, rng: RngLike = None) -> Acquisition:
-    """:func:`sample_knn_streaming` with its options as a checked record (what the registry calls)."""
+def measure_knn_streaming(lidar: SimulatedLidar, options: KnnStreamingOptions, rng: RngLike = None,
+                          previous: PreviousFrame | None = None) -> Acquisition:
+    """:func:`sample_knn_streaming` with its options as a checked record (what the registry calls);
+    with ``carry_tau`` the ``previous`` frame's solved tau is used where it has one (a first frame,
+    or one after another sampler's, estimates tau while streaming)."""
     options = check_record(options, KnnStreamingOptions)
     ratio, k, neighbourhood, alpha, tau = options.ratio, options.k, options.neighbourhood, options.alpha, options.tau
+    if options.carry_tau and previous is not None and previous.acquisition.sampler == "knn-streaming":
+        carried = previous.acquisition.info.get("tau_solved")
+        tau = carried if isinstance(carried, float) and math.isfinite(carried) else tau
     assert neighbourhood is not None  # the record's check() has resolved None to k's default
     engine = resolve_engine(options.engine)
     seed = seed_from_rng(rng)
@@ -79,11 +96,13 @@ def measure_knn_streaming(lidar: SimulatedLidar, options: KnnStreamingOptions, r
     count = int(min(max(math.floor(eta_for(alpha, k) * nh * nw + 0.5), 0), nh * nw))
     pilot_rows = [grid_indices(rows[r:r + 1], cols, lidar.shape[1]) for r in range(nh)]
     if engine == "native":
-        selected, last_tau = _stream_native(lidar, pilot_rows, rows, cols, count=count,
-                                            neighbourhood=neighbourhood, seed=seed, tau=tau)
+        selected, last_tau, x1 = _stream_native(lidar, pilot_rows, rows, cols, count=count,
+                                                neighbourhood=neighbourhood, seed=seed, tau=tau)
     else:
-        selected, last_tau = _stream_numpy(lidar, pilot_rows, rows, cols, count=count,
-                                           neighbourhood=neighbourhood, seed=seed, tau=tau)
+        selected, last_tau, x1 = _stream_numpy(lidar, pilot_rows, rows, cols, count=count,
+                                               neighbourhood=neighbourhood, seed=seed, tau=tau)
+    # The frame's own tau, now that its whole pilot is in: what the next frame should carry.
+    solved, _ = solve_tau(gradient_magnitude(x1).ravel(), count)
     achieved = lidar.measured_indices.size / lidar.size
     if achieved < UNDERSPENT_SHARE * ratio:
         # A running tau has nothing to draw on where the scene is flat so far: say so rather than
@@ -97,21 +116,25 @@ def measure_knn_streaming(lidar: SimulatedLidar, options: KnnStreamingOptions, r
         lidar, sampler="knn-streaming", ratio_target=ratio,
         pattern_kind="representatives", pattern_code=np.asarray(selected, dtype=bool),
         params={"ratio": ratio, "k": k, "neighbourhood": neighbourhood, "alpha": alpha, "tau": tau, "seed": seed},
-        info={"tau_end": float(last_tau), "engine": engine, "representatives_target": count,
+        info={"tau_end": float(last_tau), "tau_solved": float(solved), "engine": engine,
+              "representatives_target": count,
               "representatives_selected": int(np.count_nonzero(selected)), "grid_rows": nh,
               "grid_cols": nw},
     )
 
 
 def _stream_native(lidar: SimulatedLidar, pilot_rows: list, rows: np.ndarray, cols: np.ndarray, *, count: int,
-                   neighbourhood: str, seed: int, tau: float | None) -> tuple[np.ndarray, float]:
+                   neighbourhood: str, seed: int, tau: float | None) -> tuple[np.ndarray, float, np.ndarray]:
     """The kernel's row-by-row ``Streamer``: each push costs O(len(cols)), so the sensor's clock
-    (t_pos) sees what a scanner running the kernel would."""
+    (t_pos) sees what a scanner running the kernel would. Returns S_eta, the last row's tau and
+    the pilot image."""
     height, width = lidar.shape
     streamer = native_kernel().Streamer(rows, cols, height, width, count=count, neighbourhood=neighbourhood,
                                         seed=seed, tau=tau)
-    for pilot in pilot_rows:
-        batch = streamer.push_row(lidar.measure(pilot, stage="pilot"))  # the previous pilot row's refinement
+    x1 = np.empty((rows.size, cols.size))
+    for r, pilot in enumerate(pilot_rows):
+        x1[r] = lidar.measure(pilot, stage="pilot")
+        batch = streamer.push_row(x1[r])  # the previous pilot row's refinement
         if batch.size:
             lidar.measure(batch, stage="refinement")
     batch = streamer.finish()
@@ -120,11 +143,11 @@ def _stream_native(lidar: SimulatedLidar, pilot_rows: list, rows: np.ndarray, co
     # finish() has run: the kernel has set S_eta and the last row's tau.
     selected, tau_end = streamer.selected, streamer.tau
     assert selected is not None and tau_end is not None
-    return np.asarray(selected, dtype=bool), float(tau_end)
+    return np.asarray(selected, dtype=bool), float(tau_end), x1
 
 
 def _stream_numpy(lidar: SimulatedLidar, pilot_rows: list, rows: np.ndarray, cols: np.ndarray, *, count: int,
-                  neighbourhood: str, seed: int, tau: float | None) -> tuple[np.ndarray, float]:
+                  neighbourhood: str, seed: int, tau: float | None) -> tuple[np.ndarray, float, np.ndarray]:
     """The numpy reference: it has no row-by-row state, so after every pilot row it re-runs the
     whole refinement and emits the new prefix of S2 (the same pattern, quadratic in the rows)."""
     height, width = lidar.shape
@@ -147,4 +170,4 @@ def _stream_numpy(lidar: SimulatedLidar, pilot_rows: list, rows: np.ndarray, col
         if end > emitted:
             lidar.measure(np.asarray(s2[emitted:end], dtype=np.int64), stage="refinement")
             emitted = end
-    return np.asarray(selected, dtype=bool), float(last_tau)
+    return np.asarray(selected, dtype=bool), float(last_tau), x1
