@@ -97,10 +97,11 @@ def test_a_wrong_prediction_stays_within_the_floor_grids_bound(data_dir, drive, 
                               pose=scene.pose, timestamp=scene.timestamp, name="spliced")
     grid = SAMPLERS["grid"]
     for frame in (dataclasses.replace(scene, pose=off), other):
-        planned = temporal(frame, previous)
-        assert planned.info["fallback"] is None  # nothing tells the planner that the prediction is wrong
-        floor = grid.run(SimulatedLidar(frame), grid.options_from({"ratio": 0.05}))
-        assert rmse_of(planned, frame) <= rmse_of(floor, frame)
+        for share in (0.3, 0.5):
+            planned = temporal(frame, previous, floor_share=share)
+            assert planned.info["fallback"] is None  # nothing tells the planner that the prediction is wrong
+            floor = grid.run(SimulatedLidar(frame), grid.options_from({"ratio": share * 0.1}))
+            assert rmse_of(planned, frame) <= rmse_of(floor, frame)
 
 
 def test_a_receiver_rebuilds_the_plan_from_what_it_holds(frames, previous):
@@ -109,8 +110,9 @@ def test_a_receiver_rebuilds_the_plan_from_what_it_holds(frames, previous):
     prediction, reason = predict_from_previous(previous, shape=scene.shape, pose_now=scene.pose,
                                                timestamp_now=scene.timestamp)
     assert reason == ""
-    rebuilt, _ = plan_cells(prediction, scene.shape, 0.1, floor_share=0.5, hardness="error",
-                            scale=previous.unit_scale)
+    options = sent.params
+    rebuilt, _ = plan_cells(prediction, scene.shape, 0.1, floor_share=options["floor_share"],
+                            hardness=options["hardness"], scale=previous.unit_scale, rounds=options["rounds"])
     assert np.array_equal(rebuilt, sent.indices)
 
 

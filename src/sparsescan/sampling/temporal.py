@@ -4,16 +4,22 @@ The k-NN sampler (Alg. 1) needs two sweeps: a pilot grid, then the refinement ar
 sequence the previous frame already predicts the current one (:mod:`.bring_forward`), so the
 planner places the whole budget before it measures anything and measures it in one sweep:
 
-1. a floor share (``floor_share``, default 0.5) of the budget on the uniform grid (eq. 25-26);
+1. a floor share (``floor_share``, default 0.3) of the budget on the uniform grid (eq. 25-26);
 2. the rest on the cells the prediction marks hardest, never on a cell predicted to give no
    return (unless every predicted return is taken already). ``hardness="error"`` (the default)
    is where the real-time reconstruction from the floor grid alone (the biharmonic one,
    :mod:`sparsescan.reconstruct.biharmonic`) would be most wrong on the prediction:
    ``|prediction - biharmonic(prediction at the grid)|``; ``"bilinear-error"`` the same with a
    bilinear reconstruction (cheaper, blind to the overshoot a smooth fill has at edges);
-   ``"gradient"`` the prediction's gradient magnitude (the paper's own criterion).
-   ``benchmarks/bench_sequences.py --ablation`` measures the three on the shared drive: the
-   choice of the default is made there.
+   ``"gradient"`` the prediction's gradient magnitude (the paper's own criterion). With "error"
+   the rest is placed in ``rounds`` equal parts (default 2), each against the reconstruction from
+   the grid and the parts placed before it: one pass alone piles every sample on the edges the
+   grid misses most, where a few already fix most of the error.
+   ``benchmarks/bench_sequences.py --ablation`` measures them on the shared drive, and the
+   defaults are chosen there (README, "Sequences"): "error" with floor share 0.3 and 2 rounds
+   has the lowest mean RMSE at xi = 0.1 and 0.2 (0.730x and 0.658x k-NN's), where floor share 0.5
+   gives 0.770x / 0.705x but a lower MAE at xi = 0.1 (518 against 683 mm; k-NN's 594) and a
+   stronger bound (the grid at 0.5 xi).
 
 The budget is spent exactly: ``floor(xi N + 1/2)`` samples, grid included. On a first frame, a
 lost pose, a layout that is not a range image or a scene cut (a time gap, an impossible move;
@@ -22,7 +28,7 @@ the k-NN sampler's (``info["fallback"]`` says why). A wrong prediction (a pose o
 frame of another drive spliced in with a plausible time) costs at most what the floor grid leaves
 undone: the frame keeps a grid of ``floor_share * xi``, and the planned cells add to it, so its
 error stays within the grid's at ``floor_share * xi`` (the stated bound; tests/test_temporal.py
-checks it on both cases).
+checks it on both cases, with the default and with floor share 0.5).
 
 The plan reads only what a receiver holds (the previous reconstruction and samples, both poses,
 the layout), deterministically, so a receiver rebuilds it bit for bit; the sensor is read only at
@@ -59,11 +65,13 @@ class TemporalOptions(OptionsRecord):
     """The options of the temporal planner; see :mod:`sparsescan.sampling.temporal`."""
 
     ratio: float = option(**RATIO)
-    floor_share: float = option(0.5, check="fraction",
+    floor_share: float = option(0.3, check="fraction",
                                 help="Share of the budget on the uniform grid; the rest on the hardest cells.")
     hardness: str = option("error", check="choice", choices=HARDNESS,
                            help="Where the rest goes: the grid-only reconstruction's error on the prediction, "
                                 "or the prediction's gradient.")
+    rounds: int = option(2, check="positive_int",
+                         help="Parts the rest is placed in, each against the reconstruction so far (hardness error).")
 
 
 def budget_count(ratio: float, size: int) -> int:
@@ -94,18 +102,18 @@ def _weights(length: int, positions: NDArray[np.int64]) -> NDArray[np.float64]:
     return weights
 
 
-def hardness_map(prediction: Prediction, rows: NDArray[np.int64], cols: NDArray[np.int64], grid: NDArray[np.int64],
+def hardness_map(prediction: Prediction, rows: NDArray[np.int64], cols: NDArray[np.int64], chosen: NDArray[np.int64],
                  *, measure: str, scale: float) -> NDArray[np.float64]:
     """How hard each cell is by ``measure`` (module docstring), from the prediction alone;
-    ``scale`` (metres) is the frame's normalisation (its ``unit_scale``), ``grid`` the floor grid's
-    flat cells on ``rows x cols``."""
+    ``scale`` (metres) is the frame's normalisation (its ``unit_scale``), ``rows x cols`` the floor
+    grid, ``chosen`` the cells planned so far (sorted; the grid's at first)."""
     returns = prediction.returns
     if not returns.any():
         return np.zeros(returns.shape)
     if measure == "error":
-        values = prediction.range_m.ravel()[grid] / scale  # NaN: a no-return, left out as the sensor's
-        estimate, _ = biharmonic(Acquisition(shape=returns.shape, indices=grid, values=values, stages=(),
-                                             sampler="prediction", ratio_target=grid.size / returns.size))
+        values = prediction.range_m.ravel()[chosen] / scale  # NaN: a no-return, left out as the sensor's
+        estimate, _ = biharmonic(Acquisition(shape=returns.shape, indices=chosen, values=values, stages=(),
+                                             sampler="prediction", ratio_target=chosen.size / returns.size))
         return np.abs(np.nan_to_num(prediction.range_m / scale) - estimate)
     # A no-return carries no depth: the reconstruction spans it from the returns beside it.
     predicted = fill_from_nearest(prediction.range_m, returns) / scale
@@ -116,31 +124,43 @@ def hardness_map(prediction: Prediction, rows: NDArray[np.int64], cols: NDArray[
 
 
 def plan_cells(prediction: Prediction, shape: tuple[int, int], ratio: float, *, floor_share: float,
-               hardness: str, scale: float) -> tuple[NDArray[np.int64], int]:
+               hardness: str, scale: float, rounds: int = 1) -> tuple[NDArray[np.int64], int]:
     """The planned cells in raster order (flat indices) and how many of them are the grid's.
 
     Deterministic: the same prediction gives the same plan (ties between equally hard cells go to
     the lower index), so a receiver that holds the prediction (and runs the same reconstruction
-    engine) rebuilds it.
+    engine) rebuilds it. ``rounds`` applies to hardness "error" (the others place the rest at once).
     """
     size = shape[0] * shape[1]
     total = budget_count(ratio, size)
     rows, cols, grid = grid_pattern(shape, floor_share * ratio)
     if grid.size >= total:
         return np.asarray(grid[:total], dtype=np.int64), int(min(grid.size, total))
-    score = hardness_map(prediction, rows, cols, grid, measure=hardness, scale=scale).ravel()
-    # Order: predicted returns first, hardest first; then the predicted no-returns; never the grid.
-    key = np.where(prediction.returns.ravel(), score, -1.0)
-    key[grid] = -np.inf
-    wanted = total - grid.size
-    # The wanted largest keys, ties to the lower index: a stable sort of the candidates above the
-    # threshold (argpartition alone leaves ties to its pivoting).
-    threshold = np.partition(key, size - wanted)[size - wanted]
+    returns = prediction.returns.ravel()
+    chosen = np.asarray(grid, dtype=np.int64)
+    left = total - grid.size
+    rounds = rounds if hardness == "error" else 1
+    for part in range(rounds):
+        wanted = left // (rounds - part)
+        left -= wanted
+        score = hardness_map(prediction, rows, cols, chosen, measure=hardness, scale=scale).ravel()
+        # Order: predicted returns first, hardest first; then the predicted no-returns; never a chosen cell.
+        key = np.where(returns, score, -1.0)
+        key[chosen] = -np.inf
+        chosen = np.concatenate([chosen, _largest(key, wanted)])
+        chosen.sort()
+    return chosen, int(grid.size)
+
+
+def _largest(key: NDArray[np.float64], wanted: int) -> NDArray[np.int64]:
+    """The ``wanted`` largest keys' indices, ties to the lower index (argpartition alone leaves
+    ties to its pivoting, which a receiver need not share)."""
+    if wanted <= 0:
+        return np.zeros(0, dtype=np.int64)
+    threshold = np.partition(key, key.size - wanted)[key.size - wanted]
     above = np.flatnonzero(key > threshold)
     tied = np.flatnonzero(key == threshold)[:wanted - above.size]
-    chosen = np.concatenate([grid, above, tied])
-    chosen.sort()
-    return chosen.astype(np.int64, copy=False), int(grid.size)
+    return np.concatenate([above, tied]).astype(np.int64, copy=False)
 
 
 def measure_temporal(lidar: SimulatedLidar, options: TemporalOptions, rng: RngLike = None,
@@ -173,12 +193,12 @@ def measure_temporal(lidar: SimulatedLidar, options: TemporalOptions, rng: RngLi
         return fallback_to_knn(lidar, options.ratio, rng, reason=reason, sampler="temporal")
     assert previous is not None  # a prediction was made from it
     cells, grid_count = plan_cells(prediction, lidar.shape, options.ratio, floor_share=options.floor_share,
-                                   hardness=options.hardness, scale=previous.unit_scale)
+                                   hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds)
     lidar.measure(cells, stage="sweep")
     return Acquisition.measured_by(
         lidar, sampler="temporal", ratio_target=options.ratio, pattern_kind="predicted",
         params={"ratio": options.ratio, "floor_share": options.floor_share, "hardness": options.hardness,
-                "previous_crc": previous.checksum()},
+                "rounds": options.rounds, "previous_crc": previous.checksum()},
         info={"fallback": None, "grid_samples": grid_count, "planned_samples": int(cells.size - grid_count),
               "predicted_returns": float(prediction.returns.mean())},
     )
@@ -226,11 +246,11 @@ def replan_temporal(shape: tuple[int, int], params: Mapping[str, Any], *, previo
     ValueError
         Params the planner does not take, another previous frame, or nothing to bring forward.
     """
-    options = TemporalOptions.from_options({key: params[key] for key in ("ratio", "floor_share", "hardness")
+    options = TemporalOptions.from_options({key: params[key] for key in ("ratio", "floor_share", "hardness", "rounds")
                                             if key in params}, owner="a temporal frame's params")
     prediction = predict_for_receiver(shape, params, previous=previous, pose=pose, timestamp=timestamp)
     cells, _ = plan_cells(prediction, shape, options.ratio, floor_share=options.floor_share,
-                          hardness=options.hardness, scale=previous.unit_scale)
+                          hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds)
     return cells
 
 
