@@ -74,7 +74,7 @@ class Prediction:
 class _LayoutTables:
     directions: NDArray[np.float64]  # (H*W, 3) unit vectors of the cells
     row_order: NDArray[np.intp]  # rows sorted by elevation, highest first
-    row_bounds: NDArray[np.float64]  # elevations between successive sorted rows (descending)
+    negative_sine_bounds: NDArray[np.float64]  # -sin of the elevations between sorted rows (ascending)
 
 
 _TABLES: weakref.WeakKeyDictionary[RangeImageGeometry, _LayoutTables] = weakref.WeakKeyDictionary()
@@ -91,8 +91,8 @@ def _tables(layout: RangeImageGeometry) -> _LayoutTables:
         row_elevation = np.median(theta, axis=1)
         order = np.argsort(-row_elevation, kind="stable")
         sorted_elevation = row_elevation[order]
-        tables = _LayoutTables(directions=directions, row_order=order,
-                               row_bounds=0.5 * (sorted_elevation[1:] + sorted_elevation[:-1]))
+        bounds = 0.5 * (sorted_elevation[1:] + sorted_elevation[:-1])
+        tables = _LayoutTables(directions=directions, row_order=order, negative_sine_bounds=-np.sin(bounds))
         _TABLES[layout] = tables
     return tables
 
@@ -201,38 +201,41 @@ def bring_forward(range_m: ArrayLike, no_return: ArrayLike, layout: RangeImageGe
     height, width = shape
     rotation, translation = relative[:3, :3], relative[:3, 3]
 
-    moved = tables.directions @ rotation.T  # every cell's direction, turned
-    points = moved[returned] * flat_range[returned, None] + translation
+    # Every cell at once (no masked copies): a point where there was a return; a no-return is its
+    # direction turned, not moved (range 1, no translation), and loses the z-buffer below.
+    points = tables.directions @ rotation.T
+    points *= np.where(returned, flat_range, 1.0)[:, None]
+    points += np.outer(returned, translation)
     distance = np.sqrt(np.einsum("ij,ij->i", points, points))
-    point_cells, inside = _cells(points, distance, layout, tables)
+    cells, inside = _cells(points, distance, layout, tables)
+    hit = inside & returned
     best = np.full(height * width, np.inf)
-    np.minimum.at(best, point_cells, distance[inside])
-
-    # No-returns: directions only; they land where no point did (a point is seen first).
-    silent_cells, _ = _cells(moved[~returned], np.ones(int((~returned).sum())), layout, tables)
+    np.minimum.at(best, cells[hit], distance[hit])
     silent = np.zeros(height * width, dtype=bool)
-    silent[silent_cells] = True
-    landed = np.isfinite(best) | silent
-    predicted = np.where(np.isfinite(best), best, np.nan)
+    silent[cells[inside & ~returned]] = True
+    reached = np.isfinite(best)
+    landed = reached | silent
+    predicted = np.where(reached, best, np.nan)
     filled = fill_from_nearest(predicted.reshape(shape), landed.reshape(shape))
     return Prediction(range_m=filled, landed=landed.reshape(shape))
 
 
 def _cells(points: NDArray[np.float64], distance: NDArray[np.float64], layout: RangeImageGeometry,
            tables: _LayoutTables) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
-    """The flat cell of each point (azimuth column, nearest row by elevation), for those in the field."""
+    """The flat cell of every point (azimuth column, the row whose elevation is nearest; 0 where
+    outside) and which points lie in the field of view."""
     width = layout.shape[1]
-    azimuth = np.degrees(np.arctan2(points[:, 1], points[:, 0]))
-    offset = layout.azimuth_max_deg - azimuth
+    step = np.radians(layout.azimuth_step_deg)
+    offset = np.radians(layout.azimuth_max_deg) - np.arctan2(points[:, 1], points[:, 0])
     if width * layout.azimuth_step_deg >= 360.0 - 1e-9:  # a whole turn (an Ouster frame): azimuth wraps
-        offset = np.mod(offset, 360.0)
-    column = np.floor(offset / layout.azimuth_step_deg)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        elevation = np.arcsin(np.clip(points[:, 2] / distance, -1.0, 1.0))
+        offset = np.mod(offset, 2.0 * np.pi, out=offset)
+    column = np.floor(offset / step, out=offset)
     inside = (column >= 0) & (column < width) & (distance > 0)
-    rank = np.searchsorted(-tables.row_bounds, -elevation[inside])  # bounds descend: search their negatives
-    rows = tables.row_order[rank]
-    return rows * width + column[inside].astype(np.int64), inside
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rising = points[:, 2] / distance  # sin(elevation); the bounds are compared as sines
+    rank = np.searchsorted(tables.negative_sine_bounds, -rising)
+    cells = tables.row_order[rank] * width + np.where(inside, column, 0).astype(np.int64)
+    return cells, inside
 
 
 def fill_from_nearest(values: NDArray[np.float64], landed: NDArray[np.bool_]) -> NDArray[np.float64]:
