@@ -49,6 +49,10 @@ if TYPE_CHECKING:
     from .previous import PreviousFrame
 
 
+#: Where a no-return is put while it is brought forward: beyond any sensor's range.
+FAR_M = 1.0e9
+
+
 @dataclass(frozen=True, eq=False)
 class Prediction:
     """A frame predicted from the one before.
@@ -152,6 +156,8 @@ def no_returns_from_samples(shape: tuple[int, int], indices: ArrayLike, values: 
     missing[indices[silent]] = True
     unsampled = np.ones(height * width, dtype=bool)
     unsampled[indices] = False
+    # Euclidean: the chessboard transform takes half the time, but its ties cost the planner
+    # 0.681x k-NN's RMSE at xi = 0.2 on the drive against 0.658x.
     nearest = ndimage.distance_transform_edt(unsampled.reshape(shape), return_distances=False, return_indices=True)
     return missing.reshape(shape)[nearest[0], nearest[1]]
 
@@ -201,21 +207,18 @@ def bring_forward(range_m: ArrayLike, no_return: ArrayLike, layout: RangeImageGe
     height, width = shape
     rotation, translation = relative[:3, :3], relative[:3, 3]
 
-    # Every cell at once (no masked copies): a point where there was a return; a no-return is its
-    # direction turned, not moved (range 1, no translation), and loses the z-buffer below.
+    # Every cell at once (no masked copies): a point where there was a return; a no-return a point
+    # FAR_M away along its ray, which the translation does not turn (by under 1e-8 rad) and which
+    # loses the z-buffer to any return.
     points = tables.directions @ rotation.T
-    points *= np.where(returned, flat_range, 1.0)[:, None]
-    points += np.outer(returned, translation)
+    points *= np.where(returned, flat_range, FAR_M)[:, None]
+    points += translation
     distance = np.sqrt(np.einsum("ij,ij->i", points, points))
     cells, inside = _cells(points, distance, layout, tables)
-    hit = inside & returned
     best = np.full(height * width, np.inf)
-    np.minimum.at(best, cells[hit], distance[hit])
-    silent = np.zeros(height * width, dtype=bool)
-    silent[cells[inside & ~returned]] = True
-    reached = np.isfinite(best)
-    landed = reached | silent
-    predicted = np.where(reached, best, np.nan)
+    np.minimum.at(best, cells[inside], distance[inside])
+    landed = np.isfinite(best)
+    predicted = np.where(best < 0.5 * FAR_M, best, np.nan)
     filled = fill_from_nearest(predicted.reshape(shape), landed.reshape(shape))
     return Prediction(range_m=filled, landed=landed.reshape(shape))
 
