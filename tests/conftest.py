@@ -38,6 +38,19 @@ def data_dir() -> Path:
     return found
 
 
+#: The shared KITTI raw drive (frames 0-19), relative to the data directory.
+RAW_DRIVE = "kitti/raw/2011_09_26/2011_09_26_drive_0009_sync"
+
+
+@pytest.fixture(scope="session")
+def raw_drive_dir(data_dir) -> Path:
+    """The shared KITTI raw drive's folder; skips when the test data lacks it."""
+    path = data_dir / RAW_DRIVE
+    if not (path / "velodyne_points" / "data" / "0000000000.bin").is_file():
+        pytest.skip("the KITTI raw drive is not in the test data")
+    return path
+
+
 @pytest.fixture(scope="session")
 def aloe(data_dir):
     """A 96x128 crop of Middlebury 2006 Aloe (with colour), unknown pixels masked."""

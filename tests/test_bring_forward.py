@@ -17,9 +17,6 @@ from sparsescan.data.range_image import RangeImageGeometry
 from sparsescan.sampling.bring_forward import (bring_forward, fill_from_nearest, no_returns_from_samples,
                                                relative_pose)
 
-DRIVE = "kitti/raw/2011_09_26/2011_09_26_drive_0009_sync"
-
-
 def full_turn_layout(height=8, width=90):
     elevation = np.repeat(np.radians(np.linspace(10.0, -20.0, height))[:, None], width, axis=1)
     return RangeImageGeometry(azimuth_max_deg=180.0, azimuth_step_deg=360.0 / width, elevation_rad=elevation,
@@ -97,10 +94,8 @@ def test_bad_arguments_are_refused():
         bring_forward(np.ones(layout.shape), np.zeros(layout.shape, bool), layout, np.ones((4, 4)))
 
 
-def test_the_drive_is_predicted_within_centimetres_at_the_median(data_dir):
-    if not (data_dir / DRIVE).is_dir():
-        pytest.skip("the KITTI raw drive is not in the test data")
-    drive = KittiRawDrive(data_dir / DRIVE)
+def test_the_drive_is_predicted_within_centimetres_at_the_median(raw_drive_dir):
+    drive = KittiRawDrive(raw_drive_dir)
     before, now = drive.range_scene(4), drive.range_scene(5)
     range_m = before.depth * before.unit_scale
     no_return = ~np.isfinite(range_m)

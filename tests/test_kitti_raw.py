@@ -16,15 +16,9 @@ from sparsescan.data import CorruptFileError, SceneNotFoundError, camera_scene
 from sparsescan.data.kitti_raw import EARTH_RADIUS_M, KittiRawDrive, oxts_to_poses
 from sparsescan.scene import check_pose
 
-DRIVE = "kitti/raw/2011_09_26/2011_09_26_drive_0009_sync"
-
-
 @pytest.fixture(scope="module")
-def drive_dir(data_dir):
-    path = data_dir / DRIVE
-    if not (path / "velodyne_points/data/0000000000.bin").is_file():
-        pytest.skip("the KITTI raw drive is not in the test data")
-    return path
+def drive_dir(raw_drive_dir):
+    return raw_drive_dir
 
 
 @pytest.fixture(scope="module")
@@ -155,7 +149,7 @@ def test_malformed_drives_are_refused(drive_dir, tmp_path):
         drive.points(1)
 
     (target / "velodyne_points/timestamps.txt").write_text("2011-09-26 13:08:24.957314930\n")
-    with pytest.raises(CorruptFileError, match="frame 1 needs line 2"):
+    with pytest.raises(CorruptFileError, match="has 1 lines; 2 frames need 2"):
         KittiRawDrive(target).timestamps
     (target / "velodyne_points/timestamps.txt").write_text("yesterday\nnoon\n")
     with pytest.raises(CorruptFileError, match="line 1.*not a time"):

@@ -15,17 +15,13 @@ from sparsescan.data.kitti_raw import KittiRawDrive
 from sparsescan.pipeline import stream
 from sparsescan.scene import check_pose
 
-DRIVE = "kitti/raw/2011_09_26/2011_09_26_drive_0009_sync"
 OUSTER_128 = "ouster/OS-1-128_v2.3.0_1024x10_lb_n3.pcap"
 OUSTER_32 = "ouster/OS-1-32-G_v2.1.1_1024x10.pcap"
 
 
 @pytest.fixture(scope="module")
-def drive_dir(data_dir):
-    path = data_dir / DRIVE
-    if not (path / "velodyne_points/data").is_dir():
-        pytest.skip("the KITTI raw drive is not in the test data")
-    return path
+def drive_dir(raw_drive_dir):
+    return raw_drive_dir
 
 
 def test_the_drive_is_a_sequence_with_one_layout(drive_dir):

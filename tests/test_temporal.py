@@ -22,15 +22,12 @@ from sparsescan.sampling.registry import SAMPLERS
 from sparsescan.sampling.temporal import budget_count, plan_cells
 from sparsescan.sensor import SimulatedLidar
 
-DRIVE = "kitti/raw/2011_09_26/2011_09_26_drive_0009_sync"
 OTHER_DRIVE_SCAN = "kitti/object/training/velodyne/000000.bin"
 
 
 @pytest.fixture(scope="module")
-def drive(data_dir):
-    if not (data_dir / DRIVE).is_dir():
-        pytest.skip("the KITTI raw drive is not in the test data")
-    return KittiRawDrive(data_dir / DRIVE)
+def drive(raw_drive_dir):
+    return KittiRawDrive(raw_drive_dir)
 
 
 @pytest.fixture(scope="module")

@@ -28,36 +28,12 @@ from ..limits import MAX_SEQUENCE_FRAMES
 from ..scene import check_pose
 from .calibration import read_named_matrices
 from .errors import CorruptFileError, SceneNotFoundError
-from .range_sequence import RangeSequence, list_frame_numbers
+from .range_sequence import RangeSequence, finite_numbers, kitti_pose_lines, list_frame_numbers, read_text_lines
 
 #: A frame's file name: six digits.
 FRAME_NAME = re.compile(r"^(\d{6})\.bin$")
 #: Bytes a line of times.txt or of a poses file may take on average (a pose line is about 200).
 MAX_LINE_BYTES = 512
-
-
-def _read_lines(path: Path, *, what: str, count: int) -> list[str]:
-    """The first ``count`` lines of a text file, its size checked before it is read."""
-    limit = MAX_LINE_BYTES * MAX_SEQUENCE_FRAMES
-    if path.stat().st_size > limit:
-        raise CorruptFileError(f"{what} {path} is {path.stat().st_size} bytes; at most {limit} are read")
-    try:
-        lines = path.read_text(encoding="ascii").splitlines()
-    except UnicodeDecodeError as exc:
-        raise CorruptFileError(f"{what} {path} is not ASCII text ({exc})") from exc
-    if len(lines) < count:
-        raise CorruptFileError(f"{what} {path} has {len(lines)} lines; the sequence's {count} frames need {count}")
-    return lines[:count]
-
-
-def _numbers(line: str, *, count: int, where: str) -> list[float]:
-    try:
-        values = [float(v) for v in line.split()]
-    except ValueError:
-        raise CorruptFileError(f"{where}: a value is not a number") from None
-    if len(values) != count or not all(math.isfinite(v) for v in values):
-        raise CorruptFileError(f"{where}: expected {count} finite numbers; got {len(values)}")
-    return values
 
 
 class KittiOdometrySequence(RangeSequence):
@@ -118,10 +94,9 @@ class KittiOdometrySequence(RangeSequence):
     def timestamps(self) -> NDArray[np.float64]:
         """Each frame's time (times.txt), seconds since the sequence began, float64."""
         path = self.path / "times.txt"
-        if not path.is_file():
-            raise SceneNotFoundError(f"KITTI odometry sequence {self.path}: no times.txt")
-        lines = _read_lines(path, what="KITTI odometry times file", count=len(self))
-        times = np.array([_numbers(line, count=1, where=f"{path}, line {n + 1}")[0] for n, line in enumerate(lines)])
+        lines = read_text_lines(path, what="KITTI odometry times file", line_bytes=MAX_LINE_BYTES, count=len(self))
+        times = np.array([finite_numbers(line, count=1, where=f"{path}, line {n + 1}")[0]
+                          for n, line in enumerate(lines)])
         if np.any(np.diff(times) <= 0.0):
             raise CorruptFileError(f"{path}: the frames' times must increase")
         times.setflags(write=False)
@@ -139,15 +114,13 @@ class KittiOdometrySequence(RangeSequence):
         path = self.poses_path
         if not path.is_file():
             return None
-        lines = _read_lines(path, what="KITTI odometry poses file", count=len(self))
+        lines = read_text_lines(path, what="KITTI odometry poses file", line_bytes=MAX_LINE_BYTES, count=len(self))
+        cameras = kitti_pose_lines(lines, where=str(path))
         tr = self.velo_to_cam
-        tr_inv = np.linalg.inv(tr)
-        poses = np.empty((len(self), 4, 4))
-        for n, line in enumerate(lines):
-            camera = np.eye(4)
-            camera[:3] = np.reshape(_numbers(line, count=12, where=f"{path}, line {n + 1}"), (3, 4))
+        poses = np.linalg.inv(tr) @ cameras @ tr
+        for n, pose in enumerate(poses):
             try:
-                poses[n] = check_pose(tr_inv @ camera @ tr, name=f"{path}, line {n + 1}")
+                check_pose(pose, name=f"{path}, line {n + 1} (in the velodyne's frame)")
             except ValueError as exc:
                 raise CorruptFileError(str(exc)) from None
         poses.setflags(write=False)

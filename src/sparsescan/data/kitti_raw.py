@@ -35,10 +35,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..limits import MAX_SEQUENCE_FRAMES
 from .calibration import KittiCalibration, read_named_matrices
 from .errors import CorruptFileError, SceneNotFoundError
-from .range_sequence import RangeSequence, list_frame_numbers
+from .range_sequence import RangeSequence, list_frame_numbers, read_text_lines
 
 #: The earth's radius of KITTI's devkit (WGS84's equatorial radius), metres.
 EARTH_RADIUS_M = 6378137.0
@@ -193,18 +192,9 @@ class KittiRawDrive(RangeSequence):
     def timestamps(self) -> NDArray[np.float64]:
         """Each frame's sweep time (``velodyne_points/timestamps.txt``), seconds since 1970 (UTC), float64."""
         path = self.path / "velodyne_points" / "timestamps.txt"
-        if not path.is_file():
-            raise SceneNotFoundError(f"KITTI raw drive {self.path}: no velodyne_points/timestamps.txt")
-        limit = MAX_TIMESTAMP_LINE_BYTES * MAX_SEQUENCE_FRAMES
-        if path.stat().st_size > limit:
-            raise CorruptFileError(f"{path} is {path.stat().st_size} bytes; a timestamps file is at most {limit}")
-        try:
-            lines = path.read_text(encoding="ascii").splitlines()
-        except UnicodeDecodeError as exc:
-            raise CorruptFileError(f"{path} is not ASCII text ({exc})") from exc
         last = int(self.frame_numbers[-1])
-        if len(lines) <= last:
-            raise CorruptFileError(f"{path} has {len(lines)} lines; frame {last} needs line {last + 1}")
+        lines = read_text_lines(path, what=f"KITTI raw drive {self.path.name}: timestamps file",
+                                line_bytes=MAX_TIMESTAMP_LINE_BYTES, count=last + 1)
         times = np.array([parse_timestamp_seconds(lines[n], where=f"{path}, line {n + 1}")
                           for n in self.frame_numbers.tolist()])
         if np.any(np.diff(times) <= 0.0):

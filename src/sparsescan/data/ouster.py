@@ -31,9 +31,10 @@ from numpy.typing import NDArray
 
 from ..limits import MAX_SEQUENCE_FRAMES
 from ..options import OptionsRecord, option
-from ..scene import Scene, check_pose
+from ..scene import Scene
 from .errors import CorruptFileError, DataError, SceneNotFoundError
 from .range_image import DEFAULT_MAX_RANGE_M, RangeImageGeometry
+from .range_sequence import kitti_pose_lines, read_text_lines
 
 #: Bytes a line of a KITTI-layout poses file may take on average.
 MAX_POSE_LINE_BYTES = 512
@@ -180,27 +181,8 @@ class OusterRecording:
         path = self.path.with_name(f"{self.path.stem}_poses_kitti.txt")
         if not path.is_file():
             return None
-        if path.stat().st_size > MAX_POSE_LINE_BYTES * MAX_SEQUENCE_FRAMES:
-            raise CorruptFileError(f"poses file {path} is over {MAX_POSE_LINE_BYTES * MAX_SEQUENCE_FRAMES} bytes")
-        try:
-            lines = path.read_text(encoding="ascii").splitlines()
-        except UnicodeDecodeError as exc:
-            raise CorruptFileError(f"poses file {path} is not ASCII text ({exc})") from exc
-        if len(lines) < len(self):
-            raise CorruptFileError(f"poses file {path} has {len(lines)} lines; the recording has {len(self)} frames")
-        poses = np.empty((len(self), 4, 4))
-        for n, line in enumerate(lines[:len(self)]):
-            try:
-                values = [float(v) for v in line.split()]
-                if len(values) != 12 or not all(math.isfinite(v) for v in values):
-                    raise ValueError(f"expected 12 finite numbers; got {len(values)}")
-                pose = np.eye(4)
-                pose[:3] = np.reshape(values, (3, 4))
-                poses[n] = check_pose(pose, name=f"{path}, line {n + 1}")
-            except ValueError as exc:
-                raise CorruptFileError(f"poses file {path}, line {n + 1}: {exc}") from None
-        poses.setflags(write=False)
-        return poses
+        lines = read_text_lines(path, what="Ouster poses file", line_bytes=MAX_POSE_LINE_BYTES, count=len(self))
+        return kitti_pose_lines(lines, where=str(path))
 
     def _range_mm(self, frame: Any) -> _Frame:
         core = _sdk().core

@@ -132,29 +132,10 @@ def read_kitti_bin(path: StrPath) -> PointCloud:
 
 
 def read_kitti_bin_array(path: StrPath) -> NDArray[np.float32]:
-    """A KITTI Velodyne scan as the file holds it: (N, 4) float32 x, y, z, reflectance.
-
-    The size is checked (a multiple of 16 bytes, at most MAX_POINTS points, not empty) before
-    anything is read, and every coordinate must be finite.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The file.
-
-    Returns
-    -------
-    numpy.ndarray
-        (N, 4) float32, metres (reflectance in [0, 1] as KITTI writes it).
-
-    Raises
-    ------
-    SceneNotFoundError
-        When the file does not exist.
-    CorruptFileError
-        When its size is not whole points, it is empty or over MAX_POINTS, or a coordinate is
-        NaN or infinite.
-    """
+    """A KITTI Velodyne scan as the file holds it: (N, 4) float32 x, y, z (metres), reflectance;
+    what :func:`read_kitti_bin` reads, with the same checks (the size before anything is read: a
+    multiple of 16 bytes, not empty, at most MAX_POINTS points; then finite coordinates) and
+    the same errors (:class:`SceneNotFoundError`, :class:`CorruptFileError`)."""
     path = _existing(path, what="KITTI .bin scan")
     size = path.stat().st_size
     if size % KITTI_BIN_POINT_BYTES:

@@ -8,6 +8,7 @@ frame indices, reads the scans and makes each frame's scene in the sequence's la
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from collections.abc import Callable, Iterator
@@ -19,11 +20,55 @@ from numpy.typing import NDArray
 
 from ..limits import MAX_SEQUENCE_FRAMES
 from ..options import OptionsRecord, option
-from ..scene import Scene
+from ..scene import Scene, check_pose
 from .errors import CorruptFileError, SceneNotFoundError
-from .pointcloud import PointCloud, read_kitti_bin_array
+from .pointcloud import PointCloud, read_kitti_bin, read_kitti_bin_array
 from .range_image import (DEFAULT_FOV_DEG, DEFAULT_MAX_RANGE_M, RangeImageGeometry, bin_range_image, fixed_layout,
                           range_image_scene)
+
+
+def read_text_lines(path: Path, *, what: str, line_bytes: int, count: int) -> list[str]:
+    """The first ``count`` lines of an ASCII text file with a line per frame; its size is checked
+    (at most ``line_bytes`` a line on average, MAX_SEQUENCE_FRAMES lines) before it is read, and a
+    file with fewer lines is refused."""
+    if not path.is_file():
+        raise SceneNotFoundError(f"{what}: no file {path}")
+    limit = line_bytes * MAX_SEQUENCE_FRAMES
+    if path.stat().st_size > limit:
+        raise CorruptFileError(f"{what} {path} is {path.stat().st_size} bytes; at most {limit} are read")
+    try:
+        lines = path.read_text(encoding="ascii").splitlines()
+    except UnicodeDecodeError as exc:
+        raise CorruptFileError(f"{what} {path} is not ASCII text ({exc})") from exc
+    if len(lines) < count:
+        raise CorruptFileError(f"{what} {path} has {len(lines)} lines; {count} frames need {count}")
+    return lines[:count]
+
+
+def finite_numbers(line: str, *, count: int, where: str) -> list[float]:
+    """The ``count`` finite numbers of a text line, or a CorruptFileError naming ``where``."""
+    try:
+        values = [float(v) for v in line.split()]
+    except ValueError:
+        raise CorruptFileError(f"{where}: a value is not a number") from None
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise CorruptFileError(f"{where}: expected {count} finite numbers; got {len(values)}")
+    return values
+
+
+def kitti_pose_lines(lines: list[str], *, where: str) -> NDArray[np.float64]:
+    """Poses written as KITTI writes them, 12 numbers a line (a 3 x 4 row-major transform), as
+    checked rigid (N, 4, 4) float64, read-only."""
+    poses = np.empty((len(lines), 4, 4))
+    for n, line in enumerate(lines):
+        pose = np.eye(4)
+        pose[:3] = np.reshape(finite_numbers(line, count=12, where=f"{where}, line {n + 1}"), (3, 4))
+        try:
+            poses[n] = check_pose(pose, name=f"{where}, line {n + 1}")
+        except ValueError as exc:
+            raise CorruptFileError(str(exc)) from None
+    poses.setflags(write=False)
+    return poses
 
 
 def list_frame_numbers(folder: Path, pattern: re.Pattern[str], *, what: str) -> NDArray[np.int64]:
@@ -99,9 +144,7 @@ class RangeSequence:
 
     def cloud(self, i: int) -> PointCloud:
         """Frame ``i``'s scan as a :class:`PointCloud` (file order kept, so its beams can be recovered)."""
-        raw = self.points(i)
-        return PointCloud(xyz=raw[:, :3], reflectance=raw[:, 3], source=str(self.scan_path(int(i))),
-                          metadata={"format": "kitti-bin"})
+        return read_kitti_bin(self.scan_path(self._index(i)))
 
     def range_layout(self, *, fov_deg: tuple[float, float] = DEFAULT_FOV_DEG,
                      columns: int | None = None) -> RangeImageGeometry:
@@ -190,4 +233,5 @@ def sequence_loaders(reader: Callable[[Path], RangeSequence]) -> tuple[
     return load, count, frames
 
 
-__all__ = ["RangeSequence", "RangeSequenceOptions", "list_frame_numbers", "sequence_loaders"]
+__all__ = ["RangeSequence", "RangeSequenceOptions", "finite_numbers", "kitti_pose_lines", "list_frame_numbers",
+           "read_text_lines", "sequence_loaders"]

@@ -186,12 +186,10 @@ def measure_temporal(lidar: SimulatedLidar, options: TemporalOptions, rng: RngLi
         with ``info["fallback"]`` naming the reason.
     """
     options = check_record(options, TemporalOptions)
-    lidar.reset_clock()
-    prediction, reason = predict_from_previous(previous, shape=lidar.shape, pose_now=lidar.pose,
-                                               timestamp_now=lidar.timestamp)
-    if prediction is None:
-        return fallback_to_knn(lidar, options.ratio, rng, reason=reason, sampler="temporal")
-    assert previous is not None  # a prediction was made from it
+    prediction, fallback = predict_or_fall_back(lidar, previous, options.ratio, rng, sampler="temporal")
+    if prediction is None or previous is None:
+        assert fallback is not None
+        return fallback
     cells, grid_count = plan_cells(prediction, lidar.shape, options.ratio, floor_share=options.floor_share,
                                    hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds)
     lidar.measure(cells, stage="sweep")
@@ -254,12 +252,20 @@ def replan_temporal(shape: tuple[int, int], params: Mapping[str, Any], *, previo
     return cells
 
 
-def fallback_to_knn(lidar: SimulatedLidar, ratio: float, rng: RngLike, *, reason: str, sampler: str) -> Acquisition:
-    """The k-NN sampler's frame at ``ratio`` (its defaults otherwise), marked as ``sampler``'s
-    fallback for ``reason``: what a temporal sampler does with nothing to bring forward."""
+def predict_or_fall_back(lidar: SimulatedLidar, previous: PreviousFrame | None, ratio: float, rng: RngLike, *,
+                         sampler: str) -> tuple[Prediction | None, Acquisition | None]:
+    """What every temporal sampler starts with: ``(prediction, None)`` from the previous frame,
+    or, with nothing to bring forward, ``(None, frame)`` with the k-NN sampler's frame at
+    ``ratio`` (its defaults otherwise), marked as ``sampler``'s fallback (``info["fallback"]``
+    names the reason). The sensor's clock starts here: the plan is the sweep's t_pos."""
+    lidar.reset_clock()
+    prediction, reason = predict_from_previous(previous, shape=lidar.shape, pose_now=lidar.pose,
+                                               timestamp_now=lidar.timestamp)
+    if prediction is not None:
+        return prediction, None
     acquisition = measure_knn(lidar, KnnOptions.from_options({"ratio": ratio}, owner=sampler), rng)
-    return replace(acquisition, info={**acquisition.info, "fallback": reason, "fallback_of": sampler})
+    return None, replace(acquisition, info={**acquisition.info, "fallback": reason, "fallback_of": sampler})
 
 
-__all__ = ["HARDNESS", "TemporalOptions", "bilinear_from_grid", "budget_count", "fallback_to_knn", "hardness_map",
+__all__ = ["HARDNESS", "TemporalOptions", "bilinear_from_grid", "budget_count", "hardness_map", "predict_or_fall_back",
            "measure_temporal", "plan_cells", "predict_for_receiver", "replan_temporal"]

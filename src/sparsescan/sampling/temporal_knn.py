@@ -24,12 +24,12 @@ from .._validate import RngLike, seed_from_rng
 from ..acquisition import Acquisition
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
-from .bring_forward import Prediction, fill_from_nearest, predict_from_previous
+from .bring_forward import Prediction, fill_from_nearest
 from .declarations import ALPHA, DRAW, K, NEIGHBOURHOOD, RATIO, NeighbourhoodChecks, check_record
 from .kernel.grid import grid_pattern
 from .kernel.pipeline import eta_for, refine_knn
 from .previous import PreviousFrame
-from .temporal import fallback_to_knn, predict_for_receiver
+from .temporal import predict_for_receiver, predict_or_fall_back
 
 
 @dataclass(frozen=True)
@@ -65,12 +65,10 @@ def measure_temporal_knn(lidar: SimulatedLidar, options: TemporalKnnOptions, rng
         ``info["fallback"]`` naming the reason.
     """
     options = check_record(options, TemporalKnnOptions)
-    lidar.reset_clock()
-    prediction, reason = predict_from_previous(previous, shape=lidar.shape, pose_now=lidar.pose,
-                                               timestamp_now=lidar.timestamp)
-    if prediction is None:
-        return fallback_to_knn(lidar, options.ratio, rng, reason=reason, sampler="temporal-knn")
-    assert previous is not None  # a prediction was made from it
+    prediction, fallback = predict_or_fall_back(lidar, previous, options.ratio, rng, sampler="temporal-knn")
+    if prediction is None or previous is None:
+        assert fallback is not None
+        return fallback
     seed = seed_from_rng(rng)
     cells, selected, tau, count = _plan(prediction, lidar.shape, options, seed)
     lidar.measure(cells, stage="sweep")
