@@ -110,7 +110,8 @@ def measure_knn_streaming(lidar: SimulatedLidar, options: KnnStreamingOptions, r
         warn_at_caller(
             f"knn-streaming spent {achieved:.4g} of the budget xi={ratio:g} ({int(np.count_nonzero(selected))} "
             f"of {count} representatives drawn): the running tau estimate saw too little gradient "
-            "(a flat scene?); pass tau= (e.g. a previous frame's info['tau_end']) or use sampler 'knn'",
+            "(a flat scene?); pass tau= (a previous frame's info['tau_solved']), carry_tau=True in a sequence, "
+            "or use sampler 'knn'",
             RuntimeWarning)
     return Acquisition.measured_by(
         lidar, sampler="knn-streaming", ratio_target=ratio,
