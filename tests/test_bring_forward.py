@@ -62,13 +62,21 @@ def test_no_motion_gives_the_frame_back_and_the_nearest_return_wins():
     assert moved.range_m[3, middle] < 30.0 and moved.range_m[3, 0] > 30.0
 
 
-def test_holes_take_the_nearest_landed_cell_of_their_row_or_the_nearest_row():
+def test_holes_take_a_landed_cell_of_their_row_or_of_the_nearest_row():
     values = np.array([[np.nan, 1.0, np.nan, np.nan, 4.0], [np.nan] * 5, [7.0, np.nan, np.nan, np.nan, np.nan]])
     landed = np.isfinite(values)
     filled = fill_from_nearest(values, landed)
     assert filled[0].tolist() == [1.0, 1.0, 1.0, 4.0, 4.0]
     assert filled[1].tolist() == filled[0].tolist()  # the nearest row with a landed cell (ties: the upper)
     assert filled[2].tolist() == [7.0] * 5
+    # What a disocclusion uncovers lies behind: the farther neighbour, a no-return losing to a number.
+    values = np.array([[2.0, np.nan, np.nan, 9.0, np.nan, np.nan, np.nan, 3.0]])
+    landed = np.array([[True, False, False, True, True, False, False, True]])
+    farther = fill_from_nearest(values, landed, prefer="farther")
+    assert farther[0, :4].tolist() == [2.0, 9.0, 9.0, 9.0] and np.isnan(farther[0, 4])
+    assert farther[0, 5:].tolist() == [3.0, 3.0, 3.0]
+    with pytest.raises(ValueError, match="prefer"):
+        fill_from_nearest(values, landed, prefer="middle")
 
 
 def test_no_returns_come_from_the_nearest_sample():

@@ -12,8 +12,8 @@ and the sensor's motion between the two sweeps. :func:`bring_forward` does it in
    nearest, and a z-buffer keeps the nearest return of each cell (a no-return direction loses to
    any point: the sensor would see that point first);
 4. cells that nothing landed on (disocclusions, and the gaps a near surface opens as it comes
-   closer) take the value of the nearest cell of their row that something landed on (of the
-   nearest row that has one, where a whole row is empty).
+   closer) take the farther of the two nearest cells of their row that something landed on
+   (what lay behind; of the nearest row that has one, where a whole row is empty).
 
 Assumptions, and what breaks them:
 
@@ -219,7 +219,11 @@ def bring_forward(range_m: ArrayLike, no_return: ArrayLike, layout: RangeImageGe
     np.minimum.at(best, cells[inside], distance[inside])
     landed = np.isfinite(best)
     predicted = np.where(best < 0.5 * FAR_M, best, np.nan)
-    filled = fill_from_nearest(predicted.reshape(shape), landed.reshape(shape))
+    # A hole is mostly a disocclusion (a near surface moved off what lay behind it) or the gap a
+    # near surface opens as it comes closer: the farther of its row neighbours is the better guess
+    # (on the shared drive the planner's RMSE at xi = 0.2 is 0.606x k-NN's with it, 0.658x with
+    # the nearer neighbour).
+    filled = fill_from_nearest(predicted.reshape(shape), landed.reshape(shape), prefer="farther")
     return Prediction(range_m=filled, landed=landed.reshape(shape))
 
 
@@ -241,21 +245,30 @@ def _cells(points: NDArray[np.float64], distance: NDArray[np.float64], layout: R
     return cells, inside
 
 
-def fill_from_nearest(values: NDArray[np.float64], landed: NDArray[np.bool_]) -> NDArray[np.float64]:
-    """Each cell not landed on takes the value of the nearest landed cell of its row (ties: the
-    left one); a row with none takes the nearest row that has one (ties: the upper)."""
+def fill_from_nearest(values: NDArray[np.float64], landed: NDArray[np.bool_], *,
+                      prefer: str = "nearer") -> NDArray[np.float64]:
+    """Each cell not landed on takes a value from the nearest landed cells of its row: with
+    ``prefer="nearer"`` the nearer of the two (ties: the left one), with ``prefer="farther"`` the
+    one of the two with the larger value (a NaN, a no-return, loses to a number); a row with none
+    takes the nearest row that has one (ties: the upper)."""
     height, width = values.shape
-    columns = np.arange(width)
-    left = np.maximum.accumulate(np.where(landed, columns, -1), axis=1)
-    right = np.minimum.accumulate(np.where(landed, columns, width)[:, ::-1], axis=1)[:, ::-1]
-    use_right = (left < 0) | ((right < width) & (right - columns < columns - left))
-    source = np.where(use_right, right, left)
     rows_with = landed.any(axis=1)
     if not rows_with.any():
         return np.full(values.shape, np.nan)
-    source = np.clip(source, 0, width - 1)
-    source += (np.arange(height) * width)[:, None]
-    out = values.ravel()[source]
+    columns = np.arange(width)
+    left = np.maximum.accumulate(np.where(landed, columns, -1), axis=1)
+    right = np.minimum.accumulate(np.where(landed, columns, width)[:, ::-1], axis=1)[:, ::-1]
+    offsets = (np.arange(height) * width)[:, None]
+    flat = values.ravel()
+    if prefer == "farther":
+        on_left = np.where(left >= 0, flat[np.clip(left, 0, width - 1) + offsets], np.nan)
+        on_right = np.where(right < width, flat[np.clip(right, 0, width - 1) + offsets], np.nan)
+        out = np.where(landed, values, np.fmax(on_left, on_right))
+    elif prefer == "nearer":
+        use_right = (left < 0) | ((right < width) & (right - columns < columns - left))
+        out = flat[np.clip(np.where(use_right, right, left), 0, width - 1) + offsets]
+    else:
+        raise ValueError(f"prefer must be 'nearer' or 'farther'; got {prefer!r}")
     if not rows_with.all():
         good = np.flatnonzero(rows_with)
         # The nearest row that has a landed cell, for each row (ties: the upper one).
