@@ -127,8 +127,9 @@ def no_returns_from_samples(shape: tuple[int, int], indices: ArrayLike, values: 
 
     This is all a receiver knows of where a frame returned nothing: its samples (a reconstruction
     fills every cell). Nearest in the plane (a Euclidean distance transform): on the shared drive
-    it predicts the next frame's no-returns better than the nearest sample along the row, and the
-    planner's RMSE at xi = 0.1 is 0.81x k-NN's with it against 0.88x (measured while choosing).
+    it predicts the next frame's no-returns better than the nearest sample along the row (the
+    planner with floor share 0.5 and one round: 0.81x k-NN's RMSE at xi = 0.1 with it, 0.88x with
+    the row's).
 
     Parameters
     ----------
@@ -157,7 +158,8 @@ def no_returns_from_samples(shape: tuple[int, int], indices: ArrayLike, values: 
     unsampled = np.ones(height * width, dtype=bool)
     unsampled[indices] = False
     # Euclidean: the chessboard transform takes half the time, but its ties cost the planner
-    # 0.681x k-NN's RMSE at xi = 0.2 on the drive against 0.658x.
+    # 0.681x k-NN's RMSE at xi = 0.2 on the drive against 0.658x (measured before holes were
+    # filled with the farther neighbour).
     nearest = ndimage.distance_transform_edt(unsampled.reshape(shape), return_distances=False, return_indices=True)
     return missing.reshape(shape)[nearest[0], nearest[1]]
 

@@ -17,9 +17,9 @@ planner places the whole budget before it measures anything and measures it in o
    grid misses most, where a few already fix most of the error.
    ``benchmarks/bench_sequences.py --ablation`` measures them on the shared drive, and the
    defaults are chosen there (README, "Sequences"): "error" with floor share 0.3 and 2 rounds
-   has the lowest mean RMSE at xi = 0.1 and 0.2 (0.730x and 0.658x k-NN's), where floor share 0.5
-   gives 0.770x / 0.705x but a lower MAE at xi = 0.1 (518 against 683 mm; k-NN's 594) and a
-   stronger bound (the grid at 0.5 xi).
+   gives 0.723x and 0.606x k-NN's mean RMSE at xi = 0.1 and 0.2, where floor share 0.5 gives
+   0.751x / 0.653x but a lower MAE at xi = 0.1 (524 against 695 mm; k-NN's 594) and a stronger
+   bound (the grid at 0.5 xi).
 
 The budget is spent exactly: ``floor(xi N + 1/2)`` samples, grid included. On a first frame, a
 lost pose, a layout that is not a range image or a scene cut (a time gap, an impossible move;
