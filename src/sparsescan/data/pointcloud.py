@@ -126,7 +126,7 @@ def read_kitti_bin(path: StrPath) -> PointCloud:
     TypeError
         When ``path`` is neither a str nor an os.PathLike.
     """
-    raw = read_kitti_bin_array(path)
+    raw = read_kitti_bin_array(path).astype(np.float64)
     return PointCloud(xyz=raw[:, :3], reflectance=raw[:, 3], source=str(path),
                       metadata={"format": "kitti-bin"})
 

@@ -296,7 +296,8 @@ def range_image_scene(cloud: PointCloud, *, fov_deg: tuple[float, float] = DEFAU
     return Scene(
         depth=np.where(known, image.range_m / max_range_m, np.nan), valid=known,
         name=name or f"{cloud.source or 'scan'}#range", unit="m", unit_scale=float(max_range_m),
-        geometry=image.geometry, pose=pose, timestamp=timestamp,
+        geometry=image.geometry, pose=None if pose is None else np.asarray(pose, dtype=np.float64),
+        timestamp=timestamp,
         metadata={
             "format": "range-image", "source": cloud.source, "original_valid": original_valid,
             "beams": int(known.shape[0]), "columns": int(known.shape[1]),

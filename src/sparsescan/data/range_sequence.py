@@ -76,7 +76,7 @@ def list_frame_numbers(folder: Path, pattern: re.Pattern[str], *, what: str) -> 
     increasing; more than MAX_SEQUENCE_FRAMES, none, or a file of another name is refused."""
     if not folder.is_dir():
         raise SceneNotFoundError(f"{what}: no folder {folder}")
-    numbers = []
+    numbers: list[int] = []
     with os.scandir(folder) as entries:
         for entry in entries:
             if len(numbers) >= MAX_SEQUENCE_FRAMES:

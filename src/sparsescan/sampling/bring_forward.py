@@ -331,7 +331,7 @@ def predict_from_previous(previous: PreviousFrame | None, *, shape: tuple[int, i
     if np.linalg.norm(relative[:3, 3]) > MAX_FRAME_STEP_M or turn > MAX_FRAME_TURN_DEG:
         return None, "scene cut"
     acquisition = previous.acquisition
-    no_return = no_returns_from_samples(tuple(shape), acquisition.indices, acquisition.values)
+    no_return = no_returns_from_samples((int(shape[0]), int(shape[1])), acquisition.indices, acquisition.values)
     range_m = previous.unit_offset + previous.unit_scale * np.asarray(previous.depth, dtype=np.float64)
     usable = np.isfinite(range_m) & (range_m > 0.0)
     no_return |= ~usable
