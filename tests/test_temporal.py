@@ -171,6 +171,10 @@ def test_a_receiver_unpacks_the_sequence_with_only_its_previous_frame_and_the_po
         sender_previous = dataclasses.replace(receiver_previous, acquisition=sent)
     with pytest.raises(FrameFormatError, match="previous="):
         unpack_frame(data)
+    # A header may not ask the receiver for unbounded work (a round is a reconstruction).
+    hostile = dict(sent.params, rounds=10**9) if name == "temporal" else dict(sent.params, seed=-1)
+    with pytest.raises(ValueError, match="rounds must be|seed"):
+        entry.replan(scene.shape, hostile, previous=receiver_previous, pose=scene.pose, timestamp=scene.timestamp)
     stale = dataclasses.replace(receiver_previous, depth=receiver_previous.depth * 0.5)
     with pytest.raises(FrameFormatError, match="not the one the sender planned from"):
         unpack_frame(data, previous=stale, pose=scene.pose, timestamp=scene.timestamp)

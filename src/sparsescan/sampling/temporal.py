@@ -56,6 +56,8 @@ from .kernel.grid import grid_pattern
 from .knn import KnnOptions, measure_knn
 from .previous import PreviousFrame
 
+#: The most rounds a plan may take (each one reconstruction of the frame).
+MAX_ROUNDS = 8
 #: The planner's hardness measures (module docstring).
 HARDNESS = ("error", "bilinear-error", "gradient")
 
@@ -72,6 +74,13 @@ class TemporalOptions(OptionsRecord):
                                 "or the prediction's gradient.")
     rounds: int = option(2, check="positive_int",
                          help="Parts the rest is placed in, each against the reconstruction so far (hardness error).")
+
+    def check(self) -> None:
+        # A round is a reconstruction, by the sender and by every receiver: a frame's header may
+        # not ask for an unbounded number of them.
+        super().check()
+        if self.rounds > MAX_ROUNDS:
+            raise ValueError(f"rounds must be an integer in [1, {MAX_ROUNDS}]; got {self.rounds!r}")
 
 
 def budget_count(ratio: float, size: int) -> int:
