@@ -58,7 +58,7 @@ def _norm(values: np.ndarray) -> float:
 
 def run(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene, data_dir=args.data_dir, unknown=args.unknown)
-    acq = sample(scene, sampler="knn", ratio=args.ratio, k=4, alpha=0.5, rng=args.seed)
+    acq = sample(scene, "knn", ratio=args.ratio, k=4, alpha=0.5, rng=args.seed)
     truth = scene.depth
     print(f"scene {args.scene} {truth.shape[0]}x{truth.shape[1]} unknown={args.unknown}; 4-NN square k-NN, "
           f"xi={args.ratio}, {acq.samples} samples; penalty_decay={args.penalty_decay}", flush=True)

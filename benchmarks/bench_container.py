@@ -150,7 +150,7 @@ def throughput(scene, *, ratio: float, seed: int, repeats: int = 15) -> list[tup
     """Median pack and unpack times (n = 8) per sampler: (label, bytes, pack s, unpack s)."""
     rows = []
     for name, options in SAMPLERS:
-        acq = sample(scene, sampler=name, ratio=ratio, rng=seed, **options)
+        acq = sample(scene, name, ratio=ratio, rng=seed, **options)
         packs, unpacks = [], []
         for _ in range(repeats):
             t0 = time.perf_counter()
@@ -167,7 +167,7 @@ def throughput(scene, *, ratio: float, seed: int, repeats: int = 15) -> list[tup
 def quantisation_table(scene, *, ratio: float, seed: int) -> list[dict]:
     rows = []
     for name, options in SAMPLERS:
-        acq = sample(scene, sampler=name, ratio=ratio, rng=seed, **options)
+        acq = sample(scene, name, ratio=ratio, rng=seed, **options)
         label = name if not options else f"{name}(" + ",".join(f"{k}={v}" for k, v in options.items()) + ")"
         depth, _ = reconstruct(acq, method="linear")
         row = {"sampler": label, "samples": acq.samples,
@@ -313,7 +313,7 @@ def main(argv=None) -> int:
 
     # Small frames fuzz fastest: a crop keeps every pattern kind, its sizes and its no-returns.
     crop = load_scene(args.scene, crop=(0, 0, min(64, scene.shape[0]), min(80, scene.shape[1])))
-    frames = [pack_frame(sample(crop, sampler=name, ratio=0.2, rng=1, **options), bits=bits)
+    frames = [pack_frame(sample(crop, name, ratio=0.2, rng=1, **options), bits=bits)
               for (name, options) in SAMPLERS for bits in (3, 8)]
     print(f"\nfuzz: {len(frames)} seed frames of {min(map(len, frames))}-{max(map(len, frames))} bytes, "
           f"budget {args.fuzz_seconds:g} s / {args.fuzz_iterations} iterations")

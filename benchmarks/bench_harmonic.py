@@ -129,7 +129,7 @@ def main(argv=None):
         for name in SCENES:
             scene = load_scene(name, data_dir=args.data_dir)
             for ratio in RATIOS:
-                cells = compare_starts(scene, sample(scene, sampler="oracle", ratio=ratio, rng=0), args.repeat)
+                cells = compare_starts(scene, sample(scene, "oracle", ratio=ratio, rng=0), args.repeat)
                 print(f"{name.split('/')[-1]:<9} {ratio:>4} {cells[0]:>8.1f} {cells[1]:>5} {cells[2]:>8.3f} "
                       f"{cells[3]:>10.1f} {cells[4]:>5} {cells[5]:>8.3f}", flush=True)
         return
@@ -143,7 +143,7 @@ def main(argv=None):
         except (FileNotFoundError, ValueError, OSError) as exc:
             sys.exit(f"cannot load {name}: {exc} (set SPARSESCAN_DATA or pass --data-dir)")
         for ratio in RATIOS:
-            acquisition = sample(scene, sampler="oracle", ratio=ratio, rng=0)
+            acquisition = sample(scene, "oracle", ratio=ratio, rng=0)
             cells = {engine: timed(acquisition, engine, args.repeat) for engine in ENGINES}
             for engine, (_, _, info) in cells.items():
                 if info.options["fill"] != "harmonic" or info.options["engine"] != engine:

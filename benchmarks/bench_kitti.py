@@ -48,7 +48,7 @@ def range_image_rows(scene, ratios, l1_iterations):
     rows = []
     for ratio in ratios:
         for sampler in SAMPLERS:
-            acq = sample(scene, sampler=sampler, ratio=ratio, rng=0)
+            acq = sample(scene, sampler, ratio=ratio, rng=0)
             for method in RECONSTRUCTORS:
                 clear_pattern_cache()
                 start = time.perf_counter()

@@ -85,7 +85,7 @@ def _timed(function, *args):
 def one_frame(scene, ratio, seed, reconstructor):
     clear_pattern_cache()
     cpu, wall = {}, {}
-    acq, cpu["sample"], wall["sample"] = _timed(lambda: sample(scene, sampler="knn", ratio=ratio, rng=seed))
+    acq, cpu["sample"], wall["sample"] = _timed(lambda: sample(scene, "knn", ratio=ratio, rng=seed))
     decoded, cpu["pack+unpack"], wall["pack+unpack"] = _timed(
         lambda: container.unpack_frame(container.pack_frame(acq, bits=8)).to_acquisition())
     (depth, _info), cpu["reconstruct"], wall["reconstruct"] = _timed(reconstructor, decoded)
@@ -142,7 +142,7 @@ def psnr_all(data_dir, samplers):
         scene = load_scene(name, data_dir=data_dir)
         for sampler in samplers:
             for ratio in RATIOS:
-                acq = sample(scene, sampler=sampler, ratio=ratio, rng=0)
+                acq = sample(scene, sampler, ratio=ratio, rng=0)
                 clear_pattern_cache()
                 row = {"linear": score(reconstruct(acq, method="linear")[0], scene)["psnr_db"]}
                 for label, options in PSNR_VARIANTS.items():

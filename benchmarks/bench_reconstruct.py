@@ -61,7 +61,7 @@ def timed(acq, method, options):
 
 
 def bench_condition(scene, sampler, ratio, methods, repeats, reference_iterations):
-    acq = sample(scene, sampler=sampler, ratio=ratio, rng=0)
+    acq = sample(scene, sampler, ratio=ratio, rng=0)
     rows = []
     for label, (method, options) in methods.items():
         walls, cpus = [], []
@@ -117,7 +117,7 @@ def summarise(rows, labels):
 
 def where_the_time_goes(scene, methods, top):
     """cProfile of one run of each iterative method on the first condition."""
-    acq = sample(scene, sampler="knn", ratio=0.1, rng=0)
+    acq = sample(scene, "knn", ratio=0.1, rng=0)
     print(f"\nWhere the time goes ({scene.name.split('/')[-1]}, knn, 10 %; cProfile, top {top} by own time):")
     for label, (method, options) in methods.items():
         if method in ("nearest", "linear", "cubic") and label != "cubic":

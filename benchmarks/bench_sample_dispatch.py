@@ -45,7 +45,7 @@ def main() -> None:
         def dispatch():
             return entry.options_from(options)
 
-        whole = median_us(lambda: ss.sample(scene, sampler=name, rng=1, **options), max(args.repeats // 10, 5))
+        whole = median_us(lambda: ss.sample(scene, name, rng=1, **options), max(args.repeats // 10, 5))
         print(f"{name:<15}{median_us(dispatch, args.repeats):>12.1f}{whole:>14.0f}")
 
 

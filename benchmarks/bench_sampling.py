@@ -6,10 +6,10 @@ On the 463x370 Middlebury Art map (from $SPARSESCAN_DATA; a synthetic map of the
 it is missing, said so in the output) at xi = 0.2, for each engine (native Rust kernel, numpy
 reference):
 
-- knn: the median whole `sparsescan.sample(scene, sampler="knn", ratio=xi, rng=seed,
+- knn: the median whole `sparsescan.sample(scene, "knn", ratio=xi, rng=seed,
   engine=...)` call, the kernel's `refine_knn` alone on the same pilot image, and their ratio
   (target <= 1.5x: sample() and the simulated sensor add at most half the kernel's own time);
-- grid: the median whole `sparsescan.sample(scene, sampler="grid", ratio=xi)` call (target
+- grid: the median whole `sparsescan.sample(scene, "grid", ratio=xi)` call (target
   <= 100 us; the grid has no kernel stage, so it is the same for both engines);
 - where the rest goes: the sensor alone (a fresh SimulatedLidar measuring the same stages: the
   grid's one, the k-NN sampler's pilot and refinement) and the remainder of the call (sample()'s
@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 import sparsescan
-from sparsescan.sampling.engine import native_available
+from sparsescan.engine import native_available
 from sparsescan.sampling.kernel.grid import grid_axes, grid_indices
 from sparsescan.sampling.kernel.pipeline import refine_knn
 from sparsescan.scene import Scene
@@ -95,7 +95,7 @@ def main(argv=None) -> int:
     rows, cols = grid_axes(scene.shape, ALPHA * xi, minimum=2)
     pilot = grid_indices(rows, cols, width)
     x1 = np.ascontiguousarray(scene.depth.ravel()[pilot].reshape(rows.size, cols.size))
-    probe = sparsescan.sample(scene, sampler="knn", ratio=xi, rng=SEED, engine="numpy")
+    probe = sparsescan.sample(scene, "knn", ratio=xi, rng=SEED, engine="numpy")
     count = probe.info["representatives_target"]
     s2 = probe.indices[pilot.size:]
 
@@ -114,7 +114,7 @@ def main(argv=None) -> int:
     engines = ["native", "numpy"] if native_available() else ["numpy"]
     if "native" not in engines:
         print("sparsescan._native is not built: numpy engine only")
-    variants = {"grid: whole sample()": lambda: sparsescan.sample(scene, sampler="grid", ratio=xi),
+    variants = {"grid: whole sample()": lambda: sparsescan.sample(scene, "grid", ratio=xi),
                 "grid: sensor alone": grid_sensor_alone,
                 "knn: sensor alone (2 stages)": sensor_alone}
     if "native" in engines:
@@ -142,7 +142,7 @@ def main(argv=None) -> int:
                                         neighbourhood="square", seed=SEED)
         variants[f"{engine}: refine_knn alone"] = kernel
         variants[f"{engine}: whole sample(knn)"] = (
-            lambda engine=engine: sparsescan.sample(scene, sampler="knn", ratio=xi, rng=SEED, engine=engine))
+            lambda engine=engine: sparsescan.sample(scene, "knn", ratio=xi, rng=SEED, engine=engine))
     results = interleaved(variants, rounds, inner=10)
 
     print(f"pilot {rows.size}x{cols.size} = {pilot.size} samples, refinement {s2.size} samples")

@@ -77,12 +77,12 @@ def test_a_depth_file_larger_than_any_accepted_image_is_refused_unread(tmp_path,
 def test_streaming_on_a_flat_scene_warns_with_the_achieved_ratio():
     flat = scene_from_array(np.full((96, 128), 0.5))
     with pytest.warns(RuntimeWarning, match=r"knn-streaming spent 0\.0\d+ of the budget xi=0\.2"):
-        acq = sample(flat, sampler="knn-streaming", ratio=0.2, rng=0)
+        acq = sample(flat, "knn-streaming", ratio=0.2, rng=0)
     assert acq.ratio_achieved < 0.8 * 0.2
 
 
 def test_streaming_on_a_real_scene_spends_its_budget_without_a_warning(aloe):
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
-        acq = sample(aloe, sampler="knn-streaming", ratio=0.2, rng=0)
+        acq = sample(aloe, "knn-streaming", ratio=0.2, rng=0)
     assert acq.ratio_achieved >= 0.8 * 0.2

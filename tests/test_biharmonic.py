@@ -197,7 +197,7 @@ def test_native_kernel_agrees_at_convergence_on_nearly_singular_patterns():
 @native
 def test_native_kernel_agrees_on_a_real_frame(art_full):
     from sparsescan.sampling import sample
-    acq = sample(art_full, sampler="knn", ratio=0.1, rng=0)
+    acq = sample(art_full, "knn", ratio=0.1, rng=0)
     ours, _ = biharmonic(acq, engine="native")
     reference, _ = biharmonic(acq, engine="numpy")
     assert np.abs(ours - reference).max() < 1e-3

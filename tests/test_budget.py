@@ -3,7 +3,7 @@
 import math
 
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given, settings, strategies as st
 
 from sparsescan.budget import (budget, budget_table, compression_ratio, format_percent, max_ratio,
                                memory_bits, require_ratio)
@@ -52,30 +52,58 @@ def test_memory_bits_equations():
 @given(chi=st.floats(0.001, 1.0), bits=st.integers(1, 16), alpha=st.floats(1 / 9, 0.95),
        method=st.sampled_from(["grid", "oracle", "knn"]))
 def test_max_ratio_fills_the_memory_exactly(chi, bits, alpha, method):
-    xi = max_ratio(method, chi, bits=bits, alpha=alpha)
+    k = 4 if alpha >= 0.2 else 8  # the k that takes this alpha (eq. 29)
+    xi = max_ratio(method, chi, bits=bits, alpha=alpha, k=k)
     size = 10_000
     if xi is None:
         assert method == "oracle" and chi <= 1 / bits
         return
     if xi < 1.0:
-        used = memory_bits(method, xi, bits=bits, size=size, alpha=alpha)
+        used = memory_bits(method, xi, bits=bits, size=size, alpha=alpha, k=k)
         assert used == pytest.approx(chi * bits * size, rel=1e-9)
 
 
-@pytest.mark.parametrize("alpha", [0.1, 0.05, 1 / 9 - 1e-9])
-def test_knn_budget_refuses_an_alpha_the_sampler_refuses(alpha):
-    # eta = (1 - alpha) / (k alpha) <= 1 needs alpha >= 1/(1+k); k is at most 8 (eq. 29).
-    with pytest.raises(ValueError, match="alpha must be at least 1/9"):
-        max_ratio("knn", 0.25, alpha=alpha)
-    with pytest.raises(ValueError, match="alpha must be at least 1/9"):
-        memory_bits("knn", 0.1, size=100, alpha=alpha)
+@pytest.mark.parametrize("k, alpha", [(4, 0.15), (4, 0.2 - 1e-9), (8, 0.1), (8, 1 / 9 - 1e-9)])
+def test_knn_budget_refuses_an_alpha_the_sampler_refuses(k, alpha):
+    # eta = (1 - alpha) / (k alpha) <= 1 needs alpha >= 1/(1+k) (eq. 29), for the sampler's k.
+    with pytest.raises(ValueError, match=f"smallest feasible alpha for k={k}"):
+        max_ratio("knn", 0.25, alpha=alpha, k=k)
+    with pytest.raises(ValueError, match=f"smallest feasible alpha for k={k}"):
+        memory_bits("knn", 0.1, size=100, alpha=alpha, k=k)
+
+
+def test_budget_of_alpha_015_needs_k8_as_the_sampler_does():
+    from sparsescan.sampling.knn import KnnOptions
+
+    with pytest.raises(ValueError, match="alpha=0.15 with k=4"):
+        budget("knn", chi=0.25, alpha=0.15)
+    with pytest.raises(ValueError, match="alpha=0.15 with k=4"):
+        KnnOptions(ratio=0.2, alpha=0.15)
+    assert budget("knn", chi=0.25, alpha=0.15, k=8).ratio == pytest.approx(0.25 * 8 / 8.15)
+    KnnOptions(ratio=0.2, alpha=0.15, k=8)
+
+
+@settings(max_examples=200, deadline=None)
+@given(alpha=st.floats(min_value=1e-6, max_value=1 - 1e-6), k=st.sampled_from([4, 8]))
+def test_budget_and_sampler_accept_the_same_alphas(alpha, k):
+    from sparsescan.sampling.knn import KnnOptions
+
+    def accepted(make):
+        try:
+            make()
+        except ValueError:
+            return False
+        return True
+
+    assert accepted(lambda: max_ratio("knn", 0.25, alpha=alpha, k=k)) == \
+        accepted(lambda: KnnOptions(ratio=0.2, alpha=alpha, k=k))
 
 
 def test_knn_budget_takes_every_alpha_the_sampler_takes():
-    from sparsescan.sampling.kernel.pipeline import smallest_feasible_alpha
+    from sparsescan.budget import smallest_feasible_alpha
 
     for k in (4, 8):
-        assert max_ratio("knn", 0.25, alpha=smallest_feasible_alpha(k)) is not None
+        assert max_ratio("knn", 0.25, alpha=smallest_feasible_alpha(k), k=k) is not None
 
 
 def test_budget_is_ordered_grid_knn_irregular():

@@ -101,10 +101,14 @@ def test_budget_size_with_160_digit_sides_is_a_clear_error():
 
 
 def test_budget_refuses_an_alpha_the_sampler_refuses():
-    result = CliRunner().invoke(main, ["budget", "--alpha", "0.1"])
-    assert result.exit_code != 0 and "alpha must be at least 1/9" in result.output
-    result = CliRunner().invoke(main, ["budget", "--alpha", "0.15", "--chi", "0.25"])
-    assert result.exit_code == 0 and "only with k=8" in result.stderr
+    # One rule (eq. 29, sparsescan.budget.check_alpha): what budget affords, the sampler with the same k takes.
+    result = CliRunner().invoke(main, ["budget", "--alpha", "0.1", "--k", "8"])
+    assert result.exit_code != 0 and "smallest feasible alpha for k=8" in result.output
+    for command in (["budget", "--alpha", "0.15", "--chi", "0.25"], ["sample", "--ratio", "0.2", "--alpha", "0.15"]):
+        refused = CliRunner().invoke(main, command)
+        assert refused.exit_code != 0 and "smallest feasible alpha for k=4 is 1/(1+k) = 0.2" in refused.output
+    result = CliRunner().invoke(main, ["budget", "--alpha", "0.15", "--k", "8", "--chi", "0.25", "--json"])
+    assert result.exit_code == 0 and '"k": 8' in result.output
     sampled = CliRunner().invoke(main, ["sample", "--ratio", "0.2", "--alpha", "0.15", "--k", "8", "--json"])
     assert sampled.exit_code == 0, sampled.output
 

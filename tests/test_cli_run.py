@@ -37,7 +37,7 @@ def run_json(*args):
 def test_run_json_matches_the_library(reconstructor):
     record = run_json("--sampler", "knn", "--ratio", "0.2", "--seed", "3", "--reconstructor", reconstructor)
     scene = load_scene(SCENE)
-    acq = sample(scene, sampler="knn", ratio=0.2, k=4, neighbourhood=None, alpha=0.5, draw="random", rng=3)
+    acq = sample(scene, "knn", ratio=0.2, k=4, neighbourhood=None, alpha=0.5, draw="random", rng=3)
     depth, info = reconstruct(acq, method=reconstructor)
     assert record["psnr_db"] == pytest.approx(psnr(depth, scene.depth, mask=scene.valid), abs=1e-9)
     assert record["rmse"] == pytest.approx(rmse(depth, scene.depth, mask=scene.valid, scale=scene.unit_scale))
@@ -127,7 +127,7 @@ def with_values(acq, values):
 @pytest.fixture()
 def samples_file(tmp_path):
     scene = load_scene(SCENE)
-    acq = sample(scene, sampler="random", ratio=0.2, rng=5)
+    acq = sample(scene, "random", ratio=0.2, rng=5)
     values = acq.values.copy()
     values[:4] = np.nan  # no-returns are allowed and left out
     path = write_samples(tmp_path / "samples.npz", shape=np.array(acq.shape), indices=acq.indices, values=values,
@@ -195,7 +195,7 @@ def test_reconstruct_reads_what_unpack_writes(tmp_path):
     assert result.exit_code == 0, result.output
     record = json.loads(result.output)
     scene = load_scene(SCENE)
-    acq = sample(scene, sampler="knn", ratio=0.2, k=4, neighbourhood=None, alpha=0.5, draw="random", rng=4)
+    acq = sample(scene, "knn", ratio=0.2, k=4, neighbourhood=None, alpha=0.5, draw="random", rng=4)
     assert record["samples"] == acq.samples and record["sampler"] == "knn"
     # 8-bit quantised samples: the reconstruction is close to, not equal to, the float one.
     expected, _ = reconstruct(acq, method="linear")
@@ -226,7 +226,7 @@ def test_run_on_a_scan_in_metres_reports_the_field_metrics(kitti_data):
     assert result.exit_code == 0, result.output
     record = json.loads(result.output)
     scene = load_scene(KITTI_RANGE, data_dir=kitti_data)
-    acq = sample(scene, sampler="knn", ratio=0.2, rng=0)
+    acq = sample(scene, "knn", ratio=0.2, rng=0)
     depth, _ = reconstruct(acq, method="linear")
     by_hand = field_score(depth, scene)
     for key in ("rmse_mm", "mae_mm", "irmse_per_km", "imae_per_km", "delta1", "delta2", "delta3"):
@@ -294,7 +294,7 @@ def test_run_points_writes_the_reconstruction_in_the_sensor_frame(kitti_data, tm
     assert result.exit_code == 0, result.output
     record = json.loads(result.output)
     scene = load_scene(KITTI_RANGE, data_dir=kitti_data)
-    acq = sample(scene, sampler="knn", ratio=0.2, rng=0)
+    acq = sample(scene, "knn", ratio=0.2, rng=0)
     depth, _ = reconstruct(acq, method="linear")
     vertex = _ply_vertices(path)
     assert record["points_written"] == len(vertex) == np.count_nonzero(scene.to_original(depth) > 0)
@@ -327,7 +327,7 @@ def test_points_are_refused_without_a_geometry(data_dir, tmp_path):
 
 def test_reconstruct_points_need_the_scene(kitti_data, tmp_path):
     scene = load_scene(KITTI_RANGE, data_dir=kitti_data)
-    acq = sample(scene, sampler="grid", ratio=0.2)
+    acq = sample(scene, "grid", ratio=0.2)
     samples = write_samples(tmp_path / "scan.npz", shape=np.array(acq.shape), indices=acq.indices, values=acq.values)
     out, points = tmp_path / "depth.npy", tmp_path / "scan.ply"
     result = CliRunner().invoke(reconstruct_command, [samples, "--reconstructor", "linear", "-o", str(out),
@@ -357,7 +357,7 @@ def test_experiment_trials_on_a_scan_carry_the_field_metrics(kitti_data, monkeyp
               "sampler_params": {}, "bits": 8, "reconstructor": "linear", "reconstructor_options": {}}
     record = run_trial(config, 0)
     scene = load_scene(KITTI_RANGE, data_dir=kitti_data)
-    depth, _ = reconstruct(sample(scene.with_unknown_policy(unknown), sampler="knn", ratio=0.2, rng=0),
+    depth, _ = reconstruct(sample(scene.with_unknown_policy(unknown), "knn", ratio=0.2, rng=0),
                            method="linear")
     by_hand = field_score(depth, scene)  # over the returns, whatever the unknown policy of the trial
     for key in ("rmse_mm", "mae_mm", "irmse_per_km", "imae_per_km", "delta1", "delta2", "delta3"):

@@ -76,7 +76,7 @@ def frames(aloe):
     """One acquisition per sampler on the Aloe crop (real edges, real no-returns)."""
     out = []
     for name, params in SAMPLER_CASES:
-        out.append(sample(aloe, sampler=name, rng=3, **params))
+        out.append(sample(aloe, name, rng=3, **params))
     return out
 
 
@@ -234,7 +234,7 @@ def test_pack_rejects_bad_arguments(frames):
 
 @pytest.fixture(scope="module")
 def small_frame(synthetic_scene) -> bytes:
-    return pack_frame(sample(synthetic_scene, sampler="knn", ratio=0.2, rng=1), bits=8)
+    return pack_frame(sample(synthetic_scene, "knn", ratio=0.2, rng=1), bits=8)
 
 
 def test_wrong_magic_short_input_and_wrong_type(small_frame):
@@ -374,7 +374,7 @@ def test_read_frame_refuses_an_oversized_file_unread(tmp_path):
 def test_tiny_scene_round_trip_with_no_returns():
     depth = np.array([[0.2, np.nan, 0.4, 0.6], [0.8, 1.0, np.nan, 0.0], [0.1, 0.3, 0.5, 0.7]])
     scene = scene_from_array(depth)
-    acq = sample(scene, sampler="random", ratio=0.5, rng=2)
+    acq = sample(scene, "random", ratio=0.5, rng=2)
     frame = unpack_frame(pack_frame(acq, bits=1))
     expected = _value_at(acq, frame.indices)
     # n = 1 with a no-echo in the frame: the one depth code left is 0.
@@ -406,7 +406,7 @@ def acquisitions(draw):
         ("knn", {"k": 4, "neighbourhood": "diamond"}), ("knn", {"k": 8})]))
     ratio = draw(st.floats(0.1, 0.6))
     try:
-        return sample(scene, sampler=name, ratio=ratio, rng=seed, **params)
+        return sample(scene, name, ratio=ratio, rng=seed, **params)
     except ValueError:  # the image is too small for that grid: not a frame to store
         return None
 
@@ -548,7 +548,7 @@ def test_code_unpacking_matches_the_bit_stream_definition(offset, bits, count, s
        shape=st.sampled_from(["square", "diamond", "8nn"]), chunk=st.integers(1, 80), seed=st.integers(0, 2**16))
 def test_banded_expansion_is_the_same_with_either_engine(height, width, ratio, shape, chunk, seed):
     import sparsescan.container.positions as positions
-    from sparsescan.sampling.engine import native_available
+    from sparsescan.engine import native_available
     from sparsescan.sampling.kernel.grid import grid_positions
     from sparsescan.sampling.kernel.expand import expand_representatives as numpy_expand
 

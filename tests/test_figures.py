@@ -32,7 +32,7 @@ def scenes(data_dir):
 
 
 def _acquisition(scene):
-    return sample(scene, sampler="knn", ratio=0.2, rng=0)
+    return sample(scene, "knn", ratio=0.2, rng=0)
 
 
 def _rendered(fig, path):

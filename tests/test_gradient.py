@@ -199,7 +199,7 @@ def test_refine_knn_takes_the_old_shape_keyword_with_a_warning():
 
 
 def test_engine_choice():
-    from sparsescan.sampling.engine import native_available, resolve_engine
+    from sparsescan.engine import native_available, resolve_engine
 
     assert resolve_engine(None) == ("native" if native_available() else "numpy")
     assert resolve_engine("numpy") == "numpy"
@@ -231,15 +231,16 @@ def test_the_kernel_mirror_and_the_sensor_import_only_downward():
     for position, name in enumerate(order):
         for module in _imports(kernel / f"{name}.py"):
             if module.startswith("..."):
-                assert module in ("..._validate", "..."), (name, module)  # _validate, or _native
+                # The ground floor: checks, the deprecation table, the engine (which holds _native).
+                assert module in ("..._validate", "...deprecation", "...engine"), (name, module)
             elif module.startswith(".."):
-                assert module == "..engine", (name, module)
+                raise AssertionError((name, module))  # nothing of sampling/ above the kernel
             elif module.startswith("."):
                 assert order.index(module[1:]) < position, (name, module)
             else:
                 assert module in ("__future__", "functools", "math", "numpy", "warnings"), (name, module)
-    assert all(not m.startswith(".") or m in (".._validate", "..") for m in _imports(root / "sampling" / "engine.py"))
+    assert all(not m.startswith(".") or m in ("._validate", ".") for m in _imports(root / "engine.py"))
     sensor = set(_imports(root / "sensor.py"))
-    # ._native is the compiled kernel, the bottom layer (it imports nothing of the package).
+    # .engine holds the compiled kernel, on the ground floor (it imports nothing above it).
     assert not any("sampling" in m for m in sensor) and sensor <= {"__future__", "threading", "time", "dataclasses", "collections.abc",
-                                                                    "numpy", "._validate", ".scene", "._native"}
+                                                                    "numpy", "._validate", ".scene", ".engine"}

@@ -33,7 +33,7 @@ def test_positions_are_increasing_inside_and_near_the_nominal_density(length, ra
 
 def test_grid_sample_counts_and_memory():
     scene = ss.scene_from_array(np.linspace(0, 1, 370 * 463).reshape(370, 463))
-    acq = ss.sample(scene, sampler="grid", ratio=0.1)
+    acq = ss.sample(scene, "grid", ratio=0.1)
     rows, cols = grid_positions(370, 0.1).size, grid_positions(463, 0.1).size
     assert acq.samples == rows * cols
     assert acq.pattern_bits == 0 and acq.memory_bits(8) == 8 * acq.samples
@@ -45,13 +45,13 @@ def test_grid_sample_counts_and_memory():
 def test_ratio_outside_open_unit_interval_is_refused(ratio):
     scene = ss.scene_from_array(np.zeros((20, 20)))
     with pytest.raises(ValueError, match="ratio"):
-        ss.sample(scene, sampler="grid", ratio=ratio)
+        ss.sample(scene, "grid", ratio=ratio)
 
 
 def test_image_smaller_than_one_grid_step_is_refused():
     scene = ss.scene_from_array(np.zeros((3, 3)))
     with pytest.raises(ValueError, match="too small"):
-        ss.sample(scene, sampler="knn", ratio=0.01)
+        ss.sample(scene, "knn", ratio=0.01)
 
 
 @pytest.mark.parametrize("ratio", [0.05, 0.10, 0.15, 0.20, 0.25])
@@ -98,10 +98,10 @@ def test_origin_positions_are_ceil_of_i_step_inside_the_axis(length, ratio):
 
 def test_phase_reaches_the_grid_and_the_knn_pilot_and_is_recorded():
     scene = ss.scene_from_array(np.linspace(0, 1, 60 * 80).reshape(60, 80))
-    grid = ss.sample(scene, sampler="grid", ratio=0.25, phase="origin")
+    grid = ss.sample(scene, "grid", ratio=0.25, phase="origin")
     assert grid.params["phase"] == "origin" and grid.indices[0] == 0
-    assert "phase" not in ss.sample(scene, sampler="grid", ratio=0.25).params
-    knn = ss.sample(scene, sampler="knn", ratio=0.2, phase="origin", rng=0)
+    assert "phase" not in ss.sample(scene, "grid", ratio=0.25).params
+    knn = ss.sample(scene, "knn", ratio=0.2, phase="origin", rng=0)
     pilot_rows = grid_positions(60, 0.1, "origin")
     assert knn.params["phase"] == "origin"
     assert np.array_equal(np.unique(knn.indices[:knn.stages[0].count] // 80), pilot_rows)
@@ -110,7 +110,7 @@ def test_phase_reaches_the_grid_and_the_knn_pilot_and_is_recorded():
 def test_unknown_phase_is_refused():
     scene = ss.scene_from_array(np.zeros((20, 20)))
     with pytest.raises(ValueError, match="phase"):
-        ss.sample(scene, sampler="grid", ratio=0.25, phase="middle")
+        ss.sample(scene, "grid", ratio=0.25, phase="middle")
 
 
 @pytest.mark.parametrize("sampler, options", [("grid", {"ratio": 0.25}),
@@ -121,7 +121,7 @@ def test_a_frame_of_an_origin_phase_pattern_decodes_to_the_same_positions(sample
 
     scene = ss.scene_from_array(np.linspace(0, 1, 45 * 70).reshape(45, 70))
     extra = {} if sampler == "grid" else {"rng": 3}
-    acq = ss.sample(scene, sampler=sampler, phase="origin", **options, **extra)
+    acq = ss.sample(scene, sampler, phase="origin", **options, **extra)
     frame = unpack_frame(pack_frame(acq))
     assert np.array_equal(np.sort(frame.indices), np.sort(acq.indices))
 

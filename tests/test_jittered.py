@@ -19,7 +19,7 @@ def scene(shape=(60, 80)):
 @settings(max_examples=40, deadline=None)
 @given(height=st.integers(1, 90), width=st.integers(1, 90), ratio=st.floats(0.01, 0.99), seed=st.integers(0, 99))
 def test_one_sample_in_every_cell(height, width, ratio, seed):
-    acq = ss.sample(scene((height, width)), sampler="jittered", ratio=ratio, rng=seed)
+    acq = ss.sample(scene((height, width)), "jittered", ratio=ratio, rng=seed)
     step = np.sqrt(1 / ratio)
     rows_edges, cols_edges = cell_edges(height, step), cell_edges(width, step)
     rows, cols = np.divmod(acq.indices, width)
@@ -31,9 +31,9 @@ def test_one_sample_in_every_cell(height, width, ratio, seed):
 
 def test_the_example_works_everywhere_the_entry_reaches():
     aloe = scene((120, 160))
-    acq = ss.sample(aloe, sampler="jittered", ratio=0.1, rng=1)
+    acq = ss.sample(aloe, "jittered", ratio=0.1, rng=1)
     assert abs(acq.ratio_achieved - 0.1) < 0.01 and acq.pattern_bits == aloe.size
-    assert not np.array_equal(acq.indices, ss.sample(aloe, sampler="jittered", ratio=0.1, rng=2).indices)
+    assert not np.array_equal(acq.indices, ss.sample(aloe, "jittered", ratio=0.1, rng=2).indices)
     assert budget("jittered", chi=0.25).ratio == pytest.approx(0.125)  # irregular: eq. 17
     frame = unpack_frame(pack_frame(acq))
     assert np.array_equal(np.sort(frame.indices), np.sort(acq.indices))

@@ -200,9 +200,9 @@ def test_every_sampler_and_the_simulated_lidar_work_on_both_scene_kinds(both_kin
     budget = {"pilot_ratio": 0.1, "extra_ratio": 0.1} if sampler == "knn-additive" else {"ratio": 0.2}
     if sampler == "twostage-rgb" and scene.color is None:
         with pytest.raises(ValueError, match="no colour view"):
-            sparsescan.sample(scene, sampler=sampler, rng=1, **budget)
+            sparsescan.sample(scene, sampler, rng=1, **budget)
         return
-    acq = sparsescan.sample(scene, sampler=sampler, rng=1, **budget)
+    acq = sparsescan.sample(scene, sampler, rng=1, **budget)
     assert acq.shape == scene.shape and 0.15 < acq.ratio_achieved < 0.25
     flat = scene.depth.ravel()
     np.testing.assert_array_equal(np.isnan(acq.values), np.isnan(flat[acq.indices]))
@@ -248,7 +248,7 @@ def test_completion_scores_only_the_heldout_returns(camera):
 
 
 def test_points_out_through_the_beam_layout_mark_the_measured_ones(range_scene, scan, tmp_path):
-    acq = sparsescan.sample(range_scene, sampler="grid", ratio=0.2)
+    acq = sparsescan.sample(range_scene, "grid", ratio=0.2)
     depth, _ = reconstruct(acq, method="nearest")
     measured = acq.mask & np.isfinite(acq.sparse_image())
     count = write_scene_points(tmp_path / "out.ply", range_scene, depth, measured=measured)

@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 import sparsescan as ss
 from sparsescan.sampling.kernel.expand import OFFSETS, expand_representatives
-from sparsescan.sampling.kernel.pipeline import eta_for, smallest_feasible_alpha
+from sparsescan.budget import eta_for, smallest_feasible_alpha
 
 
 def fig6_scene():
@@ -31,7 +31,7 @@ def test_example_3_and_eq_29_30():
 
 
 def test_fig6_example():
-    acq = ss.sample(fig6_scene(), sampler="knn", ratio=0.2, k=4, neighbourhood="square", alpha=0.5,
+    acq = ss.sample(fig6_scene(), "knn", ratio=0.2, k=4, neighbourhood="square", alpha=0.5,
                     draw="deterministic", rng=0)
     assert acq.info["grid_rows"] == acq.info["grid_cols"] == 8   # 8 x 8 down-sampled x1
     assert acq.pilot_samples == 64
@@ -72,7 +72,7 @@ def test_invariants(seed, ratio, alpha, neighbourhood, draw):
     if eta_for(alpha, k) > 1:
         alpha = 0.5 if k == 4 else 0.6
     scene = random_scene(seed % 7)
-    acq = ss.sample(scene, sampler="knn", ratio=ratio, k=k, neighbourhood=neighbourhood, alpha=alpha,
+    acq = ss.sample(scene, "knn", ratio=ratio, k=k, neighbourhood=neighbourhood, alpha=alpha,
                     draw=draw, rng=seed)
     pilot = acq.indices[:acq.pilot_samples]
     refined = acq.indices[acq.pilot_samples:]
@@ -82,7 +82,7 @@ def test_invariants(seed, ratio, alpha, neighbourhood, draw):
     assert acq.refined_samples <= k * acq.pattern_code.sum()
     assert acq.pattern_bits == acq.pilot_samples
     assert acq.memory_bits(8) == 8 * acq.samples + acq.pilot_samples
-    again = ss.sample(scene, sampler="knn", ratio=ratio, k=k, neighbourhood=neighbourhood, alpha=alpha,
+    again = ss.sample(scene, "knn", ratio=ratio, k=k, neighbourhood=neighbourhood, alpha=alpha,
                       draw=draw, rng=seed)
     assert np.array_equal(acq.indices, again.indices)                    # deterministic under a seed
     np.testing.assert_array_equal(acq.values, scene.depth.ravel()[acq.indices])
@@ -90,14 +90,14 @@ def test_invariants(seed, ratio, alpha, neighbourhood, draw):
 
 def test_count_is_near_the_budget_on_a_large_image():
     scene = random_scene(3, shape=(370, 463))
-    achieved = [ss.sample(scene, sampler="knn", ratio=0.2, rng=s).ratio_achieved for s in range(5)]
+    achieved = [ss.sample(scene, "knn", ratio=0.2, rng=s).ratio_achieved for s in range(5)]
     assert abs(np.mean(achieved) - 0.2) < 0.01
 
 
 def test_additive_mode_fig8():
     scene = random_scene(1, shape=(120, 140))
-    base = ss.sample(scene, sampler="grid", ratio=0.1)
-    acq = ss.sample(scene, sampler="knn-additive", pilot_ratio=0.1, extra_ratio=0.03, k=4,
+    base = ss.sample(scene, "grid", ratio=0.1)
+    acq = ss.sample(scene, "knn-additive", pilot_ratio=0.1, extra_ratio=0.03, k=4,
                     neighbourhood="diamond", rng=2, draw="deterministic")
     assert np.array_equal(acq.indices[:acq.pilot_samples], base.indices)
     assert acq.refined_samples == pytest.approx(0.03 * scene.size, rel=0.1)
@@ -106,7 +106,7 @@ def test_additive_mode_fig8():
 def test_infeasible_eta_names_the_smallest_feasible_alpha():
     scene = random_scene(0)
     with pytest.raises(ValueError, match=r"infeasible.*0\.2"):
-        ss.sample(scene, sampler="knn", ratio=0.2, k=4, alpha=0.1)
+        ss.sample(scene, "knn", ratio=0.2, k=4, alpha=0.1)
     assert smallest_feasible_alpha(8) == pytest.approx(1 / 9)
 
 
@@ -123,46 +123,48 @@ def test_infeasible_eta_names_the_smallest_feasible_alpha():
 def test_bad_parameters(kwargs, message):
     params = dict(ratio=0.2) | kwargs
     with pytest.raises(ValueError, match=message):
-        ss.sample(random_scene(0), sampler="knn", **params)
+        ss.sample(random_scene(0), "knn", **params)
 
 
 @pytest.mark.parametrize("old, new", [("shape", "neighbourhood"), ("representatives", "draw")])
 def test_old_keywords_are_deprecated_aliases(old, new):
     value = {"neighbourhood": "diamond", "draw": "deterministic"}[new]
     with pytest.warns(DeprecationWarning, match=f"{old}= is deprecated.*use {new}="):
-        through_sample = ss.sample(random_scene(0), sampler="knn", ratio=0.2, rng=1, **{old: value})
-    with pytest.warns(DeprecationWarning, match=f"{old}="):
-        direct = ss.sampling.sample_knn(ss.SimulatedLidar(random_scene(0)), ratio=0.2, rng=1, **{old: value})
-    current = ss.sample(random_scene(0), sampler="knn", ratio=0.2, rng=1, **{new: value})
+        through_sample = ss.sample(random_scene(0), "knn", ratio=0.2, rng=1, **{old: value})
+    entry = ss.SAMPLERS["knn"]
+    with pytest.warns(DeprecationWarning, match=f"{old}= is deprecated since sparsescan 0.1.0 and will be removed"):
+        record = entry.options_from({"ratio": 0.2, old: value})
+    direct = entry.run(ss.SimulatedLidar(random_scene(0)), record, 1)
+    current = ss.sample(random_scene(0), "knn", ratio=0.2, rng=1, **{new: value})
     for acq in (through_sample, direct):
         np.testing.assert_array_equal(acq.indices, current.indices)
         assert acq.params[new] == value and old not in acq.params
     with pytest.raises(ValueError, match=f"give {new}= only"):
-        ss.sample(random_scene(0), sampler="knn", ratio=0.2, **{old: value, new: value})
+        ss.sample(random_scene(0), "knn", ratio=0.2, **{old: value, new: value})
 
 
 def test_no_returns_come_back_as_nan_and_are_survived():
     depth = np.full((50, 50), np.nan)
     depth[:, :25] = 0.3
     depth[0, 0] = 0.9
-    acq = ss.sample(ss.scene_from_array(depth), sampler="knn", ratio=0.2, rng=0)
+    acq = ss.sample(ss.scene_from_array(depth), "knn", ratio=0.2, rng=0)
     assert np.isnan(acq.values).any() and np.isfinite(acq.values).any()
     assert acq.summary()["no_returns"] == int(np.isnan(acq.values).sum())
 
 
 def test_unknown_sampler_and_wrong_scene_type():
-    with pytest.raises(ValueError, match="sampler must be one of"):
-        ss.sample(random_scene(0), sampler="poisson", ratio=0.1)
+    with pytest.raises(ValueError, match="method must be one of"):
+        ss.sample(random_scene(0), "poisson", ratio=0.1)
     with pytest.raises(TypeError, match="Scene"):
-        ss.sample(np.zeros((10, 10)), sampler="grid", ratio=0.1)
+        ss.sample(np.zeros((10, 10)), "grid", ratio=0.1)
     with pytest.raises(ValueError, match="does not take"):
-        ss.sample(random_scene(0), sampler="grid", ratio=0.1, alpha=0.3)
+        ss.sample(random_scene(0), "grid", ratio=0.1, alpha=0.3)
 
 
 @pytest.mark.parametrize("sampler", ["random", "oracle"])
 def test_other_samplers_meet_the_budget_and_store_the_full_map(sampler):
     scene = random_scene(2, shape=(200, 200))
-    acq = ss.sample(scene, sampler=sampler, ratio=0.15, rng=4)
+    acq = ss.sample(scene, sampler, ratio=0.15, rng=4)
     assert abs(acq.ratio_achieved - 0.15) < 0.01
     assert acq.pattern_bits == scene.size
 
@@ -170,7 +172,7 @@ def test_other_samplers_meet_the_budget_and_store_the_full_map(sampler):
 def test_oracle_concentrates_on_edges():
     depth = np.full((100, 100), 0.2)
     depth[:, 50:] = 0.9
-    acq = ss.sample(ss.scene_from_array(depth), sampler="oracle", ratio=0.015, rng=0)  # 150 < 200 edge pixels
+    acq = ss.sample(ss.scene_from_array(depth), "oracle", ratio=0.015, rng=0)  # 150 < 200 edge pixels
     cols = acq.indices % 100
     assert np.mean(np.abs(cols - 49.5) < 2) > 0.9
     assert math.isfinite(acq.info["tau"])
@@ -178,23 +180,23 @@ def test_oracle_concentrates_on_edges():
 
 @pytest.mark.parametrize("solver", ["exact", "bisection", "fixed"])
 def test_every_tau_solver_runs_on_both_engines_with_the_same_pattern(solver):
-    from sparsescan.sampling.engine import native_available
+    from sparsescan.engine import native_available
 
     scene = random_scene(4, shape=(90, 120))
     engines = ["numpy", "native"] if native_available() else ["numpy"]
-    patterns = [ss.sample(scene, sampler="knn", ratio=0.2, solver=solver, rng=11, engine=e) for e in engines]
+    patterns = [ss.sample(scene, "knn", ratio=0.2, solver=solver, rng=11, engine=e) for e in engines]
     assert abs(patterns[0].ratio_achieved - 0.2) < 0.03
     for other in patterns[1:]:
         np.testing.assert_array_equal(other.indices, patterns[0].indices)
 
 
 def test_oracle_engines_agree_and_streaming_sampler_is_registered():
-    from sparsescan.sampling.engine import native_available
+    from sparsescan.engine import native_available
 
     scene = random_scene(5, shape=(80, 90))
     if native_available():
-        numpy_acq = ss.sample(scene, sampler="oracle", ratio=0.1, rng=3, engine="numpy")
-        native_acq = ss.sample(scene, sampler="oracle", ratio=0.1, rng=3, engine="native")
+        numpy_acq = ss.sample(scene, "oracle", ratio=0.1, rng=3, engine="numpy")
+        native_acq = ss.sample(scene, "oracle", ratio=0.1, rng=3, engine="native")
         np.testing.assert_array_equal(numpy_acq.indices, native_acq.indices)
-    streamed = ss.sample(scene, sampler="knn-streaming", ratio=0.2, rng=3)
+    streamed = ss.sample(scene, "knn-streaming", ratio=0.2, rng=3)
     assert streamed.pattern_kind == "representatives" and streamed.samples > streamed.pilot_samples

@@ -224,7 +224,7 @@ def test_biharmonic_native_and_numpy_agree_on_an_oracle_frame(data_dir):
     from sparsescan.reconstruct.biharmonic import biharmonic
     from sparsescan.sampling import sample
     scene = load_scene("middlebury/2006/Monopoly", data_dir=data_dir)
-    acq = sample(scene, sampler="oracle", ratio=0.1, rng=0)
+    acq = sample(scene, "oracle", ratio=0.1, rng=0)
     ours, info = biharmonic(acq, engine="native")
     reference, _ = biharmonic(acq, engine="numpy")
     assert info.options["fill"] == "harmonic"

@@ -13,14 +13,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sparsescan import _native
-from sparsescan.sampling import knn, streaming
+from sparsescan.sampling import sample
 from sparsescan.sampling.kernel import draw, gradient, pipeline
 from sparsescan.sampling.kernel import streaming as kernel_streaming
 from sparsescan.sampling.kernel.bitmap import pack_bitmap
 from sparsescan.sampling.kernel.grid import grid_positions
-from sparsescan.sampling.oracle import sample_oracle
 from sparsescan.scene import Scene
-from sparsescan.sensor import SimulatedLidar
 
 VECTORS = Path(__file__).resolve().parent / "vectors"
 
@@ -138,8 +136,8 @@ def _scene() -> Scene:
 
 
 @pytest.mark.parametrize("k,shape", [(4, "square"), (4, "diamond"), (8, "8nn")])
-def test_sampler_engines_agree_through_sample_knn(k, shape):
-    acquisitions = [knn.sample_knn(SimulatedLidar(_scene()), ratio=0.2, k=k, neighbourhood=shape, rng=17, engine=engine)
+def test_sampler_engines_agree_through_sample(k, shape):
+    acquisitions = [sample(_scene(), "knn", ratio=0.2, k=k, neighbourhood=shape, rng=17, engine=engine)
                     for engine in ("native", "numpy")]
     native, numpy = acquisitions
     assert native.info["engine"] == "native" and numpy.info["engine"] == "numpy"
@@ -150,15 +148,15 @@ def test_sampler_engines_agree_through_sample_knn(k, shape):
 
 @pytest.mark.parametrize("draw", ["random", "deterministic"])
 def test_oracle_engines_agree(draw):
-    acquisitions = [sample_oracle(SimulatedLidar(_scene()), ratio=0.1, representatives=draw, rng=4, engine=engine)
+    acquisitions = [sample(_scene(), "oracle", ratio=0.1, draw=draw, rng=4, engine=engine)
                     for engine in ("native", "numpy")]
     assert np.array_equal(acquisitions[0].indices, acquisitions[1].indices)
     assert acquisitions[0].info["tau"] == acquisitions[1].info["tau"]
 
 
 def test_streaming_with_the_two_pass_tau_gives_the_two_pass_pattern():
-    two_pass = knn.sample_knn(SimulatedLidar(_scene()), ratio=0.2, rng=3, engine="native")
-    streamed = streaming.sample_knn_streaming(SimulatedLidar(_scene()), ratio=0.2, rng=3, tau=two_pass.info["tau"])
+    two_pass = sample(_scene(), "knn", ratio=0.2, rng=3, engine="native")
+    streamed = sample(_scene(), "knn-streaming", ratio=0.2, rng=3, tau=two_pass.info["tau"])
     assert np.array_equal(np.sort(two_pass.indices), np.sort(streamed.indices))
     assert np.array_equal(two_pass.pattern_code, streamed.pattern_code)
     # The refinement is measured row by row, interleaved with the pilot rows.
@@ -167,7 +165,7 @@ def test_streaming_with_the_two_pass_tau_gives_the_two_pass_pattern():
 
 
 def test_running_tau_streaming_spends_at_most_the_budget():
-    acquisition = streaming.sample_knn_streaming(SimulatedLidar(_scene()), ratio=0.2, rng=5)
+    acquisition = sample(_scene(), "knn-streaming", ratio=0.2, rng=5)
     target = acquisition.info["representatives_target"]
     assert 0 < acquisition.info["representatives_selected"] <= 1.2 * target
     assert np.unique(acquisition.indices).size == acquisition.indices.size

@@ -36,10 +36,10 @@ def test_every_entry_agrees_with_what_its_sampler_returns(name):
     if name.startswith("twostage"):
         options["reconstructor"] = "nearest"
     scene = small_scene()
-    acq = ss.sample(scene, sampler=name, rng=2, **options)
+    acq = ss.sample(scene, name, rng=2, **options)
     assert acq.sampler == name and acq.pattern_kind == entry.pattern_kind
     assert memory_model_of(name) == entry.memory_model
-    again = ss.sample(scene, sampler=name, rng=3, **options)
+    again = ss.sample(scene, name, rng=3, **options)
     # A sampler that draws at random says so; one that does not gives one pattern whatever the seed.
     assert entry.randomised or np.array_equal(acq.indices, again.indices)
     assert issubclass(entry.options, OptionsRecord) and dataclasses.is_dataclass(entry.options)
@@ -71,7 +71,7 @@ def test_options_records_are_frozen_and_name_the_bad_field():
 
 def test_an_option_a_sampler_does_not_take_is_refused_in_python_and_specs():
     with pytest.raises(ValueError, match="sampler 'grid' does not take alpha, k"):
-        ss.sample(small_scene(), sampler="grid", ratio=0.2, k=8, alpha=0.3)
+        ss.sample(small_scene(), "grid", ratio=0.2, k=8, alpha=0.3)
     with pytest.raises(SpecError, match="does not take k"):
         ss.experiments.ExperimentSpec(name="x", scenes=("synthetic/planes",),
                                       samplers=(SamplerSpec("grid", params={"k": 8}),),
@@ -83,8 +83,6 @@ def test_cli_refuses_an_option_the_sampler_does_not_take():
     result = CliRunner().invoke(main, ["sample", "--sampler", "grid", "--ratio", "0.2", "--k", "8", "--alpha", "0.3"])
     assert result.exit_code == 2 and "Traceback" not in result.output
     assert "--k, --alpha are not options of sampler 'grid'" in result.output
-    result = CliRunner().invoke(main, ["sample", "--sampler", "grid", "--ratio", "0.2", "--seed", "3"])
-    assert result.exit_code == 2 and "--seed" in result.output
     result = CliRunner().invoke(main, ["run", "--sampler", "grid", "--ratio", "0.2", "--reconstructor", "linear",
                                        "--epsilon", "0.01"])
     assert result.exit_code == 2 and "--epsilon is not an option of reconstructor 'linear'" in result.output
@@ -124,18 +122,26 @@ def test_timing_takes_the_generated_options_without_declaring_its_own():
 
 
 def test_a_new_sampler_is_one_entry():
-    from sparsescan.sampling.grid import GridOptions, measure_grid, sample_grid
+    from sparsescan.sampling.grid import GridOptions, grid_layout
+    from sparsescan.sampling.sampler import declares
+
+    def keyword_function(lidar, *, ratio):
+        raise AssertionError("never called")
 
     with pytest.raises(TypeError, match=r"function must take \(lidar, options record, rng\)"):
-        Sampler("grid-copy", sample_grid, GridOptions, "none", "grid", False, help="A copy.",
-                layout=SAMPLERS["grid"].layout)
-    entry = Sampler("grid-copy", measure_grid, GridOptions, "none", "grid", False, help="A copy.",
-                    layout=SAMPLERS["grid"].layout)
+        Sampler("grid-copy", keyword_function, GridOptions, "none", "grid", False, help="A copy.", layout=grid_layout)
+
+    @declares("grid-copy", GridOptions, pattern_kind="none", memory_model="grid", randomised=False,
+              layout=grid_layout, help="A copy.")
+    def entry(lidar, options, rng):
+        return SAMPLERS["grid"].function(lidar, options, rng)
+
+    assert isinstance(entry, Sampler) and entry.label == "grid-copy"
     register(entry)
     try:
         assert memory_model_of("grid-copy") == "grid"
-        acq = ss.sample(small_scene(), sampler="grid-copy", ratio=0.1)
-        assert acq.samples == ss.sample(small_scene(), sampler="grid", ratio=0.1).samples
+        acq = ss.sample(small_scene(), "grid-copy", ratio=0.1)
+        assert acq.samples == ss.sample(small_scene(), "grid", ratio=0.1).samples
         with pytest.raises(ValueError, match="already registered"):
             register(entry)
     finally:
@@ -150,7 +156,7 @@ for module in pkgutil.walk_packages(sparsescan.__path__, "sparsescan."):
     if module.name != "sparsescan.__main__":
         importlib.import_module(module.name)
 scene = sparsescan.load_scene("synthetic/planes?seed=1&shape=32x40")
-acq = sparsescan.sample(scene, sampler="grid", ratio=0.2)
+acq = sparsescan.sample(scene, "grid", ratio=0.2)
 first = sparsescan.reconstruct(acq, method="linear")[0]
 second = sparsescan.reconstruct(acq, method="nearest")[0]
 import sparsescan.reconstruct as module
@@ -163,12 +169,12 @@ print("ok")
 
 
 def test_reconstructor_entries_run_through_reconstruct():
-    acq = ss.sample(small_scene(), sampler="grid", ratio=0.2)
+    acq = ss.sample(small_scene(), "grid", ratio=0.2)
     for name, entry in RECONSTRUCTORS.items():
         options = {"max_iterations": 2} if entry.iterative else {}
         depth, info = ss.reconstruct(acq, method=name, **options)
         assert depth.shape == acq.shape and np.isfinite(depth).all()
-    with pytest.raises(TypeError, match="method 'linear' does not take tol"):
+    with pytest.raises(TypeError, match="reconstructor 'linear' does not take tol"):
         ss.reconstruct(acq, method="linear", tol=0.1)
     with pytest.raises(ValueError, match="tol must be in"):
         ss.reconstruct(acq, method="l1-tv2", tol=2.0)
@@ -208,15 +214,13 @@ def test_option_errors_are_both_value_and_type_errors():
     assert issubclass(OptionError, ValueError) and issubclass(OptionError, TypeError)
 
 
-def test_the_same_plain_options_share_one_checked_record_and_bad_ones_are_always_refused():
+def test_records_are_checked_on_every_call_and_keep_their_own_kwargs():
     entry = SAMPLERS["knn"]
     first = entry.options_from({"ratio": 0.2, "k": 8})
-    assert entry.options_from({"ratio": 0.2, "k": 8}) is first  # checked once per frame loop
-    assert entry.options_from({"ratio": 0.3, "k": 8}) is not first
+    assert entry.options_from({"ratio": 0.2, "k": 8}) == first
     kwargs = first.as_kwargs()
     kwargs["ratio"] = 0.9  # the caller's dict is its own
     assert first.as_kwargs()["ratio"] == 0.2
-    # True == 1 and hashes alike: told apart by type, so a cached record never lets a bool in.
     entry.options_from({"ratio": 0.2, "iterations": 1})
     with pytest.raises(ValueError, match="iterations"):
         entry.options_from({"ratio": 0.2, "iterations": True})
@@ -233,45 +237,75 @@ def test_a_deprecated_option_name_warns_on_every_call_not_only_the_first():
         assert record.draw == "deterministic"
 
 
-@pytest.mark.parametrize("name", ["grid", "random", "jittered", "oracle", "knn", "knn-additive", "knn-streaming"])
-def test_the_record_path_and_the_keyword_path_measure_the_same_frame(name):
-    from sparsescan.sampling import knn, oracle, random, streaming
-    from sparsescan.sampling.grid import sample_grid
-    from sparsescan.sampling.jittered import sample_jittered
-
-    keyword = {"grid": sample_grid, "random": random.sample_random, "jittered": sample_jittered,
-               "oracle": oracle.sample_oracle, "knn": knn.sample_knn, "knn-additive": knn.sample_knn_additive,
-               "knn-streaming": streaming.sample_knn_streaming}[name]
+@pytest.mark.parametrize("name", sorted(SAMPLERS))
+def test_sample_and_entry_run_measure_the_same_frame(name):
+    # The two public ways to sample: sparsescan.sample for people, entry.run for loops.
     entry = SAMPLERS[name]
     options = {"pilot_ratio": 0.1, "extra_ratio": 0.1} if name == "knn-additive" else {"ratio": 0.2}
+    if name.startswith("twostage"):
+        options["reconstructor"] = "nearest"
     scene = small_scene()
-    rng = {"rng": 3} if entry.randomised else {}
-    by_keywords = keyword(SimulatedLidar(scene), **options, **rng)
+    by_keywords = ss.sample(scene, name, rng=3, **options)
     by_record = entry.run(SimulatedLidar(scene), entry.options_from(options), 3)
     assert by_record.indices.tolist() == by_keywords.indices.tolist()
-    assert by_record.params == by_keywords.params and by_record.sampler == by_keywords.sampler
+    assert by_record.params == by_keywords.params and by_record.sampler == by_keywords.sampler == name
+
+
+@pytest.mark.parametrize("name", sorted(SAMPLERS))
+def test_every_sampler_takes_rng_and_stores_the_params_its_record_declares(name):
+    entry = SAMPLERS[name]
+    options = {"pilot_ratio": 0.1, "extra_ratio": 0.1} if name == "knn-additive" else {"ratio": 0.2}
+    if name.startswith("twostage"):
+        options["reconstructor"] = "nearest"
+    acq = ss.sample(small_scene(), name, rng=np.random.default_rng(5), **options)  # deterministic ones too
+    record = entry.options_from(options)
+    stored = record.stored()
+    assert {key: acq.params[key] for key in stored} == {**stored, **{key: acq.params[key] for key in stored
+                                                                    if key == "reconstructor_options"}}
+    not_stored = {item.name for item in dataclasses.fields(record) if item.metadata["stored"] == "never"}
+    assert not not_stored & set(acq.params)
+    # The signature is the record's, with rng: every required field is required there too.
+    signature = entry.signature()
+    assert list(signature.parameters) == [*record.field_names(), "rng"]
+    assert {n for n, p in signature.parameters.items() if p.default is p.empty} == set(entry.options._plan()[2])
+
+
+def test_a_loop_over_samplers_with_one_seed_does_not_fail_on_the_grid():
+    scene = small_scene()
+    for name in ("grid", "knn", "random"):
+        assert ss.sample(scene, name, ratio=0.2, rng=7).sampler == name
+    result = CliRunner().invoke(main, ["sample", "--sampler", "grid", "--ratio", "0.2", "--seed", "3", "--json"])
+    assert result.exit_code == 0, result.output
+    result = CliRunner().invoke(main, ["sample", "--sampler", "grid", "--ratio", "0.2", "--k", "8"])
+    assert result.exit_code == 2 and "--k is not an option of sampler 'grid'; it takes --ratio, --seed" in result.output
+
+
+def test_the_method_keyword_is_method_and_sampler_is_its_deprecated_name():
+    scene = small_scene()
+    by_position = ss.sample(scene, "grid", ratio=0.2)
+    assert ss.sample(scene, method="grid", ratio=0.2).indices.tolist() == by_position.indices.tolist()
+    with pytest.warns(DeprecationWarning, match="sampler= is deprecated since sparsescan 0.1.0.*use method="):
+        old = ss.sample(scene, sampler="grid", ratio=0.2)
+    assert old.indices.tolist() == by_position.indices.tolist()
 
 
 def test_run_refuses_another_sampler_s_record():
     record = SAMPLERS["grid"].options_from({"ratio": 0.2})
-    with pytest.raises(TypeError, match="options must be a KnnOptions record .* got GridOptions"):
+    with pytest.raises(TypeError, match="sampler 'knn' runs with a KnnOptions record .* got GridOptions"):
         SAMPLERS["knn"].run(SimulatedLidar(small_scene()), record, 0)
     for name, entry in SAMPLERS.items():  # every sampler refuses what is not its record
-        with pytest.raises(TypeError, match=f"options must be a {entry.options.__name__} record .* got dict"):
-            entry.function(SimulatedLidar(small_scene()), {"ratio": 0.2}, 0)
-    with pytest.raises(ValueError, match="sampler 'grid' does not take rng"):
-        SAMPLERS["grid"](SimulatedLidar(small_scene()), ratio=0.2, rng=1)  # the grid draws nothing
+        with pytest.raises(TypeError, match=f"runs with a {entry.options.__name__} record .* got dict"):
+            entry.run(SimulatedLidar(small_scene()), {"ratio": 0.2}, 0)
+    assert not callable(SAMPLERS["grid"])  # no third way: sample() or entry.run()
 
 
 def test_library_warnings_point_at_the_caller_s_line():
     import warnings
 
-    from sparsescan.sampling import sample_knn
-
     flat = ss.scene_from_array(np.full((64, 64), 0.5))
-    calls = [lambda: ss.sample(small_scene(), sampler="knn", ratio=0.2, shape="square", rng=1),
-             lambda: sample_knn(SimulatedLidar(small_scene()), ratio=0.2, representatives="random", rng=1),
-             lambda: ss.sample(flat, sampler="knn-streaming", ratio=0.2, rng=1)]  # spends under its budget
+    calls = [lambda: ss.sample(small_scene(), "knn", ratio=0.2, shape="square", rng=1),
+             lambda: SAMPLERS["knn"].options_from({"ratio": 0.2, "representatives": "random"}),
+             lambda: ss.sample(flat, "knn-streaming", ratio=0.2, rng=1)]  # spends under its budget
     for call in calls:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")

@@ -179,7 +179,7 @@ def test_the_oracle_alone_is_handed_the_ground_truth_read_only():
     assert np.array_equal(truth, scene.depth, equal_nan=True) and not truth.flags.writeable
     with pytest.raises(ValueError):
         truth.setflags(write=True)
-    oracle = ss.sample(ss.scene_from_array(np.linspace(0, 1, 400).reshape(20, 20)), sampler="oracle",
+    oracle = ss.sample(ss.scene_from_array(np.linspace(0, 1, 400).reshape(20, 20)), "oracle",
                        ratio=0.2, rng=3)
     assert oracle.info["needs_ground_truth"] and [s.name for s in oracle.stages] == ["refinement"]
 

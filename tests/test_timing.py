@@ -240,8 +240,8 @@ def test_serpentine_never_flies_back_on_a_full_grid():
 # --- with the real samplers -----------------------------------------------------------------------
 
 def test_grid_needs_almost_no_t_pos_and_knn_adds_a_stage(synthetic_scene):
-    grid = frame_timing(sample(synthetic_scene, sampler="grid", ratio=0.1))
-    knn = frame_timing(sample(synthetic_scene, sampler="knn", ratio=0.1, rng=0))
+    grid = frame_timing(sample(synthetic_scene, "grid", ratio=0.1))
+    knn = frame_timing(sample(synthetic_scene, "knn", ratio=0.1, rng=0))
     assert [s.name for s in grid.stages] == ["pilot"]
     assert [s.name for s in knn.stages] == ["pilot", "refinement"]
     assert grid.t_pos_s < 0.05 and knn.stages[1].t_pos_s > 0.0

@@ -9,7 +9,7 @@ for name in SIX_TESTBEDS:
     sc = ss.load_scene(name, unknown="zero")
     for xi in ratios:
         for k, nb, alpha in configs:
-            a = ss.sample(sc, sampler="knn", ratio=xi, k=k, neighbourhood=nb, alpha=alpha, rng=0)
+            a = ss.sample(sc, "knn", ratio=xi, k=k, neighbourhood=nb, alpha=alpha, rng=0)
             d, _ = reconstruct(a, method="l1-tv2")
             print(json.dumps({"scene": name, "xi": xi, "k": k, "neighbourhood": nb, "alpha": alpha,
                               "psnr": round(ss.psnr(d, sc.depth), 3), "ratio": round(a.indices.size / sc.size, 5)}), flush=True)

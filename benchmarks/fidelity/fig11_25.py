@@ -8,7 +8,7 @@ for name in MIDDLEBURY_27:
     src = name if size == "third" else f"{name}?size={size}&resample=bicubic"
     sc = ss.load_scene(src, unknown="zero")
     out = {"scene": name, "size": size, "shape": sc.shape}
-    for lab, kw in [("grid", dict(sampler="grid")), ("knn", dict(sampler="knn", k=4, neighbourhood="square", alpha=0.5, rng=0))]:
+    for lab, kw in [("grid", dict(method="grid")), ("knn", dict(method="knn", k=4, neighbourhood="square", alpha=0.5, rng=0))]:
         a = ss.sample(sc, ratio=xi, **kw); d, _ = reconstruct(a, method="l1-tv2")
         out[lab] = round(ss.psnr(d, sc.depth), 3)
     out["gain"] = round(out["knn"] - out["grid"], 3)

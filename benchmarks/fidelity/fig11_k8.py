@@ -5,6 +5,6 @@ from sparsescan.reconstruct import reconstruct
 from sparsescan.experiments.presets import MIDDLEBURY_27
 for name in MIDDLEBURY_27:
     sc = ss.load_scene(name, unknown="zero")
-    a = ss.sample(sc, sampler="knn", ratio=0.25, k=8, neighbourhood="8nn", alpha=0.5, rng=0)
+    a = ss.sample(sc, "knn", ratio=0.25, k=8, neighbourhood="8nn", alpha=0.5, rng=0)
     d, _ = reconstruct(a, method="l1-tv2")
     print(json.dumps({"scene": name, "knn8": round(ss.psnr(d, sc.depth), 3), "ratio": round(a.indices.size / sc.size, 5)}), flush=True)

@@ -20,8 +20,8 @@ for name in MIDDLEBURY_27:
     idx=(r[:,None]*W+c[None,:]).ravel()
     lid=SimulatedLidar(sc); vals=lid.measure(idx, stage="pilot")
     acq_o=Acquisition(shape=sc.shape, indices=idx, values=vals, stages=lid.stages, sampler="grid", ratio_target=xi, pattern_kind="none")
-    acq_c=sparsescan.sample(sc, sampler="grid", ratio=xi)
-    acq_k=sparsescan.sample(sc, sampler="knn", ratio=xi, k=4, shape="square", alpha=0.5, rng=0)
+    acq_c=sparsescan.sample(sc, "grid", ratio=xi)
+    acq_k=sparsescan.sample(sc, "knn", ratio=xi, k=4, shape="square", alpha=0.5, rng=0)
     out={}
     for lab,a in [("grid_centred",acq_c),("grid_origin",acq_o),("knn",acq_k)]:
         d,_=reconstruct(a, method="l1-tv2")

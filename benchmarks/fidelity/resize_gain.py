@@ -12,6 +12,6 @@ for name in names:
     big=np.clip(zoom(sc.depth, (512/H, 512/W), order=3), 0, 1)
     sc5=scene_from_array(big)
     for lab,s in [("third",sc),("512",sc5)]:
-        g=sparsescan.sample(s, sampler="grid", ratio=xi); k=sparsescan.sample(s, sampler="knn", ratio=xi, k=4, shape="square", alpha=0.5, rng=0)
+        g=sparsescan.sample(s, "grid", ratio=xi); k=sparsescan.sample(s, "knn", ratio=xi, k=4, shape="square", alpha=0.5, rng=0)
         pg=sparsescan.psnr(l1_tv2(g)[0], s.depth); pk=sparsescan.psnr(l1_tv2(k)[0], s.depth)
         print(name, lab, xi, f"grid {pg:.2f} knn {pk:.2f} gain {pk-pg:.2f}", flush=True)

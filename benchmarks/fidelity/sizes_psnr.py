@@ -10,8 +10,8 @@ for name in scenes:
         src = name if size == "third" else f"{name}?size={size}&resample=bicubic"
         sc = ss.load_scene(src, unknown="zero")
         out = {"scene": name, "size": size, "shape": sc.shape, "xi": xi}
-        for lab, kw in [("grid", dict(sampler="grid")), ("grid_origin", dict(sampler="grid", phase="origin")),
-                        ("knn", dict(sampler="knn", k=4, neighbourhood="square", alpha=0.5, rng=0))]:
+        for lab, kw in [("grid", dict(method="grid")), ("grid_origin", dict(method="grid", phase="origin")),
+                        ("knn", dict(method="knn", k=4, neighbourhood="square", alpha=0.5, rng=0))]:
             a = ss.sample(sc, ratio=xi, **kw)
             d, _ = reconstruct(a, method="l1-tv2")
             out[lab] = round(ss.psnr(d, sc.depth), 3); out[lab + "_ratio"] = round(a.indices.size / sc.size, 5)

@@ -7,7 +7,7 @@ size = sys.argv[1]; xi = float(sys.argv[2])
 for name in SIX_TESTBEDS:
     sc = ss.load_scene(name if size == "third" else f"{name}?size={size}", unknown="zero")
     out = {"scene": name, "size": size, "xi": xi}
-    for lab, kw in [("grid", dict(sampler="grid")), ("knn", dict(sampler="knn", k=4, neighbourhood="square", alpha=0.5, rng=0))]:
+    for lab, kw in [("grid", dict(method="grid")), ("knn", dict(method="knn", k=4, neighbourhood="square", alpha=0.5, rng=0))]:
         d, info = reconstruct(ss.sample(sc, ratio=xi, **kw), method="admm-wtct")
         out[lab] = round(ss.psnr(d, sc.depth), 3)
     print(json.dumps(out), flush=True)

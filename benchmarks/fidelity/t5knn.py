@@ -10,7 +10,7 @@ for size in ["third", "512x512", "512"]:
         row = []
         for chi in chis:
             xi = max_ratio("knn", chi)
-            vals = [ss.sample(sc, sampler="knn", ratio=xi, k=4, neighbourhood="square", alpha=0.5, rng=seed, phase=phase).indices.size / sc.size
+            vals = [ss.sample(sc, "knn", ratio=xi, k=4, neighbourhood="square", alpha=0.5, rng=seed, phase=phase).indices.size / sc.size
                     for sc in scenes for seed in range(10)]
             row.append(100 * np.mean(vals))
         print(f"{size:8s} {phase:8s} " + " ".join(f"{v:.4f}" for v in row) + f"  max|diff| {max(abs(a-b) for a,b in zip(row,paper)):.4f}", flush=True)

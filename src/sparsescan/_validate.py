@@ -12,7 +12,7 @@ import os
 import sys
 import warnings
 from collections.abc import Iterable
-from typing import TypeVar, overload
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -145,29 +145,3 @@ def check_flat_indices(indices: ArrayLike, *, size: int, name: str = "indices") 
         bad = idx[(idx < 0) | (idx >= size)][0]
         raise ValueError(f"{name} must be in [0, {size}); got {bad}")
     return idx
-
-
-@overload
-def renamed_keyword(value: _T | None, old_value: _T | None, *, name: str, old_name: str, default: _T) -> _T: ...
-
-
-@overload
-def renamed_keyword(value: _T | None, old_value: _T | None, *, name: str, old_name: str,
-                    default: None = None) -> _T | None: ...
-
-
-def renamed_keyword(value: _T | None, old_value: _T | None, *, name: str, old_name: str,
-                    default: _T | None = None) -> _T | None:
-    """The value of keyword ``name``, also given under its deprecated old name ``old_name``.
-
-    The old name still works for one release, with a DeprecationWarning; giving both with
-    different values is refused.
-    """
-    if old_value is None:
-        return default if value is None else value
-    warn_at_caller(f"{old_name}= is deprecated and will be removed in the next release; use {name}=",
-                   DeprecationWarning)
-    if value is not None and value != old_value:
-        raise ValueError(f"{name}={value!r} and its deprecated alias {old_name}={old_value!r} disagree; "
-                         f"pass {name}= only")
-    return old_value

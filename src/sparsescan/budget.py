@@ -17,7 +17,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ._validate import check_fraction, check_int_range, check_positive_int, check_positive_real
+from ._validate import check_choice, check_fraction, check_int_range, check_positive_int, check_positive_real
 from .limits import MAX_IMAGE_PIXELS
 
 #: The memory models (storage families) of eq. 20, 15 and 31.
@@ -53,18 +53,57 @@ def methods() -> tuple[str, ...]:
 
 
 MAX_BITS = 32
-#: The smallest pilot share the k-NN sampler accepts: eta = (1 - alpha) / (k alpha) <= 1 of the
-#: representatives (eq. 29) needs alpha >= 1 / (1 + k), and k is at most 8.
-MIN_KNN_ALPHA = 1.0 / 9.0
+#: The k of the k-NN expansion (Fig. 3): 4 neighbours (square, diamond) or 8.
+KNN_KS = (4, 8)
 
 
-def check_knn_alpha(alpha: object) -> float:
-    """The k-NN pilot share alpha: in (0, 1) and at least 1/9 (eq. 29 with k = 8).
+def eta_for(alpha: float, k: int) -> float:
+    """eta = (1 - alpha) / (k alpha) (eq. 29): the share of the pilot's M_alpha representatives
+    the k-NN sampler selects.
+
+    Parameters
+    ----------
+    alpha : float
+        The pilot share of the budget.
+    k : int
+        Neighbours each representative expands to.
+
+    Returns
+    -------
+    float
+        eta.
+    """
+    return (1.0 - alpha) / (k * alpha)
+
+
+def smallest_feasible_alpha(k: int) -> float:
+    """The smallest alpha with eta <= 1 (eq. 29): 1 / (1 + k).
+
+    Parameters
+    ----------
+    k : int
+        Neighbours each representative expands to.
+
+    Returns
+    -------
+    float
+        1 / (1 + k).
+    """
+    return 1.0 / (1.0 + k)
+
+
+def check_alpha(alpha: object, k: object = 4) -> float:
+    """The k-NN pilot share alpha: in (0, 1) with eta = (1 - alpha) / (k alpha) <= 1 (eq. 29).
+
+    The one feasibility rule of alpha: the k-NN samplers' records and :func:`budget` both apply
+    it, so a budget never returns a ratio that the sampler with the same ``k`` then refuses.
 
     Parameters
     ----------
     alpha
         The value to check.
+    k
+        Neighbours each representative expands to: 4 or 8.
 
     Returns
     -------
@@ -74,15 +113,19 @@ def check_knn_alpha(alpha: object) -> float:
     Raises
     ------
     TypeError
-        Not a real number.
+        ``alpha`` not a real number.
     ValueError
-        Outside (0, 1), or below 1/9, where eta of eq. 29 would exceed every representative.
+        ``alpha`` outside (0, 1) or below 1 / (1 + k), where eta of eq. 29 would exceed every
+        representative; ``k`` not 4 or 8.
     """
+    check_choice(k, name="k", choices=KNN_KS)
     alpha = check_fraction(alpha, name="alpha")
-    if alpha < MIN_KNN_ALPHA:
-        raise ValueError(f"alpha={alpha:g} is refused by the k-NN sampler: eta = (1 - alpha) / (k alpha) "
-                         f"exceeds 1 of the representatives (eq. 29) even for k=8; alpha must be at least "
-                         f"1/9 = {MIN_KNN_ALPHA:.4g} (k=8) or 1/5 = 0.2 (k=4)")
+    eta = eta_for(alpha, k)  # type: ignore[arg-type]
+    if eta > 1.0:
+        raise ValueError(
+            f"alpha={alpha:g} with k={k} needs eta = (1 - alpha) / (k alpha) = {eta:.4g} > 1 of the "
+            f"representatives (eq. 29), which is infeasible; the smallest feasible alpha for k={k} "
+            f"is 1/(1+k) = {smallest_feasible_alpha(k):.4g}")  # type: ignore[arg-type]
     return alpha
 
 
@@ -162,7 +205,7 @@ def memory_model_of(method: str) -> str:
         raise ValueError(f"method must be one of {', '.join(methods())}; got {method!r}") from None
 
 
-def memory_bits(method: str, ratio: float, *, bits: int = 8, size: int, alpha: float = 0.5) -> float:
+def memory_bits(method: str, ratio: float, *, bits: int = 8, size: int, alpha: float = 0.5, k: int = 4) -> float:
     """G(xi, n, S) in bits for ``size`` = N pixels (eq. 15, 20, 31).
 
     Parameters
@@ -176,7 +219,9 @@ def memory_bits(method: str, ratio: float, *, bits: int = 8, size: int, alpha: f
     size
         N, the image's pixels.
     alpha
-        The k-NN pilot share (the "knn" model only), at least 1/9.
+        The k-NN pilot share (the "knn" model only), feasible for ``k`` (:func:`check_alpha`).
+    k
+        The k-NN sampler's k, 4 or 8 (the "knn" model only).
 
     Returns
     -------
@@ -197,11 +242,11 @@ def memory_bits(method: str, ratio: float, *, bits: int = 8, size: int, alpha: f
         return samples
     if cls == "irregular":
         return samples + size
-    alpha = check_knn_alpha(alpha)
+    alpha = check_alpha(alpha, k)
     return samples + alpha * ratio * size
 
 
-def max_ratio(method: str, chi: float, *, bits: int = 8, alpha: float = 0.5) -> float | None:
+def max_ratio(method: str, chi: float, *, bits: int = 8, alpha: float = 0.5, k: int = 4) -> float | None:
     """The largest xi whose G fits C = chi n N (eq. 21, 17, 32).
 
     Parameters
@@ -213,7 +258,9 @@ def max_ratio(method: str, chi: float, *, bits: int = 8, alpha: float = 0.5) -> 
     bits
         Bits per sample n, 1..32.
     alpha
-        The k-NN pilot share (the "knn" model only).
+        The k-NN pilot share (the "knn" model only), feasible for ``k`` (:func:`check_alpha`).
+    k
+        The k-NN sampler's k, 4 or 8 (the "knn" model only).
 
     Returns
     -------
@@ -233,7 +280,7 @@ def max_ratio(method: str, chi: float, *, bits: int = 8, alpha: float = 0.5) -> 
     elif cls == "irregular":
         xi = chi - 1.0 / bits
     else:
-        alpha = check_knn_alpha(alpha)
+        alpha = check_alpha(alpha, k)
         xi = chi * bits / (bits + alpha)
     if xi <= 0.0:
         return None
@@ -261,12 +308,12 @@ def compression_ratio(capacity_bits: float, *, bits: int = 8, size: int) -> floa
     return capacity_bits / (check_bits(bits) * check_size(size))
 
 
-def require_ratio(method: str, chi: float, *, bits: int = 8, alpha: float = 0.5) -> float:
+def require_ratio(method: str, chi: float, *, bits: int = 8, alpha: float = 0.5, k: int = 4) -> float:
     """Like :func:`max_ratio`, but an infeasible budget is an error.
 
     Parameters
     ----------
-    method, chi, bits, alpha
+    method, chi, bits, alpha, k
         As for :func:`max_ratio`.
 
     Returns
@@ -279,7 +326,7 @@ def require_ratio(method: str, chi: float, *, bits: int = 8, alpha: float = 0.5)
     ValueError
         Where no xi fits, saying why (the N-bit map alone needs chi > 1/n).
     """
-    xi = max_ratio(method, chi, bits=bits, alpha=alpha)
+    xi = max_ratio(method, chi, bits=bits, alpha=alpha, k=k)
     if xi is None:
         raise ValueError(
             f"chi={chi:g} is infeasible for {method!r} with n={bits} bits: its N-bit pattern map "
@@ -297,6 +344,7 @@ class Budget:
     alpha: float
     ratio: float | None
     size: int | None = None
+    k: int = 4
 
     @property
     def feasible(self) -> bool:
@@ -310,11 +358,11 @@ class Budget:
     def memory_bits(self) -> float | None:
         if self.size is None or self.ratio is None:
             return None
-        return memory_bits(self.method, self.ratio, bits=self.bits, size=self.size, alpha=self.alpha)
+        return memory_bits(self.method, self.ratio, bits=self.bits, size=self.size, alpha=self.alpha, k=self.k)
 
 
 def budget(method: str, *, chi: float | None = None, capacity_bits: float | None = None, bits: int = 8,
-           size: int | None = None, alpha: float = 0.5) -> Budget:
+           size: int | None = None, alpha: float = 0.5, k: int = 4) -> Budget:
     """The largest sampling ratio ``method`` can afford in a memory of ``chi`` (or ``capacity_bits``
     for an image of ``size`` pixels).
 
@@ -334,7 +382,10 @@ def budget(method: str, *, chi: float | None = None, capacity_bits: float | None
     size
         N, the image's pixels (optional with ``chi``: then the budget also reports bits).
     alpha
-        The k-NN pilot share (the "knn" model only).
+        The k-NN pilot share (the "knn" model only): feasible for ``k``, as the sampler requires
+        (:func:`check_alpha`; ``alpha=0.15`` needs ``k=8``).
+    k
+        The k-NN sampler's k, 4 (its default) or 8 (the "knn" model only).
 
     Returns
     -------
@@ -356,11 +407,12 @@ def budget(method: str, *, chi: float | None = None, capacity_bits: float | None
     assert chi is not None  # exactly one of chi and capacity_bits was given, and capacity_bits made chi
     if size is not None:
         size = check_size(size)
-    ratio = max_ratio(method, chi, bits=bits, alpha=alpha)
-    return Budget(method=method, chi=float(chi), bits=check_bits(bits), alpha=float(alpha), ratio=ratio, size=size)
+    ratio = max_ratio(method, chi, bits=bits, alpha=alpha, k=k)
+    return Budget(method=method, chi=float(chi), bits=check_bits(bits), alpha=float(alpha), ratio=ratio, size=size,
+                  k=int(k))
 
 
-def budget_table(chis: Sequence[float], *, bits: int = 8, alpha: float = 0.5,
+def budget_table(chis: Sequence[float], *, bits: int = 8, alpha: float = 0.5, k: int = 4,
                  methods: Iterable[str] = ("grid", "oracle", "twostage", "knn")) -> list[dict[str, Any]]:
     """Table IV: one row per method, xi for each chi (None where infeasible).
 
@@ -368,7 +420,7 @@ def budget_table(chis: Sequence[float], *, bits: int = 8, alpha: float = 0.5,
     ----------
     chis
         The compression ratios, one column each.
-    bits, alpha
+    bits, alpha, k
         As for :func:`max_ratio`.
     methods
         The rows: sampler names or memory models.
@@ -381,7 +433,7 @@ def budget_table(chis: Sequence[float], *, bits: int = 8, alpha: float = 0.5,
     rows = []
     for method in methods:
         rows.append({"method": method,
-                     "ratios": [max_ratio(method, chi, bits=bits, alpha=alpha) for chi in chis]})
+                     "ratios": [max_ratio(method, chi, bits=bits, alpha=alpha, k=k) for chi in chis]})
     return rows
 
 
@@ -408,5 +460,5 @@ def format_percent(value: float | None, digits: int = 2) -> str:
 
 __all__ = ["MEMORY_MODELS", "memory_bits", "max_ratio", "memory_model_of", "methods", "require_ratio",
            "compression_ratio", "budget", "Budget", "budget_table", "check_bits", "format_percent",
-           "register_memory_model", "check_knn_alpha", "check_size", "MIN_KNN_ALPHA"]
+           "register_memory_model", "check_alpha", "check_size", "eta_for", "smallest_feasible_alpha", "KNN_KS"]
 

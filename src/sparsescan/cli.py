@@ -26,7 +26,7 @@ from .commands.run import reconstruct_command, run
 from .commands.sampling import budget, sample
 from .commands.stream import stream
 from .commands.system import pack, timing, unpack
-from .sampling.engine import native_available
+from .engine import native_available
 
 LIBRARY_LOGGER = "sparsescan"
 

@@ -7,8 +7,10 @@ The registries (``sparsescan.sampling.registry``, ``sparsescan.reconstruct.regis
 record type per method (a sampler's is declared beside its function), and the CLI generates its
 options from the same declarations, so a choice is written once.
 
-Deprecated aliases (one release, NAMES.md): a record lists ``DEPRECATED = {"old": "new"}``;
-:meth:`OptionsRecord.from_options` renames an old keyword with a ``DeprecationWarning``.
+A record is the single source of its method's options: their defaults (real values, so that
+a signature, a CLI flag's ``[default: ...]`` and a docs table all show what runs), checks, help
+lines and which of them a sampler stores in ``Acquisition.params`` (:meth:`OptionsRecord.stored`).
+Deprecated keywords are renamed from the one table of :mod:`sparsescan.deprecation`.
 """
 
 from __future__ import annotations
@@ -19,14 +21,16 @@ import numbers
 from collections.abc import Mapping
 from typing import Any, ClassVar, Self, TypedDict
 
-from ._validate import warn_at_caller
+from .deprecation import rename_deprecated
 
 #: What a field may hold, by the ``check`` name given to :func:`option`.
 CHECKS = ("any", "fraction", "positive", "nonnegative", "positive_int", "nonnegative_int", "choice", "flag",
           "text", "mapping")
 
-#: Renamings of one release (NAMES.md), shared by every record that has the new name.
-DEPRECATED_NAMES = {"shape": "neighbourhood", "representatives": "draw", "pilot_fraction": "alpha"}
+#: Whether a sampler stores a field in ``Acquisition.params``: always; never (how it ran, not what
+#: it measured: the engine, a solver's iteration cap); or only when it is not the default (an
+#: option added later, so that frames and results written before it existed read the same).
+STORED = ("always", "never", "unless_default")
 
 
 class OptionError(ValueError, TypeError):
@@ -46,16 +50,21 @@ class OptionDeclaration(TypedDict, total=False):
     choices: tuple[Any, ...]
     optional: bool
     cli: bool | str
+    stored: str
 
 
 def option(default: Any = dataclasses.MISSING, *, help: str, check: str = "any", choices: tuple[Any, ...] = (),
-           optional: bool = False, cli: bool | str = True) -> Any:
+           optional: bool = False, cli: bool | str = True, stored: str = "always") -> Any:
     """A record field: ``check`` names the rule, ``choices`` the allowed values of a "choice",
     ``optional`` lets None through (the method picks), ``cli`` False keeps it off the command line
-    (arrays, mappings) and a string names its flag where the field's own name would collide."""
+    (arrays, mappings) and a string names its flag where the field's own name would collide;
+    ``stored`` (one of :data:`STORED`) whether a sampler records it in its params."""
     if check not in CHECKS:
         raise ValueError(f"check must be one of {CHECKS}; got {check!r}")
-    metadata = {"help": help, "check": check, "choices": tuple(choices), "optional": optional, "cli": cli}
+    if stored not in STORED:
+        raise ValueError(f"stored must be one of {STORED}; got {stored!r}")
+    metadata = {"help": help, "check": check, "choices": tuple(choices), "optional": optional, "cli": cli,
+                "stored": stored}
     if default is dataclasses.MISSING:
         return dataclasses.field(metadata=metadata)
     return dataclasses.field(default=default, metadata=metadata)
@@ -121,8 +130,6 @@ _REAL_RANGES = {"fraction": " in (0, 1)", "positive": " > 0", "nonnegative": " >
 class OptionsRecord:
     """Base of the options records (each a ``@dataclass(frozen=True)``)."""
 
-    #: Old keyword -> new field, accepted with a DeprecationWarning for one release.
-    DEPRECATED: ClassVar[Mapping[str, str]] = {}
     # Declared (not set) so that type checkers see every record as a dataclass, which each
     # subclass is (``@dataclass(frozen=True)`` sets it); the base itself is none.
     __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
@@ -152,32 +159,40 @@ class OptionsRecord:
         return tuple(name for name, _ in cls._plan()[0])
 
     @classmethod
-    def from_options(cls, options: Mapping[str, Any], *, owner: str, names: frozenset[str] | None = None) -> Self:
-        """The record of ``options``; an unknown keyword is refused naming what ``owner`` takes."""
-        _, all_names, required = cls._plan()
-        names = all_names if names is None else names
-        # A frame loop asks for the same options frame after frame: a record (frozen) is checked
-        # once per distinct set of plain values given under their own names, and shared.
-        own_names = names.issuperset(options)
-        key = _record_key(cls, names, options) if own_names else None
-        record = _RECORDS.get(key) if key is not None else None
-        if record is not None:
-            return record  # type: ignore[return-value]
-        if not own_names:
-            options = rename_deprecated(options, cls.DEPRECATED)
+    def from_options(cls, options: Mapping[str, Any], *, owner: str) -> Self:
+        """The record of ``options``; an unknown keyword is refused naming what ``owner`` takes.
+
+        Parameters
+        ----------
+        options : mapping
+            Keyword options; a deprecated name (:mod:`sparsescan.deprecation`) is renamed with a
+            DeprecationWarning.
+        owner : str
+            Who takes them, for the messages ("sampler 'knn'").
+
+        Returns
+        -------
+        OptionsRecord
+            The checked record.
+
+        Raises
+        ------
+        OptionError
+            An option the record does not take, or a required one missing.
+        ValueError, TypeError
+            A value outside what its field allows (naming it).
+        """
+        _, names, required = cls._plan()
+        if not names.issuperset(options):
+            options = rename_deprecated(options, names)
             unknown = sorted(set(options) - names)
             if unknown:
                 raise OptionError(f"{owner} does not take {', '.join(unknown)}; it takes "
-                                f"{', '.join(cls.field_names()) or 'no options'}")
+                                  f"{', '.join(cls.field_names()) or 'no options'}")
         missing = [name for name in required if name not in options]
         if missing:
             raise OptionError(f"{owner} needs {', '.join(missing)}")
-        record = cls(**options)
-        if key is not None:
-            if len(_RECORDS) >= _RECORDS_KEPT:
-                _RECORDS.clear()
-            _RECORDS[key] = record
-        return record
+        return cls(**options)
 
     def as_kwargs(self) -> dict[str, Any]:
         """The options as keyword arguments (a new shallow dict: no deep copy of arrays)."""
@@ -187,36 +202,23 @@ class OptionsRecord:
             object.__setattr__(self, "_kwargs", kwargs)  # the record is frozen: computed once
         return dict(kwargs)
 
+    def stored(self) -> dict[str, Any]:
+        """The options a sampler records in ``Acquisition.params``, by each field's ``stored``.
 
-_RECORDS: dict[tuple[Any, ...], OptionsRecord] = {}
-_RECORDS_KEPT = 256
-#: Values a shared record may be keyed on: immutable, and told apart by type (True == 1 == 1.0).
-_PLAIN = (str, int, float, bool, type(None))
-
-
-def _record_key(cls: type, names: frozenset[str], options: Mapping[str, Any]) -> tuple[Any, ...] | None:
-    """(record type, names taken, (name, type, value) in order) when every value is plain, else None."""
-    key: list[Any] = [cls, names]
-    for name, value in options.items():
-        kind = type(value)
-        if kind not in _PLAIN:
-            return None
-        key.append((name, kind, value))
-    return tuple(key)
-
-
-def rename_deprecated(options: Mapping[str, Any], aliases: Mapping[str, str]) -> dict[str, Any]:
-    """``options`` with each deprecated keyword renamed to its new name (a DeprecationWarning each);
-    giving both the old and the new name is an error."""
-    out = dict(options)
-    for old, new in aliases.items():
-        if old in out:
-            if new in out:
-                raise OptionError(f"give {new}= only; {old}= is its deprecated alias")
-            warn_at_caller(f"{old}= is deprecated and will be removed in the next release; use {new}=",
-                           DeprecationWarning)
-            out[new] = out.pop(old)
-    return out
+        Returns
+        -------
+        dict
+            Field name -> value (a new dict).
+        """
+        stored = self.__dict__.get("_stored")
+        if stored is None:
+            stored = {}
+            for item in dataclasses.fields(self):
+                rule, value = item.metadata["stored"], getattr(self, item.name)
+                if rule == "always" or (rule == "unless_default" and value != item.default):
+                    stored[item.name] = value
+            object.__setattr__(self, "_stored", stored)
+        return dict(stored)
 
 
 def cli_fields(record: type[OptionsRecord]) -> list[dataclasses.Field[Any]]:
@@ -225,5 +227,5 @@ def cli_fields(record: type[OptionsRecord]) -> list[dataclasses.Field[Any]]:
             if item.metadata.get("cli", True) is not False]
 
 
-__all__ = ["CHECKS", "DEPRECATED_NAMES", "OptionDeclaration", "OptionError", "OptionsRecord", "check_field", "cli_fields", "option",
-           "rename_deprecated"]
+__all__ = ["CHECKS", "STORED", "OptionDeclaration", "OptionError", "OptionsRecord", "check_field", "cli_fields",
+           "option"]

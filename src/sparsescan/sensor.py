@@ -17,14 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validate import check_flat_indices
+from .engine import native_function
 from .scene import Scene
 
-_native_measure: Callable[..., bool] | None
-try:  # the Rust check-and-set; without it (no kernel, or an older build) the numpy checks below
-    # do the same, slower.
-    from ._native import sensor_measure as _native_measure
-except ImportError:
-    _native_measure = None
+#: The Rust check-and-set; None without the kernel (the numpy checks below do the same, slower).
+_native_measure: Callable[..., bool] | None = native_function("sensor_measure")
 
 
 @dataclass(frozen=True, slots=True)

@@ -75,7 +75,7 @@ def build_corpus(folder: Path) -> dict[str, dict[str, Path]]:
     from sparsescan.sampling import sample
 
     folder.mkdir(parents=True, exist_ok=True)
-    acq = sample(load_scene(SCENE), sampler="knn", ratio=0.2, rng=3)
+    acq = sample(load_scene(SCENE), "knn", ratio=0.2, rng=3)
     good_samples = _samples(folder / "valid.npz", shape=np.array(acq.shape), indices=acq.indices,
                             values=acq.values, sampler=np.str_("knn"))
     good_bytes = good_samples.read_bytes()

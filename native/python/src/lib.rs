@@ -697,6 +697,11 @@ fn sensor_measure<'py>(
 }
 
 /// The Rust kernel of docs/kernel.md (see native/README.md).
+/// The version of this module's Python interface: what `sparsescan.engine.ABI_VERSION` expects.
+/// Raise both together whenever a function's arguments, results or presence change, so that a
+/// build left over from an older source fails at import instead of misbehaving in a frame.
+const ABI_VERSION: u32 = 1;
+
 #[pymodule]
 fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(grid_positions, module)?)?;
@@ -712,6 +717,7 @@ fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(harmonic::harmonic_fill, module)?)?;
     module.add_function(wrap_pyfunction!(l1tv2::l1_tv2_step, module)?)?;
     module.add_function(wrap_pyfunction!(sensor_measure, module)?)?;
+    module.add("ABI_VERSION", ABI_VERSION)?;
     module.add("SHAPES", ("square", "diamond", "8nn"))?;
     module.add("SOLVERS", ("exact", "bisection", "fixed"))?;
     module.add("DRAWS", ("random", "deterministic"))?;

@@ -22,6 +22,7 @@ import click
 import numpy as np
 import numpy.typing as npt
 
+from ..deprecation import DEPRECATIONS
 from ..reconstruct.registry import RECONSTRUCTORS
 from ..sampling.registry import SAMPLERS
 
@@ -33,8 +34,6 @@ if TYPE_CHECKING:  # loaded when a command runs, so that `--help` stays quick
 #: A click command's function, before or after click's decorators.
 Command = Callable[..., Any]
 
-#: Old flag -> new option (NAMES.md), accepted with a warning line for one release.
-DEPRECATED_FLAGS = {"shape": "neighbourhood", "representatives": "draw"}
 _SAMPLER_PREFIX = "sampler_option_"
 _RECONSTRUCTOR_PREFIX = "reconstructor_option_"
 
@@ -157,8 +156,30 @@ SAMPLER_OPTIONS = _generated(SAMPLERS, _SAMPLER_PREFIX, skip=_RATIO_FIELDS)
 RECONSTRUCTOR_OPTIONS = _generated(RECONSTRUCTORS, _RECONSTRUCTOR_PREFIX)
 
 
-def _given(kwargs: dict, options) -> dict:
-    """Pop the generated options from click's kwargs; keep those given (not None)."""
+def _deprecated_flags(options: Sequence[_GeneratedOption], prefix: str) -> tuple[tuple[str, _GeneratedOption], ...]:
+    """(old name, the new name's option) for each deprecation (:mod:`sparsescan.deprecation`)
+    whose new name is one of ``options``: the hidden flags that still work until its release."""
+    by_name = {option.name: option for option in options}
+    return tuple((entry.old, by_name[entry.new]) for entry in DEPRECATIONS.values() if entry.new in by_name)
+
+
+def _deprecated_click_options(options: Sequence[_GeneratedOption], prefix: str) -> list:
+    return [click.option("--" + old.replace("_", "-"), prefix + "deprecated_" + old, hidden=True, default=None,
+                         type=_click_type(new.field))
+            for old, new in _deprecated_flags(options, prefix)]
+
+
+def _given(kwargs: dict, options: Sequence[_GeneratedOption], prefix: str) -> dict:
+    """Pop the generated options (and their deprecated flags, renamed with a warning line) from
+    click's kwargs; keep those given (not None)."""
+    for old, new in _deprecated_flags(options, prefix):
+        value = kwargs.pop(prefix + "deprecated_" + old)
+        if value is not None:
+            flag = "--" + old.replace("_", "-")
+            click.echo("warning: " + DEPRECATIONS[old].message(flag, new.flag), err=True)
+            if kwargs.get(new.param) is not None:
+                raise click.UsageError(f"give {new.flag} only; {flag} is its deprecated alias")
+            kwargs[new.param] = value
     given = {}
     for option in options:
         value = kwargs.pop(option.param)
@@ -203,25 +224,13 @@ def sampler_options(func: Command | None = None, *, multiple: bool = False,
             samplers = kwargs.pop("sampler_names")
             samplers = tuple(samplers) if multiple else (samplers,)
             ratio, seed = kwargs.pop("sampler_ratio"), kwargs.pop("sampler_seed")
-            for old, new in DEPRECATED_FLAGS.items():
-                value = kwargs.pop(_SAMPLER_PREFIX + "deprecated_" + old)
-                if value is not None:
-                    click.echo(f"warning: --{old} is deprecated and will be removed in the next release; "
-                               f"use --{new}", err=True)
-                    if kwargs.get(_SAMPLER_PREFIX + new) is not None:
-                        raise click.UsageError(f"give --{new} only; --{old} is its deprecated alias")
-                    kwargs[_SAMPLER_PREFIX + new] = value
-            given = _given(kwargs, SAMPLER_OPTIONS)
-            if seed is not None:
-                given["rng"] = seed
+            given = _given(kwargs, SAMPLER_OPTIONS, _SAMPLER_PREFIX)
             request = SamplerRequest(samplers, ratio, 0 if seed is None else seed, given)
             return command(*args, request=request, **kwargs)
 
         names = tuple(SAMPLERS)
         generated = [_click_option(option) for option in SAMPLER_OPTIONS]
-        deprecated = [click.option(f"--{old}", _SAMPLER_PREFIX + "deprecated_" + old, hidden=True, default=None,
-                                   type=_click_type(next(o.field for o in SAMPLER_OPTIONS if o.name == new)))
-                      for old, new in DEPRECATED_FLAGS.items()]
+        deprecated = _deprecated_click_options(SAMPLER_OPTIONS, _SAMPLER_PREFIX)
         if multiple:
             choose = click.option("--sampler", "sampler_names", type=click.Choice(names), multiple=True,
                                   help="Sampler(s); repeat the option. " + _sampler_help())
@@ -233,7 +242,8 @@ def sampler_options(func: Command | None = None, *, multiple: bool = False,
         common = [choose,
                   click.option("--ratio", "sampler_ratio", type=float, default=ratio_default, help=ratio_help),
                   click.option("--seed", "sampler_seed", type=int, default=None,
-                               help="Seed of the samplers that draw at random [default: 0].")]
+                               help="Seed of the samplers that draw at random (every sampler takes it; "
+                                    "the grid draws nothing) [default: 0].")]
         for option in reversed(common + generated + deprecated):
             wrapper = option(wrapper)
         return wrapper
@@ -251,12 +261,8 @@ def sampler_request_options(request: SamplerRequest, name: str, *, strict: bool 
     (several samplers at once) it goes only to those that take it."""
     entry = SAMPLERS[name]
     given = dict(request.given)
-    rng = given.pop("rng", request.seed)
-    if not entry.randomised and strict and "rng" in request.given:
-        raise click.UsageError(f"--seed is not an option of sampler {name!r}: it draws nothing at random")
     if strict:
-        also = ("--ratio", "--seed") if entry.randomised else ("--ratio",)
-        _refuse_not_taken(given, entry, "sampler", SAMPLER_OPTIONS, also=also)
+        _refuse_not_taken(given, entry, "sampler", SAMPLER_OPTIONS, also=("--ratio", "--seed"))
     options = {key: value for key, value in given.items() if key in entry.option_names}
     if request.ratio is None:
         raise click.UsageError("--ratio is required: the sampling ratio xi in (0, 1)")
@@ -267,7 +273,7 @@ def sampler_request_options(request: SamplerRequest, name: str, *, strict: bool 
     if missing:
         raise click.UsageError(f"sampler {name!r} needs {', '.join(missing)}")
     check_against_record(entry, options)
-    return {**options, "rng": rng}
+    return {**options, "rng": request.seed}
 
 
 def check_against_record(entry: Any, options: dict) -> None:
@@ -287,7 +293,7 @@ def sample_from_request(scene: Scene, request: SamplerRequest, name: str | None 
     name = request.sampler if name is None else name
     options = sampler_request_options(request, name, strict=strict)
     try:
-        return sample(scene, sampler=name, **options)
+        return sample(scene, name, **options)
     except (ValueError, TypeError, RuntimeError) as exc:
         raise click.ClickException(str(exc)) from None
 
@@ -296,8 +302,7 @@ def refuse_options_no_sampler_takes(request: SamplerRequest) -> None:
     """With several samplers, an option none of them takes is still a mistake worth saying."""
     entries = [SAMPLERS[name] for name in request.samplers]
     flags = {option.name: option.flag for option in SAMPLER_OPTIONS}
-    stray = [flags[name] for name in request.given
-             if name != "rng" and not any(name in entry.option_names for entry in entries)]
+    stray = [flags[name] for name in request.given if not any(name in entry.option_names for entry in entries)]
     if stray:
         raise click.UsageError(f"{', '.join(stray)} is not an option of any sampler chosen "
                                f"({', '.join(request.samplers)})")
@@ -318,7 +323,7 @@ def reconstructor_options(command: Command) -> Command:
     @functools.wraps(command)
     def wrapper(*args, **kwargs):
         method, progress = kwargs.pop("reconstructor_method"), kwargs.pop("reconstructor_progress")
-        given = _given(kwargs, RECONSTRUCTOR_OPTIONS)
+        given = _given(kwargs, RECONSTRUCTOR_OPTIONS, _RECONSTRUCTOR_PREFIX)
         _refuse_not_taken(given, RECONSTRUCTORS[method], "reconstructor", RECONSTRUCTOR_OPTIONS)
         check_against_record(RECONSTRUCTORS[method], given)
         return command(*args, reconstruction=ReconstructorRequest(method, given, progress), **kwargs)
@@ -327,6 +332,7 @@ def reconstructor_options(command: Command) -> Command:
     options = [click.option("--reconstructor", "reconstructor_method", type=click.Choice(tuple(RECONSTRUCTORS)),
                             default="l1-tv2", show_default=True, help=help_text)]
     options += [_click_option(option) for option in RECONSTRUCTOR_OPTIONS]
+    options += _deprecated_click_options(RECONSTRUCTOR_OPTIONS, _RECONSTRUCTOR_PREFIX)
     options.append(click.option("--progress", "reconstructor_progress", is_flag=True,
                                 help="Draw a progress bar on stderr."))
     for option in reversed(options):

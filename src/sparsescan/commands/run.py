@@ -112,7 +112,7 @@ def refuse_sampling_options_with_heldout(request: SamplerRequest, reconstruction
              if context.get_parameter_source(param) is not click.core.ParameterSource.DEFAULT]
     if request.ratio is not None:
         given.append("--ratio")
-    if any(name != "rng" for name in request.given):
+    if request.given:
         given.append("sampler options")
     if reconstruction.progress:
         given.append("--progress")

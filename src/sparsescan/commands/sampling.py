@@ -56,12 +56,16 @@ TABLE_IV_SAMPLERS = ("grid", "oracle", "twostage", "knn")
 @click.option("--chi", default="0.05,0.10,0.15,0.20,0.25", show_default=True,
               help="Comma-separated target compression ratios chi = C / (n N).")
 @click.option("--bits", type=int, default=8, show_default=True, help="Bits per sample n.")
-@click.option("--alpha", type=float, default=0.5, show_default=True, help="Pilot share of the k-NN sampler.")
+@click.option("--alpha", type=float, default=0.5, show_default=True,
+              help="Pilot share of the k-NN sampler: at least 1/(1+k), as the sampler requires (eq. 29).")
+@click.option("--k", "k", type=click.Choice(["4", "8"]), default="4", show_default=True,
+              help="The k-NN sampler's k, which bounds alpha (eq. 29).")
 @click.option("--size", default=None, help="Image size HxW: also print the memory in bits.")
 @click.option("--sampler", "samplers", type=click.Choice(tuple(SAMPLERS)), multiple=True,
               help="Sampler(s) to show; repeat the option. Default: Table IV's grid, oracle, twostage, knn.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-def budget(chi: str, bits: int, alpha: float, size: str | None, samplers: tuple[str, ...], as_json: bool) -> None:
+def budget(chi: str, bits: int, alpha: float, k: str, size: str | None, samplers: tuple[str, ...],
+           as_json: bool) -> None:
     """The largest sampling ratio xi each sampler affords at each chi (Table IV)."""
     from ..budget import budget as method_budget, format_percent
     from ..limits import check_image_size
@@ -84,21 +88,16 @@ def budget(chi: str, bits: int, alpha: float, size: str | None, samplers: tuple[
         except ValueError as exc:
             raise click.BadParameter(str(exc), param_hint="--size") from None
         pixels = height * width
-    from ..budget import MIN_KNN_ALPHA, memory_model_of
-
     methods = samplers or TABLE_IV_SAMPLERS
-    if MIN_KNN_ALPHA <= alpha < 0.2 and any(memory_model_of(m) == "knn" for m in methods):
-        click.echo(f"note: the k-NN sampler takes alpha={alpha:g} only with k=8 (k=4 needs alpha >= 0.2)",
-                   err=True)
     rows = []
     try:
         for method in methods:
-            cells = [method_budget(method, chi=c, bits=bits, alpha=alpha, size=pixels) for c in chis]
+            cells = [method_budget(method, chi=c, bits=bits, alpha=alpha, k=int(k), size=pixels) for c in chis]
             rows.append((method, SAMPLERS[method].label, cells))
     except (ValueError, TypeError) as exc:
         raise click.ClickException(str(exc)) from None
     if as_json:
-        echo_json({"bits": bits, "alpha": alpha, "chi": chis, "size": size, "methods": {
+        echo_json({"bits": bits, "alpha": alpha, "k": int(k), "chi": chis, "size": size, "methods": {
             m: [{"chi": b.chi, "ratio": b.ratio, "memory_bits": b.memory_bits, "capacity_bits": b.capacity_bits}
                 for b in cells] for m, _, cells in rows}})
         return

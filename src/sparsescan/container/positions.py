@@ -92,11 +92,10 @@ def _expander():
     """The k-NN expansion to run band by band: the Rust kernel when built (linear, about 20x the
     numpy reference's speed, which sorts to drop repeats), else the numpy reference. Both emit
     the same positions in the same order (docs/kernel.md §6)."""
-    from ..sampling.engine import native_available
+    from ..engine import native_function
 
-    if native_available():
-        from .._native import expand_representatives as native
-
+    native = native_function("expand_representatives")
+    if native is not None:
         return lambda mask, rows, cols, neighbourhood, shape: native(mask, rows, cols, neighbourhood, shape)
     from ..sampling.kernel.expand import expand_representatives
 

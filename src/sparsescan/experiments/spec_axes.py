@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 from .._validate import check_fraction
 from ..budget import MEMORY_MODELS  # storage families (eq. 15, 20, 31); a sampler's is its registry entry's
-from ..options import rename_deprecated
+from ..deprecation import rename_deprecated
 from .spec_fields import SpecError, _check_label, _plain, _require, _short
 
 BUDGET_KINDS = ("xi", "chi")
@@ -48,7 +48,7 @@ class SamplerSpec:
         params = dict(self.params)
         if entry is not None:
             try:
-                params = rename_deprecated(params, entry.options.DEPRECATED)
+                params = rename_deprecated(params, entry.option_names)
             except TypeError as exc:
                 raise SpecError(f"sampler {self.label!r}: {exc}") from None
         object.__setattr__(self, "params", _plain(params, where=f"sampler {self.label!r} params"))

@@ -87,7 +87,7 @@ def sample_for(config: dict[str, Any], scene: Scene, seed: int) -> Acquisition:
     from ..sampling.registry import sampler
 
     options = sampler(config["sampler"]).with_budget(config["ratio"], config["sampler_params"])
-    return sample(scene, sampler=config["sampler"], rng=seed, **options)
+    return sample(scene, config["sampler"], rng=seed, **options)
 
 
 def run_trial(config: dict[str, Any], seed: int) -> dict[str, Any]:

@@ -64,20 +64,15 @@ import numpy as np
 
 from .._validate import check_choice, check_positive_int, check_positive_real
 from ..acquisition import Acquisition
-from .engine import choose_engine
+from ..engine import native_function, resolve_engine
 from .multigrid import block_sums, harmonic_fill, repeated_blocks
 from .result import ReconstructionInfo
 
-try:  # the Rust kernel; a build without it (or an older one) falls back to the numpy reference
-    from .._native import biharmonic_fill as _native_fill
-except ImportError:
-    _native_fill = None  # type: ignore[assignment]
-try:  # the harmonic fill's multigrid CG came later: an extension without it fills holes in numpy
-    from .._native import harmonic_fill as _native_harmonic
-except ImportError:
-    _native_harmonic = None  # type: ignore[assignment]
+# The Rust kernel's fills; None without the kernel (the numpy reference below runs).
+_native_fill = native_function("biharmonic_fill")
+_native_harmonic = native_function("harmonic_fill")
 
-# The engines (reconstruct/engine.py): "native", the Rust kernel (native/kernel/src/biharmonic.rs,
+# The engines (sparsescan/engine.py): "native", the Rust kernel (native/kernel/src/biharmonic.rs,
 # and multigrid.rs for the hole fill); "numpy", this module's reference.
 
 #: Conjugate-gradient steps per pyramid level (see the module docstring for why 10).
@@ -297,11 +292,6 @@ def _returned_samples(acquisition: Acquisition) -> tuple[np.ndarray, np.ndarray]
     if np.count_nonzero(seen) != indices.size:
         raise ValueError("acquisition indices must not repeat a pixel")
     return indices, values
-
-
-def resolve_engine(engine: str | None) -> str:
-    """None picks the native kernel when it is built, else the numpy reference."""
-    return choose_engine(engine, _native_fill, name="biharmonic_fill")
 
 
 def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = DEFAULT_ITERATIONS,

@@ -53,19 +53,16 @@ import numpy as np
 
 from .._validate import check_choice, check_positive_int, check_positive_real
 from ..acquisition import Acquisition
+from ..engine import native_function, resolve_engine
 from ..operators.base import check_image_shape
 from ..operators.second_order import TV2, TV2_VARIANTS
 from .biharmonic import biharmonic
-from .engine import choose_engine
 from .interpolate import sample_pattern
 from .proximal import project_box_at, project_linf_ball
 from .result import ReconstructionInfo
 
-_native_step: Callable[..., tuple[float, float]] | None
-try:  # one iteration in the Rust kernel; without it (no kernel, or an older build) numpy runs it
-    from .._native import l1_tv2_step as _native_step
-except ImportError:
-    _native_step = None
+#: One iteration in the Rust kernel; None without the kernel (numpy runs it).
+_native_step: Callable[..., tuple[float, float]] | None = native_function("l1_tv2_step")
 
 
 #: sup over frequencies of |symbol of TV2|^2, for both variants (see the module docstring).
@@ -84,11 +81,6 @@ DEFAULT_MAX_ITERATIONS = 2000
 #: Depth is on [0, 1], so the balance between the two steps does not depend on the scene's unit.
 DEFAULT_SIGMA = 10.0
 _STOP_WINDOW = 5
-
-
-def resolve_engine(engine: str | None) -> str:
-    """None picks the native kernel when it is built, else numpy."""
-    return choose_engine(engine, _native_step, name="l1_tv2_step")
 
 
 class L1TV2Solver:

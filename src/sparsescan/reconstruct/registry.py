@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 from .._validate import check_choice
 from ..options import OptionsRecord, option
-from .engine import ENGINES
+from ..engine import ENGINES
 
 
 @dataclass(frozen=True)
@@ -151,7 +151,7 @@ class Reconstructor:
             if name in options:
                 raise TypeError(f"the {name} is chosen by the method name: {self.name!r} fixes "
                                 f"{name}={self.fixed[name]!r}")
-        return self.options.from_options(options, owner=f"method {self.name!r}", names=self.option_names)
+        return self.options.from_options(options, owner=f"reconstructor {self.name!r}")
 
     def given(self, record: OptionsRecord) -> dict:
         """The options set in ``record`` (None means the method's default, so it is not passed)."""

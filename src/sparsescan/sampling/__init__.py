@@ -11,21 +11,18 @@ from typing import Any
 
 from .._validate import RngLike
 from ..acquisition import Acquisition
+from ..deprecation import rename_deprecated
 from ..scene import Scene
 from ..sensor import SimulatedLidar
-from .grid import sample_grid
 from .kernel.expand import expand_representatives
 from .kernel.grid import grid_positions
 from .kernel.pipeline import refine_knn
-from .knn import sample_knn, sample_knn_additive
-from .oracle import sample_oracle
-from .random import sample_random
 from .registry import SAMPLERS, Sampler, sampler
-from .streaming import sample_knn_streaming
+from .sampler import SamplerResult
 
 
 def sampler_options(name: str) -> tuple[str, ...]:
-    """The keyword options the named sampler takes (besides ``rng``).
+    """The keyword options the named sampler takes (besides ``rng``, which every sampler takes).
 
     Parameters
     ----------
@@ -45,22 +42,28 @@ def sampler_options(name: str) -> tuple[str, ...]:
     return sampler(name).options.field_names()
 
 
-def sample(scene: Scene, *, sampler: str = "knn", rng: RngLike = None, **options: Any) -> Acquisition:
-    """Sample ``scene`` with the named sampler; ``options`` are its options (its registry record).
+def sample(scene: Scene, method: str = "knn", *, rng: RngLike = None, **options: Any) -> Acquisition:
+    """Sample ``scene`` with the sampler ``method``; ``options`` are its options (its record).
 
-    >>> acq = sample(scene, sampler="knn", ratio=0.2, k=4, neighbourhood="square", alpha=0.5, rng=1)
+    >>> acq = sample(scene, "knn", ratio=0.2, k=4, neighbourhood="square", alpha=0.5, rng=1)
+
+    This is the keyword way to sample, for people; a loop over frames checks its options once
+    (``record = SAMPLERS[name].options_from(options)``) and calls ``SAMPLERS[name].run(lidar,
+    record, rng)``, which this function also ends in.
 
     Parameters
     ----------
     scene : Scene
         The ground truth the simulated LiDAR measures.
-    sampler : str
+    method : str
         A registered sampler (``SAMPLERS``): "grid", "random", "jittered", "oracle", "knn", ...
+        (``sampler=`` is its deprecated name).
     rng : numpy.random.Generator, int or None
-        The randomness of samplers that draw at random (an int seed, a Generator, or None).
+        The randomness (an int seed, a Generator, or None); every sampler takes it, one that
+        draws nothing at random ignores it.
     **options
-        The sampler's options (its record in :mod:`sparsescan.sampling.registry`), e.g.
-        ``ratio``, ``k``, ``neighbourhood``, ``alpha``.
+        The sampler's options: the fields of its record (``SAMPLERS[method].options``, and
+        ``SAMPLERS[method].signature()``), e.g. ``ratio``, ``k``, ``neighbourhood``, ``alpha``.
 
     Returns
     -------
@@ -74,14 +77,16 @@ def sample(scene: Scene, *, sampler: str = "knn", rng: RngLike = None, **options
     TypeError
         When ``scene`` is no Scene, or an option the sampler does not take is given.
     """
-    entry = SAMPLERS.get(sampler) if isinstance(sampler, str) else None
+    if "sampler" in options:
+        options = rename_deprecated(options, ("method",))
+        method = options.pop("method")
+    entry = SAMPLERS.get(method) if isinstance(method, str) else None
     if entry is None:
-        raise ValueError(f"sampler must be one of {', '.join(SAMPLERS)}; got {sampler!r}")
+        raise ValueError(f"method must be one of {', '.join(SAMPLERS)}; got {method!r}")
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a sparsescan.Scene (see sparsescan.load_scene); got {type(scene).__name__}")
     return entry.run(SimulatedLidar(scene), entry.options_from(options), rng)
 
 
-__all__ = ["SAMPLERS", "Sampler", "sample", "sample_grid", "sample_random", "sample_oracle", "sample_knn",
-           "sample_knn_additive", "sample_knn_streaming", "grid_positions", "expand_representatives",
+__all__ = ["SAMPLERS", "Sampler", "SamplerResult", "sample", "grid_positions", "expand_representatives",
            "refine_knn", "sampler", "sampler_options"]

@@ -1,4 +1,5 @@
-"""The option declarations several samplers' records share: each rule and help line written once.
+"""What several samplers' declarations share: option declarations, cross-field checks and the
+readers of stored params that rebuild a (pilot) grid layout, each written once.
 
 Each sampler's options record lives beside its sampling function (``grid.py``, ``knn.py``, ...)
 and declares its fields with :func:`sparsescan.options.option`; the declarations below are the
@@ -7,35 +8,27 @@ ones more than one record takes.
 
 from __future__ import annotations
 
-from typing import TypeVar
+import math
+import numbers
+from collections.abc import Mapping
+from typing import Any, SupportsFloat
 
-from ..options import OptionDeclaration, OptionsRecord
-from .engine import ENGINES
+from ..budget import check_alpha
+from ..engine import ENGINES
+from ..options import OptionDeclaration
 from .kernel.draw import DRAWS
 from .kernel.expand import NEIGHBOURHOODS, resolve_neighbourhood
 from .kernel.grid import GRID_PHASES
-from .kernel.pipeline import check_alpha
 from .kernel.tau import SOLVERS
 
-_Record = TypeVar("_Record", bound=OptionsRecord)
-
-
-def check_record(options: object, record: type[_Record]) -> _Record:
-    """``options`` when it is a ``record``; a sampler's ``measure_*`` function trusts what its
-    record checked, so anything else is refused here, naming what it takes."""
-    if not isinstance(options, record):
-        raise TypeError(f"options must be a {record.__name__} record ({record.__name__}.from_options, or the "
-                        f"sampler's keyword function); got {type(options).__name__}")
-    return options
-
-
 RATIO: OptionDeclaration = dict(check="fraction", help="Sampling ratio xi in (0, 1): the share of the pixels measured.")
-ENGINE: OptionDeclaration = dict(check="choice", choices=ENGINES, optional=True,
+ENGINE: OptionDeclaration = dict(check="choice", choices=ENGINES, optional=True, stored="never",
                                  help="Kernel: native (Rust) or numpy (the reference); default native when built.")
-PHASE: OptionDeclaration = dict(check="choice", choices=GRID_PHASES,
+# Frames and results written before the phase option existed are centred: the default is not stored.
+PHASE: OptionDeclaration = dict(check="choice", choices=GRID_PHASES, stored="unless_default",
                                 help="(Pilot) grid start: centred (Sec. IV-C) or origin (ceil(i*step), Table V's grid).")
 SOLVER: OptionDeclaration = dict(check="choice", choices=SOLVERS, help="How tau of eq. 8 is solved.")
-ITERATIONS: OptionDeclaration = dict(check="positive_int", help="Iteration cap of the tau solver.")
+ITERATIONS: OptionDeclaration = dict(check="positive_int", stored="never", help="Iteration cap of the tau solver.")
 DRAW: OptionDeclaration = dict(check="choice", choices=DRAWS,
                                help="Bernoulli draw of the representatives, or the largest gradients.")
 K: OptionDeclaration = dict(check="choice", choices=(4, 8), help="k-NN expansion: 4 or 8 neighbours.")
@@ -57,3 +50,38 @@ class NeighbourhoodChecks:
         object.__setattr__(self, "neighbourhood", resolve_neighbourhood(self.k, self.neighbourhood))
         if hasattr(self, "alpha"):
             check_alpha(getattr(self, "alpha"), self.k)
+
+
+# --- reading stored params back (the frame container rebuilds positions from them) --------------
+
+def fraction_param(params: Mapping[str, Any], key: str) -> float:
+    """``params[key]``, a number in (0, 1), or a ValueError naming the key."""
+    value = params.get(key)
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not _finite(value) \
+            or not 0.0 < float(value) < 1.0:
+        raise ValueError(f"params[{key!r}] must be a number in (0, 1); got {value!r}")
+    return float(value)
+
+
+def _finite(number: SupportsFloat) -> bool:
+    try:
+        return math.isfinite(number)
+    except OverflowError:  # an integer too large for a float
+        return False
+
+
+def neighbourhood_param(params: Mapping[str, Any]) -> str:
+    """The stored k-NN neighbourhood (under its deprecated name "shape" in older frames)."""
+    key = "neighbourhood" if "neighbourhood" in params or "shape" not in params else "shape"
+    name = params.get(key)
+    if name not in NEIGHBOURHOODS:
+        raise ValueError(f"params[{key!r}] must be one of {NEIGHBOURHOODS}; got {name!r}")
+    return name
+
+
+def phase_param(params: Mapping[str, Any]) -> str:
+    """The stored grid phase; frames written before the phase option carry none: centred."""
+    phase = params.get("phase", "centred")
+    if phase not in GRID_PHASES:
+        raise ValueError(f"params['phase'] must be one of {GRID_PHASES}; got {phase!r}")
+    return phase

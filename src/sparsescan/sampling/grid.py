@@ -9,51 +9,45 @@ pixel, ``ceil(i*step)``: the phase that reproduces Table V's grid row (see kerne
 achieved ratio therefore differs from the nominal one by the rounding of
 the position count on each axis (reported by ``Acquisition.ratio_achieved``).
 
-``GridOptions`` is the grid's options record; ``measure_grid`` samples with a checked record and
-``sample_grid`` is the same with keyword options.
+``GridOptions`` is the grid's options record and ``grid_sampler`` its entry.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from .._validate import RngLike
-from ..acquisition import Acquisition
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
-from .declarations import PHASE, RATIO, check_record
+from .declarations import PHASE, RATIO, fraction_param, phase_param
 from .kernel.grid import grid_pattern, grid_step
+from .sampler import PatternLayout, SamplerResult, declares
 
 
 @dataclass(frozen=True)
 class GridOptions(OptionsRecord):
-    """The options of the uniform grid; see :func:`sample_grid`."""
+    """The options of the uniform grid (:data:`grid_sampler`)."""
 
     ratio: float = option(**RATIO)
     phase: str = option("centred", **PHASE)
 
 
-def sample_grid(lidar: SimulatedLidar, *, ratio: float, phase: str = "centred") -> Acquisition:
-    """Measure the uniform grid of ``ratio``; its pattern needs no storage (eq. 20)."""
-    return measure_grid(lidar, GridOptions.from_options({"ratio": ratio, "phase": phase}, owner="sample_grid"))
+def grid_layout(params: Mapping[str, Any]) -> PatternLayout:
+    """The grid a stored grid frame's params fix."""
+    return PatternLayout(fraction_param(params, "ratio"), phase=phase_param(params))
 
 
-def measure_grid(lidar: SimulatedLidar, options: GridOptions, rng: RngLike = None) -> Acquisition:
-    """:func:`sample_grid` with its options as a checked record (what the registry calls); the
-    grid draws nothing, so ``rng`` is unused."""
-    options = check_record(options, GridOptions)
-    ratio, phase = options.ratio, options.phase
+@declares("grid", GridOptions, pattern_kind="none", memory_model="grid", randomised=False, layout=grid_layout,
+          label="Uniform grid", help="Uniform grid of eq. 25-26; its pattern costs nothing to store (eq. 20).")
+def grid_sampler(lidar: SimulatedLidar, options: GridOptions, rng: RngLike) -> SamplerResult:
+    """Measure the uniform grid of ``options.ratio``; it draws nothing, so ``rng`` is unused."""
     lidar.reset_clock()
-    rows, cols, indices = grid_pattern(lidar.shape, ratio, phase=phase)
+    rows, cols, indices = grid_pattern(lidar.shape, options.ratio, phase=options.phase)
     lidar.measure(indices, stage="pilot")
-    return Acquisition.measured_by(
-        lidar, sampler="grid",
-        ratio_target=ratio, pattern_kind="none", params={"ratio": ratio, **phase_params(phase)},
-        info={"step": grid_step(ratio), "grid_rows": int(rows.size), "grid_cols": int(cols.size)},
-    )
+    return SamplerResult(options.ratio, info={"step": grid_step(options.ratio), "grid_rows": int(rows.size),
+                                              "grid_cols": int(cols.size)})
 
 
-def phase_params(phase: str) -> dict:
-    """The phase as a recorded parameter; the default is left out, so that frames and results
-    written before the option existed (all centred) read the same."""
-    return {} if phase == "centred" else {"phase": phase}
+__all__ = ["GridOptions", "grid_layout", "grid_sampler"]

@@ -5,7 +5,7 @@ The cells are the grid's step x step blocks (``step = sqrt(1 / ratio)``, cell ed
 ``floor(i * step)``), so the count is the grid's, close to xi N, and the samples cover the image as
 evenly as a grid while no two frames share a pattern. The pattern is irregular, so it is stored as
 the N-bit map of eq. 15. It is the worked example of docs/adding-a-sampler.md: this file and one
-registry entry are all the library needed to know of it.
+line in the registry's list are all the library needed to know of it.
 """
 
 from __future__ import annotations
@@ -16,15 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import RngLike, make_rng
-from ..acquisition import Acquisition
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
-from .declarations import check_record
+from .sampler import SamplerResult, declares
 
 
 @dataclass(frozen=True)
 class JitteredOptions(OptionsRecord):
-    """The options of :func:`sample_jittered` (``rng`` comes separately: the entry says it draws)."""
+    """The options of the jittered grid (:data:`jittered_sampler`)."""
 
     ratio: float = option(check="fraction", help="Sampling ratio xi in (0, 1): one sample per 1/xi pixels.")
 
@@ -37,33 +36,15 @@ def cell_edges(length: int, step: float) -> np.typing.NDArray[np.int64]:
     return np.unique(np.minimum(edges, length))
 
 
-def sample_jittered(lidar: SimulatedLidar, *, ratio: float, rng: RngLike = None) -> Acquisition:
-    """One uniformly drawn pixel per cell of the step = sqrt(1/ratio) grid, in raster order of the cells.
-
-    Parameters
-    ----------
-    lidar : SimulatedLidar
-        The sensor over the scene; the sampler learns depth only through it.
-    ratio : float
-        The budget xi in (0, 1): the grid step is sqrt(1 / xi).
-    rng : numpy.random.Generator, int or None
-        The randomness (an int seed gives both engines the same draw).
-
-    Returns
-    -------
-    Acquisition
-        The measured positions and values, the stages and the pattern code.
-    """
-    return measure_jittered(lidar, JitteredOptions.from_options({"ratio": ratio}, owner="sample_jittered"), rng)
-
-
-def measure_jittered(lidar: SimulatedLidar, options: JitteredOptions, rng: RngLike = None) -> Acquisition:
-    """:func:`sample_jittered` with its options as a checked record (what the registry calls)."""
-    ratio = check_record(options, JitteredOptions).ratio
+@declares("jittered", JitteredOptions, pattern_kind="full", memory_model="irregular", randomised=True,
+          label="Jittered grid",
+          help="One pixel drawn uniformly in each cell of the grid (stratified); the N-bit map of eq. 15.")
+def jittered_sampler(lidar: SimulatedLidar, options: JitteredOptions, rng: RngLike) -> SamplerResult:
+    """One uniformly drawn pixel per cell of the step = sqrt(1/ratio) grid, in raster order of the cells."""
     gen = make_rng(rng)
     lidar.reset_clock()
     height, width = lidar.shape
-    step = math.sqrt(1.0 / ratio)
+    step = math.sqrt(1.0 / options.ratio)
     row_edges, col_edges = cell_edges(height, step), cell_edges(width, step)
     row_low, row_size = row_edges[:-1], np.diff(row_edges)
     col_low, col_size = col_edges[:-1], np.diff(col_edges)
@@ -71,11 +52,7 @@ def measure_jittered(lidar: SimulatedLidar, options: JitteredOptions, rng: RngLi
     cols = col_low[None, :] + np.floor(gen.random((row_low.size, col_low.size)) * col_size[None, :]).astype(np.int64)
     indices = (rows * width + cols).ravel()
     lidar.measure(indices, stage="pilot")
-    return Acquisition.measured_by(
-        lidar, sampler="jittered",
-        ratio_target=ratio, pattern_kind="full", params={"ratio": ratio},
-        info={"step": step, "cells": int(indices.size)},
-    )
+    return SamplerResult(options.ratio, info={"step": step, "cells": int(indices.size)})
 
 
-__all__ = ["JitteredOptions", "cell_edges", "measure_jittered", "sample_jittered"]
+__all__ = ["JitteredOptions", "cell_edges", "jittered_sampler"]

@@ -12,14 +12,12 @@ The additive mode of Fig. 7-8 places a given extra fraction on top of a grid at 
 |S_eta| = extra * N / k.
 
 This module drives the sensor: it measures the pilot grid, hands it to the refinement and
-measures S2. ``KnnOptions`` and ``KnnAdditiveOptions`` are the samplers' options records (the
-registry's); ``measure_knn`` and ``measure_knn_additive`` sample with a checked record, and
-``sample_knn`` and ``sample_knn_additive`` are the same with keyword options, checked into the
-record first, so every option is checked once. The refinement itself lives in
+measures S2. ``KnnOptions`` and ``KnnAdditiveOptions`` are the samplers' options records and
+``knn_sampler`` and ``knn_additive_sampler`` their entries. The refinement itself lives in
 :mod:`sparsescan.sampling.kernel` (``pipeline.py``: ``refine_knn``; ``expand.py``: the
 neighbourhoods of Fig. 3 and their reading; the arithmetic is docs/kernel.md).
 ``engine="numpy"`` runs that numpy reference, ``engine="native"`` the Rust kernel (bit-identical
-for the same seed); :mod:`sparsescan.sampling.engine` chooses between them.
+for the same seed); :mod:`sparsescan.engine` chooses between them.
 """
 
 from __future__ import annotations
@@ -32,22 +30,21 @@ from typing import Any
 import numpy as np
 
 from .._validate import RngLike, seed_from_rng
-from ..acquisition import Acquisition
-from ..options import DEPRECATED_NAMES, OptionsRecord, option, rename_deprecated
+from ..budget import eta_for
+from ..engine import native_kernel, resolve_engine
+from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
 from .declarations import (ALPHA, DRAW, ENGINE, ITERATIONS, K, NEIGHBOURHOOD, PHASE, RATIO, SOLVER,
-                           NeighbourhoodChecks, check_record)
-from .engine import native_kernel, resolve_engine
-from .grid import phase_params
+                           NeighbourhoodChecks, fraction_param, neighbourhood_param, phase_param)
 from .kernel.grid import grid_pattern
-from .kernel.pipeline import eta_for, refine_knn
+from .kernel.pipeline import refine_knn
+from .sampler import PatternLayout, SamplerResult, declares
 
 
 @dataclass(frozen=True)
 class KnnOptions(NeighbourhoodChecks, OptionsRecord):
-    """The options of the k-NN sampler (Alg. 1); see :func:`sample_knn`."""
+    """The options of the k-NN sampler, Alg. 1 (:data:`knn_sampler`)."""
 
-    DEPRECATED = {"shape": "neighbourhood", "representatives": "draw"}
     ratio: float = option(**RATIO)
     k: int = option(4, **K)
     neighbourhood: str | None = option(None, **NEIGHBOURHOOD)
@@ -61,9 +58,8 @@ class KnnOptions(NeighbourhoodChecks, OptionsRecord):
 
 @dataclass(frozen=True)
 class KnnAdditiveOptions(NeighbourhoodChecks, OptionsRecord):
-    """The options of the additive k-NN sampler (Fig. 7-8); see :func:`sample_knn_additive`."""
+    """The options of the additive k-NN sampler, Fig. 7-8 (:data:`knn_additive_sampler`)."""
 
-    DEPRECATED = {"shape": "neighbourhood", "representatives": "draw"}
     pilot_ratio: float = option(check="fraction", help="Ratio xi0 of the pilot grid (Fig. 7-8).")
     extra_ratio: float = option(check="fraction", help="Fraction of N added by k-NN expansion on top of the grid.")
     k: int = option(4, **K)
@@ -81,150 +77,47 @@ class KnnAdditiveOptions(NeighbourhoodChecks, OptionsRecord):
                              f"has: at most k * pilot_ratio = {self.k * self.pilot_ratio:g} with k={self.k}")
 
 
-def sample_knn(lidar: SimulatedLidar, *, ratio: float, k: int = 4, neighbourhood: str | None = None,
-               alpha: float = 0.5, draw: str = "random", solver: str = "exact",
-               iterations: int = 64, rng: RngLike = None, engine: str | None = None,
-               phase: str = "centred", **deprecated: Any) -> Acquisition:
-    """Alg. 1 with budget ``ratio`` (xi), pilot share ``alpha`` and the k-NN ``neighbourhood``.
-
-    ``shape=`` and ``representatives=`` are the deprecated names of ``neighbourhood=`` and ``draw=``.
-
-    Parameters
-    ----------
-    lidar : SimulatedLidar
-        The sensor over the scene; the sampler learns depth only through it.
-    ratio : float
-        The budget xi in (0, 1): the share of the pixels measured.
-    k : {4, 8}
-        Neighbours each representative expands to.
-    neighbourhood : {"square", "diamond", "8nn"} or None
-        The k-NN neighbourhood of Fig. 3; None: square for k=4, 8nn for k=8.
-    alpha : float
-        The pilot share of the budget (eq. 25), in (0, 1) with eta <= 1 (eq. 29).
-    draw : {"random", "deterministic"}
-        Bernoulli draw of the representatives, or the largest gradients.
-    solver : {"exact", "bisection", "fixed"}
-        How tau of eq. 8 is solved.
-    iterations : int
-        Iteration cap of the tau solver (>= 1).
-    rng : numpy.random.Generator, int or None
-        The randomness (an int seed gives both engines the same draw).
-    engine : {"native", "numpy"} or None
-        The Rust kernel or the numpy reference (bit-identical); None: native when built.
-    phase : {"centred", "origin"}
-        Phase of the pilot grid: Sec. IV-C's centred start, or the first pixel (Table V's grid).
-    **deprecated
-        shape= and representatives=, the old names of neighbourhood= and draw=.
-
-    Returns
-    -------
-    Acquisition
-        The measured positions and values, the stages and the pattern code.
-
-    Raises
-    ------
-    ValueError
-        A value outside what is allowed (naming the parameter), e.g. an infeasible alpha.
-    TypeError
-        An unknown keyword.
-    """
-    if deprecated:
-        renamed = _renamed(deprecated)
-        neighbourhood, draw = renamed.get("neighbourhood", neighbourhood), renamed.get("draw", draw)
-    options = KnnOptions.from_options(
-        {"ratio": ratio, "k": k, "neighbourhood": neighbourhood, "alpha": alpha, "draw": draw, "solver": solver,
-         "iterations": iterations, "engine": engine, "phase": phase}, owner="sample_knn")
-    return measure_knn(lidar, options, rng)
+def knn_layout(params: Mapping[str, Any]) -> PatternLayout:
+    """The pilot grid (at alpha * xi) and neighbourhood a stored k-NN frame's params fix."""
+    neighbourhood = neighbourhood_param(params)
+    ratio = fraction_param(params, "alpha") * fraction_param(params, "ratio")
+    if not ratio > 0.0:
+        raise ValueError(f"the pilot ratio alpha * ratio underflows to {ratio!r}")
+    return PatternLayout(ratio, minimum=2, neighbourhood=neighbourhood, phase=phase_param(params))
 
 
-def measure_knn(lidar: SimulatedLidar, options: KnnOptions, rng: RngLike = None) -> Acquisition:
-    """:func:`sample_knn` with its options as a checked record (what the registry calls)."""
-    options = check_record(options, KnnOptions)
+def _additive_layout(params: Mapping[str, Any]) -> PatternLayout:
+    return PatternLayout(fraction_param(params, "pilot_ratio"), minimum=2, neighbourhood=neighbourhood_param(params),
+                         phase=phase_param(params))
+
+
+def _additive_budget(ratio: float, params: Mapping[str, Any]) -> dict[str, Any]:
+    # Fig. 8: the budget is the total ratio; what lies above the pilot grid is the added fraction.
+    if "pilot_ratio" not in params:
+        raise ValueError("knn-additive needs params['pilot_ratio'] (the grid's xi0) beside a budget")
+    return {**params, "extra_ratio": ratio - float(params["pilot_ratio"])}
+
+
+@declares("knn", KnnOptions, pattern_kind="representatives", memory_model="knn", randomised=True,
+          layout=knn_layout, label="This work (k-NN)",
+          help="The paper's sampler (Alg. 1): pilot grid, gradient sampling, k-NN expansion.")
+def knn_sampler(lidar: SimulatedLidar, options: KnnOptions, rng: RngLike) -> SamplerResult:
+    """Alg. 1 with budget ``ratio`` (xi), pilot share ``alpha`` and the k-NN ``neighbourhood``."""
     eta = eta_for(options.alpha, options.k)
-    return _sample_expanding(
-        lidar, options, pilot_ratio=options.alpha * options.ratio, count_of=lambda m: _count(eta * m, m), rng=rng,
-        sampler="knn", ratio_target=options.ratio,
-        params={"ratio": options.ratio, "k": options.k, "neighbourhood": options.neighbourhood,
-                "alpha": options.alpha, **phase_params(options.phase)},
-        info={"eta": eta},
-    )
+    return _sample_expanding(lidar, options, pilot_ratio=options.alpha * options.ratio,
+                             count_of=lambda m: _count(eta * m, m), rng=rng, ratio_target=options.ratio,
+                             info={"eta": eta})
 
 
-def sample_knn_additive(lidar: SimulatedLidar, *, pilot_ratio: float, extra_ratio: float, k: int = 4,
-                        neighbourhood: str | None = None, draw: str = "random",
-                        solver: str = "exact", iterations: int = 64, rng: RngLike = None,
-                        engine: str | None = None, phase: str = "centred", **deprecated: Any) -> Acquisition:
-    """Fig. 7-8: a grid at ``pilot_ratio`` plus ``extra_ratio`` of N placed by k-NN expansion.
-
-    Parameters
-    ----------
-    lidar : SimulatedLidar
-        The sensor over the scene; the sampler learns depth only through it.
-    pilot_ratio : float
-        Ratio xi0 of the pilot grid, in (0, 1).
-    extra_ratio : float
-        Fraction of N added by k-NN expansion, in (0, 1), at most k * pilot_ratio.
-    k : {4, 8}
-        Neighbours each representative expands to.
-    neighbourhood : {"square", "diamond", "8nn"} or None
-        The k-NN neighbourhood of Fig. 3; None: square for k=4, 8nn for k=8.
-    draw : {"random", "deterministic"}
-        Bernoulli draw of the representatives, or the largest gradients.
-    solver : {"exact", "bisection", "fixed"}
-        How tau of eq. 8 is solved.
-    iterations : int
-        Iteration cap of the tau solver (>= 1).
-    rng : numpy.random.Generator, int or None
-        The randomness (an int seed gives both engines the same draw).
-    engine : {"native", "numpy"} or None
-        The Rust kernel or the numpy reference (bit-identical); None: native when built.
-    phase : {"centred", "origin"}
-        Phase of the pilot grid: Sec. IV-C's centred start, or the first pixel (Table V's grid).
-    **deprecated
-        shape= and representatives=, the old names of neighbourhood= and draw=.
-
-    Returns
-    -------
-    Acquisition
-        The measured positions and values, the stages and the pattern code.
-
-    Raises
-    ------
-    ValueError
-        A value outside what is allowed (naming the parameter).
-    TypeError
-        An unknown keyword.
-    """
-    if deprecated:
-        renamed = _renamed(deprecated)
-        neighbourhood, draw = renamed.get("neighbourhood", neighbourhood), renamed.get("draw", draw)
-    options = KnnAdditiveOptions.from_options(
-        {"pilot_ratio": pilot_ratio, "extra_ratio": extra_ratio, "k": k, "neighbourhood": neighbourhood,
-         "draw": draw, "solver": solver, "iterations": iterations, "engine": engine, "phase": phase},
-        owner="sample_knn_additive")
-    return measure_knn_additive(lidar, options, rng)
-
-
-def measure_knn_additive(lidar: SimulatedLidar, options: KnnAdditiveOptions, rng: RngLike = None) -> Acquisition:
-    """:func:`sample_knn_additive` with its options as a checked record (what the registry calls)."""
-    options = check_record(options, KnnAdditiveOptions)
+@declares("knn-additive", KnnAdditiveOptions, pattern_kind="representatives", memory_model="knn", randomised=True,
+          layout=_additive_layout, with_budget=_additive_budget, ratio_option="pilot_ratio", label="k-NN additive",
+          help="Fig. 7-8: a grid at --ratio (xi0) plus --extra-ratio of N by k-NN expansion.")
+def knn_additive_sampler(lidar: SimulatedLidar, options: KnnAdditiveOptions, rng: RngLike) -> SamplerResult:
+    """Fig. 7-8: a grid at ``pilot_ratio`` plus ``extra_ratio`` of N placed by k-NN expansion."""
     representatives = options.extra_ratio * lidar.size / options.k
-    return _sample_expanding(
-        lidar, options, pilot_ratio=options.pilot_ratio, count_of=lambda m: _count(representatives, m), rng=rng,
-        sampler="knn-additive", ratio_target=options.pilot_ratio + options.extra_ratio,
-        params={"pilot_ratio": options.pilot_ratio, "extra_ratio": options.extra_ratio, "k": options.k,
-                "neighbourhood": options.neighbourhood, **phase_params(options.phase)},
-        info={},
-    )
-
-
-def _renamed(deprecated: Mapping[str, Any], *,
-             allowed: tuple[str, ...] = ("shape", "representatives")) -> dict[str, Any]:
-    """The deprecated keywords (``shape=``, ``representatives=``) under their new names."""
-    unknown = sorted(set(deprecated) - set(allowed))
-    if unknown:
-        raise TypeError(f"unexpected keyword argument(s) {', '.join(unknown)}")
-    return rename_deprecated(deprecated, DEPRECATED_NAMES)
+    return _sample_expanding(lidar, options, pilot_ratio=options.pilot_ratio,
+                             count_of=lambda m: _count(representatives, m), rng=rng,
+                             ratio_target=options.pilot_ratio + options.extra_ratio, info={})
 
 
 def _count(expected: float, pilot_count: int) -> int:
@@ -232,8 +125,8 @@ def _count(expected: float, pilot_count: int) -> int:
 
 
 def _sample_expanding(lidar: SimulatedLidar, options: KnnOptions | KnnAdditiveOptions, *, pilot_ratio: float,
-                      count_of: Callable[[int], int], rng: RngLike, sampler: str, ratio_target: float,
-                      params: dict[str, Any], info: dict[str, Any]) -> Acquisition:
+                      count_of: Callable[[int], int], rng: RngLike, ratio_target: float,
+                      info: dict[str, Any]) -> SamplerResult:
     k, neighbourhood, draw, solver, iterations = (options.k, options.neighbourhood, options.draw, options.solver,
                                                   options.iterations)
     engine = resolve_engine(options.engine)
@@ -257,12 +150,13 @@ def _sample_expanding(lidar: SimulatedLidar, options: KnnOptions | KnnAdditiveOp
             x1, rows, cols, height, width, count=count, neighbourhood=neighbourhood, draw=draw,
             seed=seed, solver=solver, iterations=iterations)
     lidar.measure(s2, stage="refinement")
-    return Acquisition.measured_by(
-        lidar, sampler=sampler,
-        ratio_target=ratio_target, pattern_kind="representatives", pattern_code=selected,
-        params={**params, "draw": draw, "solver": solver, "seed": seed},
+    return SamplerResult(
+        ratio_target, pattern_code=selected, params={"seed": seed},
         info={**info, "tau": float(tau), "tau_iterations": int(used), "engine": engine,
               "pilot_ratio": pilot_ratio, "representatives_target": count,
               "representatives_selected": int(np.count_nonzero(selected)), "grid_rows": int(rows.size),
               "grid_cols": int(cols.size)},
     )
+
+
+__all__ = ["KnnAdditiveOptions", "KnnOptions", "knn_additive_sampler", "knn_layout", "knn_sampler"]

@@ -8,7 +8,7 @@ streaming; the rule, and why the pattern matches the two-pass sampler's for the 
 :mod:`sparsescan.sampling.kernel.streaming`. What the single pass costs in PSNR is measured by
 ``benchmarks/bench_native.py --streaming``.
 
-``sample_knn_streaming`` runs the refinement against a sensor, in the interleaved order a real
+``knn_streaming_sampler`` (its entry) runs the refinement against a sensor, in the interleaved order a real
 scan would use: with ``engine="native"`` the Rust kernel's row-by-row ``Streamer``, with
 ``engine="numpy"`` the numpy reference ``kernel.streaming.stream_refine`` (bit-identical).
 """
@@ -21,16 +21,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import RngLike, seed_from_rng, warn_at_caller
-from ..acquisition import Acquisition
+from ..budget import eta_for
+from ..engine import native_kernel, resolve_engine
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
-from .declarations import ALPHA, ENGINE, K, NEIGHBOURHOOD, RATIO, NeighbourhoodChecks, check_record
-from .engine import native_kernel, resolve_engine
+from .declarations import ALPHA, ENGINE, K, NEIGHBOURHOOD, RATIO, NeighbourhoodChecks
 from .kernel.expand import expand_representatives
 from .kernel.grid import grid_axes, grid_indices
-from .kernel.pipeline import eta_for
 from .kernel.streaming import stream_refine
-from .knn import _renamed
+from .knn import knn_layout
+from .sampler import SamplerResult, declares
 
 
 #: Below this share of its budget xi a streaming frame warns that it underspent (RuntimeWarning).
@@ -39,9 +39,8 @@ UNDERSPENT_SHARE = 0.8
 
 @dataclass(frozen=True)
 class KnnStreamingOptions(NeighbourhoodChecks, OptionsRecord):
-    """The options of the streaming k-NN sampler; see :func:`sample_knn_streaming`."""
+    """The options of the streaming k-NN sampler (:data:`knn_streaming_sampler`)."""
 
-    DEPRECATED = {"shape": "neighbourhood"}
     ratio: float = option(**RATIO)
     k: int = option(4, **K)
     neighbourhood: str | None = option(None, **NEIGHBOURHOOD)
@@ -51,24 +50,13 @@ class KnnStreamingOptions(NeighbourhoodChecks, OptionsRecord):
     engine: str | None = option(None, **ENGINE)
 
 
-def sample_knn_streaming(lidar: SimulatedLidar, *, ratio: float, k: int = 4, neighbourhood: str | None = None,
-                         alpha: float = 0.5, tau: float | None = None, rng: RngLike = None,
-                         engine: str | None = None, **deprecated) -> Acquisition:
+@declares("knn-streaming", KnnStreamingOptions, pattern_kind="representatives", memory_model="knn", randomised=True,
+          layout=knn_layout, label="k-NN streaming",
+          help="Alg. 1 in a single pass: each pilot row refined as the next one is measured.")
+def knn_streaming_sampler(lidar: SimulatedLidar, options: KnnStreamingOptions, rng: RngLike) -> SamplerResult:
     """Alg. 1's budget and pattern with a single pass: pilot row r + 1 is measured, then the
     refinement of pilot row r. ``tau`` None estimates tau while streaming; a number carries it
-    (e.g. ``previous.info["tau_end"]`` of the previous frame). ``shape=`` is the deprecated name of
-    ``neighbourhood=``."""
-    if deprecated:
-        neighbourhood = _renamed(deprecated, allowed=("shape",)).get("neighbourhood", neighbourhood)
-    options = KnnStreamingOptions.from_options(
-        {"ratio": ratio, "k": k, "neighbourhood": neighbourhood, "alpha": alpha, "tau": tau, "engine": engine},
-        owner="sample_knn_streaming")
-    return measure_knn_streaming(lidar, options, rng)
-
-
-def measure_knn_streaming(lidar: SimulatedLidar, options: KnnStreamingOptions, rng: RngLike = None) -> Acquisition:
-    """:func:`sample_knn_streaming` with its options as a checked record (what the registry calls)."""
-    options = check_record(options, KnnStreamingOptions)
+    (e.g. ``previous.info["tau_end"]`` of the previous frame)."""
     ratio, k, neighbourhood, alpha, tau = options.ratio, options.k, options.neighbourhood, options.alpha, options.tau
     assert neighbourhood is not None  # the record's check() has resolved None to k's default
     engine = resolve_engine(options.engine)
@@ -93,10 +81,8 @@ def measure_knn_streaming(lidar: SimulatedLidar, options: KnnStreamingOptions, r
             f"of {count} representatives drawn): the running tau estimate saw too little gradient "
             "(a flat scene?); pass tau= (e.g. a previous frame's info['tau_end']) or use sampler 'knn'",
             RuntimeWarning)
-    return Acquisition.measured_by(
-        lidar, sampler="knn-streaming", ratio_target=ratio,
-        pattern_kind="representatives", pattern_code=np.asarray(selected, dtype=bool),
-        params={"ratio": ratio, "k": k, "neighbourhood": neighbourhood, "alpha": alpha, "tau": tau, "seed": seed},
+    return SamplerResult(
+        ratio, pattern_code=np.asarray(selected, dtype=bool), params={"seed": seed},
         info={"tau_end": float(last_tau), "engine": engine, "representatives_target": count,
               "representatives_selected": int(np.count_nonzero(selected)), "grid_rows": nh,
               "grid_cols": nw},

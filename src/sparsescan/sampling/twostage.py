@@ -24,19 +24,20 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import RngLike, check_choice, make_rng
+from .._validate import RngLike, make_rng
 from ..acquisition import Acquisition
-from ..options import DEPRECATED_NAMES, OptionsRecord, option, rename_deprecated
+from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
-from .declarations import ALPHA, RATIO, check_record
+from .declarations import ALPHA, RATIO
 from .kernel.draw import select_representatives
 from .kernel.gradient import gradient_magnitude
 from .kernel.pipeline import selection_count
+from .sampler import SamplerResult, declares
 
 if TYPE_CHECKING:
     from ..reconstruct.result import ReconstructionInfo
 
-__all__ = ["GUIDES", "TwoStageOptions", "measure_twostage", "measure_twostage_rgb", "sample_twostage"]
+__all__ = ["GUIDES", "TwoStageOptions", "twostage_rgb_sampler", "twostage_sampler"]
 
 GUIDES = ("random", "rgb")
 
@@ -52,9 +53,9 @@ def _reconstructor_names() -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class TwoStageOptions(OptionsRecord):
-    """The options of two-stage sampling [13] (either guide); see :func:`sample_twostage`."""
+    """The options of two-stage sampling [13], either guide (:data:`twostage_sampler`,
+    :data:`twostage_rgb_sampler`)."""
 
-    DEPRECATED = {"pilot_fraction": "alpha"}
     ratio: float = option(**RATIO)
     alpha: float = option(0.5, **ALPHA)
     reconstructor: str = option("admm-wtct", check="choice", choices=_reconstructor_names(),
@@ -64,50 +65,35 @@ class TwoStageOptions(OptionsRecord):
                                                    help="Keyword options of the intermediate reconstructor.")
 
 
-def sample_twostage(lidar: SimulatedLidar, *, ratio: float, alpha: float = 0.5,
-                    reconstructor: str = "admm-wtct", guide: str = "random", rng: RngLike = None,
-                    reconstructor_options: Mapping[str, Any] | None = None, **deprecated: Any) -> Acquisition:
+@declares("twostage", TwoStageOptions, pattern_kind="full", memory_model="irregular", randomised=True,
+          label="[13] two-stage", help="Two-stage sampling [13]: random pilot, reconstruction, gradient refinement.")
+def twostage_sampler(lidar: SimulatedLidar, options: TwoStageOptions, rng: RngLike) -> SamplerResult:
+    """Two-stage sampling [13] with a uniformly random pilot (see :func:`_two_stage`)."""
+    return _two_stage(lidar, options, rng, "random")
+
+
+@declares("twostage-rgb", TwoStageOptions, pattern_kind="full", memory_model="irregular", randomised=True,
+          label="[13] w/ RGB", help="Two-stage sampling [13] with the pilot placed on the colour view's gradient.")
+def twostage_rgb_sampler(lidar: SimulatedLidar, options: TwoStageOptions, rng: RngLike) -> SamplerResult:
+    """Two-stage sampling [13] with the pilot on the colour view's gradient (see :func:`_two_stage`)."""
+    return _two_stage(lidar, options, rng, "rgb")
+
+
+def _two_stage(lidar: SimulatedLidar, options: TwoStageOptions, rng: RngLike, guide: str) -> SamplerResult:
     """Two-stage sampling [13] with a budget of ``ratio`` (xi, in (0, 1)) of the pixels.
 
-    ``alpha`` (in (0, 1); ``pilot_fraction=`` is its deprecated name) of the floor(xi N + 0.5) samples go to the pilot stage:
+    ``alpha`` (in (0, 1)) of the floor(xi N + 0.5) samples go to the pilot stage:
     ``guide="random"`` draws exactly that many pixels uniformly; ``guide="rgb"`` draws them by
     gradient sampling on the colour view (Bernoulli, so their number is random with that mean).
     The rest of the budget goes to the refinement stage, drawn by Bernoulli(p_j) on the gradient
     of the ``reconstructor``'s estimate from the pilot samples (``reconstructor_options`` are its
-    keyword options), among the pixels not yet measured. Returns an Acquisition with sampler
-    "twostage" (or "twostage-rgb") and the N-bit pattern map as its pattern code.
+    keyword options), among the pixels not yet measured. The pattern code is the N-bit map.
     """
-    if deprecated:
-        unknown = sorted(set(deprecated) - {"pilot_fraction"})
-        if unknown:
-            raise TypeError(f"unexpected keyword argument(s) {', '.join(unknown)}")
-        alpha = rename_deprecated(deprecated, DEPRECATED_NAMES).get("alpha", alpha)
-    check_choice(guide, name="guide", choices=GUIDES)
-    options = TwoStageOptions.from_options(
-        {"ratio": ratio, "alpha": alpha, "reconstructor": reconstructor,
-         "reconstructor_options": reconstructor_options}, owner="sample_twostage")
-    return _two_stage(lidar, options, rng, guide)
-
-
-def measure_twostage(lidar: SimulatedLidar, options: TwoStageOptions, rng: RngLike = None) -> Acquisition:
-    """:func:`sample_twostage` (random pilot) with its options as a checked record (what the registry calls)."""
-    return _two_stage(lidar, options, rng, "random")
-
-
-def measure_twostage_rgb(lidar: SimulatedLidar, options: TwoStageOptions, rng: RngLike = None) -> Acquisition:
-    """:func:`sample_twostage` with ``guide="rgb"`` and its options as a checked record."""
-    return _two_stage(lidar, options, rng, "rgb")
-
-
-def _two_stage(lidar: SimulatedLidar, options: TwoStageOptions, rng: RngLike, guide: str) -> Acquisition:
-    options = check_record(options, TwoStageOptions)
     ratio, alpha, reconstructor = options.ratio, options.alpha, options.reconstructor
     reconstructor_options = options.reconstructor_options or {}
-    if not isinstance(lidar, SimulatedLidar):
-        raise TypeError(f"lidar must be a sparsescan SimulatedLidar; got {type(lidar).__name__}")
     if guide == "rgb" and lidar.color is None:
-        raise ValueError("guide='rgb' places the pilot along the colour view's gradient, but this scene "
-                         "has no colour view; load one with its colour image or use guide='random'")
+        raise ValueError("sampler 'twostage-rgb' places the pilot along the colour view's gradient, but this scene "
+                         "has no colour view; load one with its colour image or use sampler 'twostage'")
     gen = make_rng(rng)
     lidar.reset_clock()
 
@@ -141,13 +127,8 @@ def _two_stage(lidar: SimulatedLidar, options: TwoStageOptions, rng: RngLike, gu
                     intermediate_objective=estimate_info.objective, intermediate_s=estimate_info.wall_s)
     lidar.measure(refinement, stage="refinement")
     info.update(pilot_target=pilot_target, refinement_target=int(refine_target))
-    return Acquisition.measured_by(
-        lidar, sampler="twostage" if guide == "random" else "twostage-rgb", ratio_target=ratio,
-        pattern_kind="full", pattern_code=lidar.measured_mask.ravel().copy(),
-        params={"ratio": ratio, "alpha": alpha, "reconstructor": reconstructor,
-                "guide": guide, "reconstructor_options": dict(reconstructor_options)},
-        info=info,
-    )
+    return SamplerResult(ratio, pattern_code=lidar.measured_mask.ravel().copy(),
+                         params={"guide": guide, "reconstructor_options": dict(reconstructor_options)}, info=info)
 
 
 def _intermediate(lidar: SimulatedLidar, pilot_ratio: float, reconstructor: str,

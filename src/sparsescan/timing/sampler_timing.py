@@ -55,7 +55,7 @@ def timing_by_sampler(scene, *, samplers=DEMONSTRATION_SAMPLERS, ratio: float = 
     budget = 1.0 / fps
     rows = []
     for name in samplers:
-        acquisition = sample(scene, sampler=name, ratio=ratio, rng=rng, **options.get(name, {}))
+        acquisition = sample(scene, name, ratio=ratio, rng=rng, **options.get(name, {}))
         timing = frame_timing(acquisition, scanner, order=order)
         rows.append(SamplerTiming(sampler=name, samples=acquisition.samples,
                                   ratio_achieved=acquisition.ratio_achieved, timing=timing,

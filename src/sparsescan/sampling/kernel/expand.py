@@ -37,12 +37,6 @@ def resolve_neighbourhood(k: int, neighbourhood: str | None, *, name: str = "nei
     return neighbourhood
 
 
-def resolve_shape(k: int, shape: str | None) -> str:
-    """:func:`resolve_neighbourhood` for a caller still given the deprecated keyword ``shape``
-    (kept one release, like the keyword)."""
-    return resolve_neighbourhood(k, shape, name="shape")
-
-
 def expand_representatives(selected: np.typing.ArrayLike, rows: np.typing.ArrayLike, cols: np.typing.ArrayLike, neighbourhood: str,
                            size: tuple[int, int]) -> np.typing.NDArray[np.int64]:
     """S2: the k-NN expansion of the selected representatives.

@@ -4,6 +4,9 @@
 gradient of the pilot image, the representatives S_eta at eta = (1 - alpha) / (k alpha)
 (eq. 29) of its M_alpha pixels, and their k-NN expansion S2. :func:`oracle_select` is the oracle
 [12]: the same selection on the full-resolution gradient of the ground truth.
+
+eq. 29's feasibility rule of alpha (``check_alpha``, ``eta_for``) lives in :mod:`sparsescan.budget`,
+which the samplers' records and the memory model both apply.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ import math
 
 import numpy as np
 
-from ..._validate import check_fraction, renamed_keyword
+from ...deprecation import renamed_keyword
 from .draw import select_representatives
 from .expand import expand_representatives
 from .gradient import gradient_magnitude
@@ -21,29 +24,6 @@ from .gradient import gradient_magnitude
 def selection_count(ratio: float, size: int) -> int:
     """K = floor(ratio * size + 0.5), clipped to [0, size]."""
     return int(min(max(math.floor(ratio * size + 0.5), 0), size))
-
-
-def eta_for(alpha: float, k: int) -> float:
-    """eta = (1 - alpha) / (k alpha) (eq. 29)."""
-    return (1.0 - alpha) / (k * alpha)
-
-
-def smallest_feasible_alpha(k: int) -> float:
-    """eta <= 1 holds for alpha >= 1 / (1 + k)."""
-    return 1.0 / (1.0 + k)
-
-
-def check_alpha(alpha: float, k: int) -> float:
-    """alpha in (0, 1) with eta <= 1 of the representatives."""
-    alpha = check_fraction(alpha, name="alpha")
-    eta = eta_for(alpha, k)
-    if eta > 1.0:
-        raise ValueError(
-            f"alpha={alpha:g} with k={k} needs eta = (1 - alpha) / (k alpha) = {eta:.4g} > 1 of the "
-            f"representatives (eq. 29), which is infeasible; the smallest feasible alpha for k={k} "
-            f"is 1/(1+k) = {smallest_feasible_alpha(k):.4g}"
-        )
-    return alpha
 
 
 def refine_knn(x1: np.typing.ArrayLike, rows: np.typing.ArrayLike, cols: np.typing.ArrayLike, height: int, width: int, *,
@@ -56,8 +36,7 @@ def refine_knn(x1: np.typing.ArrayLike, rows: np.typing.ArrayLike, cols: np.typi
 
     Returns (S_eta bitmap as bool (nh*nw,), S2 flat indices, tau, tau iterations).
     """
-    neighbourhood = renamed_keyword(neighbourhood, shape, name="neighbourhood", old_name="shape",
-                                    default="square")
+    neighbourhood = renamed_keyword(neighbourhood, shape, old_name="shape", default="square")
     gradient = gradient_magnitude(x1).ravel()
     selected, tau, used = select_representatives(
         gradient, count, draw=draw, seed=seed, solver=solver, iterations=iterations)

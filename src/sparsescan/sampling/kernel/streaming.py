@@ -18,8 +18,9 @@ import math
 
 import numpy as np
 
-from ..._validate import check_choice, check_positive_int, renamed_keyword
-from ..engine import resolve_engine
+from ..._validate import check_choice, check_positive_int
+from ...deprecation import renamed_keyword
+from ...engine import native_kernel, resolve_engine
 from .draw import splitmix64_uniform
 from .expand import NEIGHBOURHOODS, expand_representatives
 from .gradient import gradient_magnitude
@@ -75,8 +76,7 @@ def stream_refine(x1: np.typing.ArrayLike, rows: np.typing.ArrayLike, cols: np.t
     Returns (S_eta as bool (nh*nw,), S2 flat indices in emission order, tau of the last row, to
     carry to the next frame).
     """
-    neighbourhood = renamed_keyword(neighbourhood, shape, name="neighbourhood", old_name="shape",
-                                    default="square")
+    neighbourhood = renamed_keyword(neighbourhood, shape, old_name="shape", default="square")
     check_choice(neighbourhood, name="neighbourhood", choices=NEIGHBOURHOODS)
     tau = check_tau(tau)
     x1 = np.asarray(x1, dtype=np.float64)
@@ -88,9 +88,7 @@ def stream_refine(x1: np.typing.ArrayLike, rows: np.typing.ArrayLike, cols: np.t
     if count > x1.size:
         raise ValueError(f"count must be at most the number of pilot pixels ({x1.size}); got {count}")
     if resolve_engine(engine) == "native":
-        from ... import _native
-
-        selected, s2, last_tau = _native.stream_refine(
+        selected, s2, last_tau = native_kernel().stream_refine(
             np.ascontiguousarray(x1), rows, cols, height, width, count=count, neighbourhood=neighbourhood, seed=seed,
             tau=tau)
         return selected, s2, last_tau
