@@ -352,11 +352,8 @@ def run_reconstruction(acquisition: Acquisition, reconstruction: ReconstructorRe
     if reconstruction.progress and entry.iterative:
         from tqdm import tqdm
 
-        total = reconstruction.given.get("max_iterations") if entry.total_iterations else None
-        if entry.total_iterations and total is None:
-            from ..reconstruct.l1_tv2 import DEFAULT_MAX_ITERATIONS
-
-            total = DEFAULT_MAX_ITERATIONS
+        # The record holds the real default: what the solver runs is what the bar counts to.
+        total = getattr(entry.options_from(reconstruction.given), "max_iterations") if entry.total_iterations else None
         bar = tqdm(total=total, desc=method, unit="it", leave=False)
 
         def callback(iteration, estimate, record):

@@ -27,16 +27,16 @@ from .result import ReconstructionInfo
 def reconstruct(acquisition: Acquisition, *, method: str, callback=None, **options):
     """Reconstruct a dense depth map from ``acquisition`` with ``method`` (one of METHODS).
 
-    ``options`` go to the method (its options record in :mod:`sparsescan.reconstruct.registry`):
+    ``options`` go to the method (the fields of its options record, ``RECONSTRUCTORS[method].options``):
     ``epsilon``, ``tol``, ``max_iterations`` for the L1-TV2 family; see
     :func:`sparsescan.reconstruct.admm.admm_wtct` for the ADMM ones. The interpolation methods
-    take none.
+    take none. A loop checks its options once (``record = entry.options_from(options)``) and
+    calls ``entry.run(acquisition, record, callback)``, which this function ends in.
     """
     entry = reconstructor(method)
     if not isinstance(acquisition, Acquisition):
         raise TypeError(f"acquisition must be a sparsescan Acquisition; got {type(acquisition).__name__}")
-    record = entry.options_from(options)
-    return entry.run(acquisition, callback=callback, **entry.given(record))
+    return entry.run(acquisition, entry.options_from(options), callback)
 
 
 class _CallableModule(types.ModuleType):

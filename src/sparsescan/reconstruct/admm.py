@@ -101,15 +101,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dataclasses import dataclass
+
 from .._validate import check_choice, check_positive_int, check_positive_real
 from ..acquisition import Acquisition
+from ..options import OptionsRecord, option
 from ..operators.wavelet import Wavelet2D
 from .admm_multiscale import MIN_COARSE_SIDE, MULTISCALE_FACTORS, run, sample_images, sparsity_terms
 from .admm_solver import ADMMSolver, SparsityTerm, objective
+from .reconstructor import Reconstructor
 from .result import Callback, ReconstructionInfo
 
 __all__ = ["admm_wtct", "admm_wt", "admm_objective", "ADMMSolver", "SparsityTerm", "DEFAULTS",
-           "MULTISCALE_FACTORS", "MIN_COARSE_SIDE"]
+           "MULTISCALE_FACTORS", "MIN_COARSE_SIDE", "AdmmWTOptions", "AdmmWTCTOptions", "ADMM_WT", "ADMM_WTCT"]
 
 COARSE_DATA = ("block-mean", "nearest")
 CONTOURLET_STEPS = ("inverse", "adjoint")
@@ -132,16 +136,52 @@ DEFAULTS: dict[str, float] = {
 }
 
 
+@dataclass(frozen=True)
+class AdmmWTOptions(OptionsRecord):
+    """The options of :func:`admm_wt` (``"admm-wt"``): its signature's defaults are these."""
+
+    lambda1: float = option(DEFAULTS["lambda1"], check="positive", help="Weight of the wavelet term.")
+    beta: float = option(DEFAULTS["beta"], check="positive", help="Weight of the TV term.")
+    rho1: float = option(DEFAULTS["rho1"], check="positive", help="Penalty of the wavelet split.")
+    mu: float = option(DEFAULTS["mu"], check="positive", help="Penalty of the TV split.")
+    gamma: float = option(DEFAULTS["gamma"], check="positive", help="Penalty of the data split.")
+    penalty_decay: float = option(DEFAULTS["penalty_decay"], check="positive", help="Penalty update factor.")
+    residual_growth: float = option(DEFAULTS["residual_growth"], check="positive",
+                                    help="Residual growth that triggers the penalty update.")
+    tol: float = option(DEFAULTS["tol"], check="fraction", help="Relative-change stopping tolerance.")
+    max_iterations: int = option(int(DEFAULTS["max_iterations"]), check="positive_int",
+                                 help="Iteration cap per scale.")
+    wavelet: str = option("db2", check="text", help="PyWavelets wavelet name.")
+    wavelet_levels: int = option(2, check="positive_int", help="Wavelet levels.")
+    multiscale: bool = option(False, check="flag", help="Coarse-to-fine driver (1/4, 1/2, 1).")
+    coarse_data: str = option("block-mean", check="text", help="How the coarse scales see the data.")
+    initial: object = option(None, optional=True, cli=False, help="Starting depth (H, W); None: the samples.")
+
+
+@dataclass(frozen=True)
+class AdmmWTCTOptions(AdmmWTOptions):
+    """The options of :func:`admm_wtct` (``"admm-wtct"``): those of ADMM-WT and the contourlet's."""
+
+    lambda2: float = option(DEFAULTS["lambda2"], check="positive", help="Weight of the contourlet term.")
+    rho2: float = option(DEFAULTS["rho2"], check="positive", help="Penalty of the contourlet split.")
+    dfb_levels: object = option((5, 6), cli=False, help="Directional filter bank levels per scale, coarse to fine.")
+    fan_filters: str = option("9-7", check="text", help="Fan filters of the DFB: 9-7 or ideal.")
+    contourlet_step: str = option("inverse", check="text", help="How the contourlet sub-problem is solved.")
+
+
+_WT, _WTCT = AdmmWTOptions, AdmmWTCTOptions  # the signatures' defaults, read from the records
+
+
 # -- public functions ----------------------------------------------------------------------------
 
-def admm_wtct(acquisition: Acquisition, *, callback: Callback | None = None, lambda1: float = DEFAULTS["lambda1"],
-              lambda2: float = DEFAULTS["lambda2"], beta: float = DEFAULTS["beta"],
-              rho1: float = DEFAULTS["rho1"], rho2: float = DEFAULTS["rho2"], mu: float = DEFAULTS["mu"],
-              gamma: float = DEFAULTS["gamma"], penalty_decay: float = DEFAULTS["penalty_decay"],
-              residual_growth: float = DEFAULTS["residual_growth"], tol: float = DEFAULTS["tol"],
-              max_iterations: int = int(DEFAULTS["max_iterations"]), wavelet: str = "db2",
-              wavelet_levels: int = 2, dfb_levels: Iterable[int] = (5, 6), fan_filters: str = "9-7",
-              contourlet_step: str = "inverse", multiscale: bool = False, coarse_data: str = "block-mean",
+def admm_wtct(acquisition: Acquisition, *, callback: Callback | None = None, lambda1: float = _WTCT.lambda1,
+              lambda2: float = _WTCT.lambda2, beta: float = _WTCT.beta, rho1: float = _WTCT.rho1,
+              rho2: float = _WTCT.rho2, mu: float = _WTCT.mu, gamma: float = _WTCT.gamma,
+              penalty_decay: float = _WTCT.penalty_decay, residual_growth: float = _WTCT.residual_growth,
+              tol: float = _WTCT.tol, max_iterations: int = _WTCT.max_iterations, wavelet: str = _WTCT.wavelet,
+              wavelet_levels: int = _WTCT.wavelet_levels, dfb_levels: Iterable[int] = _WTCT.dfb_levels,  # type: ignore[assignment]
+              fan_filters: str = _WTCT.fan_filters, contourlet_step: str = _WTCT.contourlet_step,
+              multiscale: bool = _WTCT.multiscale, coarse_data: str = _WTCT.coarse_data,
               initial: ArrayLike | None = None) -> tuple[NDArray[np.float64], ReconstructionInfo]:
     """ADMM with wavelet + contourlet + TV regularisation [13] ("ADMM+WT+CT").
 
@@ -210,13 +250,12 @@ def admm_wtct(acquisition: Acquisition, *, callback: Callback | None = None, lam
     return run("admm-wtct", acquisition, options, callback=callback, initial=initial)
 
 
-def admm_wt(acquisition: Acquisition, *, callback: Callback | None = None, lambda1: float = DEFAULTS["lambda1"],
-            beta: float = DEFAULTS["beta"], rho1: float = DEFAULTS["rho1"], mu: float = DEFAULTS["mu"],
-            gamma: float = DEFAULTS["gamma"], penalty_decay: float = DEFAULTS["penalty_decay"],
-            residual_growth: float = DEFAULTS["residual_growth"], tol: float = DEFAULTS["tol"],
-            max_iterations: int = int(DEFAULTS["max_iterations"]), wavelet: str = "db2", wavelet_levels: int = 2,
-            multiscale: bool = False, coarse_data: str = "block-mean",
-            initial: ArrayLike | None = None) -> tuple[NDArray[np.float64], ReconstructionInfo]:
+def admm_wt(acquisition: Acquisition, *, callback: Callback | None = None, lambda1: float = _WT.lambda1,
+            beta: float = _WT.beta, rho1: float = _WT.rho1, mu: float = _WT.mu, gamma: float = _WT.gamma,
+            penalty_decay: float = _WT.penalty_decay, residual_growth: float = _WT.residual_growth,
+            tol: float = _WT.tol, max_iterations: int = _WT.max_iterations, wavelet: str = _WT.wavelet,
+            wavelet_levels: int = _WT.wavelet_levels, multiscale: bool = _WT.multiscale,
+            coarse_data: str = _WT.coarse_data, initial: ArrayLike | None = None) -> tuple[NDArray[np.float64], ReconstructionInfo]:
     """ADMM with wavelet + TV regularisation ("ADMM-WT", the reconstruction of the paper's Fig. 8).
 
     The problem and options of :func:`admm_wtct` without the contourlet term (the toolbox's
@@ -247,10 +286,17 @@ def admm_wt(acquisition: Acquisition, *, callback: Callback | None = None, lambd
     return run("admm-wt", acquisition, options, callback=callback, initial=initial)
 
 
+ADMM_WT = Reconstructor("admm-wt", admm_wt, AdmmWTOptions, "ADMM with wavelet + TV regularisation (the paper's Fig. 8).",
+                        iterative=True)
+ADMM_WTCT = Reconstructor("admm-wtct", admm_wtct, AdmmWTCTOptions,
+                          "ADMM with wavelet + contourlet + TV regularisation [13].", iterative=True)
+
+
 def admm_objective(acquisition: Acquisition, estimate: ArrayLike, *, method: str = "admm-wtct",
-                   lambda1: float = DEFAULTS["lambda1"], lambda2: float = DEFAULTS["lambda2"],
-                   beta: float = DEFAULTS["beta"], wavelet: str = "db2", wavelet_levels: int = 2,
-                   dfb_levels: Iterable[int] = (5, 6), fan_filters: str = "9-7") -> float:
+                   lambda1: float = _WTCT.lambda1, lambda2: float = _WTCT.lambda2, beta: float = _WTCT.beta,
+                   wavelet: str = _WTCT.wavelet, wavelet_levels: int = _WTCT.wavelet_levels,
+                   dfb_levels: Iterable[int] = _WTCT.dfb_levels,  # type: ignore[assignment]
+                   fan_filters: str = _WTCT.fan_filters) -> float:
     """The objective ``method`` ("admm-wtct" or "admm-wt") minimises, evaluated at ``estimate``:
     1/2 ||S x - b||^2 + lambda1 ||W1 Phi1 x||_1 [+ lambda2 ||W2 Phi2 x||_1] + beta ||D x||_1,
     over the returned samples. Lets any depth map (an interpolation, the truth) be scored on the

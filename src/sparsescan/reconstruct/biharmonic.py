@@ -59,13 +59,16 @@ accuracy); the returned map is float64 with the samples put back bit for bit. No
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from .._validate import check_choice, check_positive_int, check_positive_real
 from ..acquisition import Acquisition
-from ..engine import native_function, resolve_engine
+from ..engine import ENGINES, native_function, resolve_engine
+from ..options import OptionsRecord, option
 from .multigrid import block_sums, harmonic_fill, repeated_blocks
+from .reconstructor import Reconstructor
 from .result import ReconstructionInfo
 
 # The Rust kernel's fills; None without the kernel (the numpy reference below runs).
@@ -294,9 +297,27 @@ def _returned_samples(acquisition: Acquisition) -> tuple[np.ndarray, np.ndarray]
     return indices, values
 
 
-def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = DEFAULT_ITERATIONS,
-               edge: float | None = DEFAULT_EDGE, engine: str | None = None,
-               holes: str = "auto") -> tuple[np.ndarray, ReconstructionInfo]:
+@dataclass(frozen=True)
+class BiharmonicOptions(OptionsRecord):
+    """The options of :func:`biharmonic` (``"biharmonic"``): its signature's defaults are these."""
+
+    iterations: int = option(DEFAULT_ITERATIONS, check="positive_int",
+                             cli="--biharmonic-iterations",  # --iterations is the samplers'
+                             help="Conjugate-gradient steps per pyramid level.")
+    edge: float | None = option(DEFAULT_EDGE, check="positive", optional=True,
+                                help="Depth jump (0-1 scale) at which a sample's curvature weight halves "
+                                     "(None: every sample weighs 1).")
+    engine: str | None = option(None, check="choice", choices=ENGINES, optional=True,
+                                cli="--biharmonic-engine",  # --engine is the samplers'
+                                help="Rust kernel or numpy reference (default: native when built).")
+    holes: str = option("auto", check="choice", choices=HOLE_FILLS,
+                        help="auto: a pattern with large empty regions (edge-hugging, the oracle's) "
+                             "is filled harmonically; off: always biharmonic.")
+
+
+def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = BiharmonicOptions.iterations,
+               edge: float | None = BiharmonicOptions.edge, engine: str | None = BiharmonicOptions.engine,
+               holes: str = BiharmonicOptions.holes) -> tuple[np.ndarray, ReconstructionInfo]:
     """The smoothest surface through the samples (discrete biharmonic), by a coarse-to-fine CG.
 
     Parameters
@@ -348,3 +369,7 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = DEF
                  "samples_used": int(indices.size), **diagnostics},
     )
     return dense, info
+
+
+BIHARMONIC = Reconstructor("biharmonic", biharmonic, BiharmonicOptions,
+                           "Real-time: smoothest (biharmonic) surface through the samples, coarse-to-fine CG.")

@@ -25,6 +25,7 @@ from scipy.interpolate import CloughTocher2DInterpolator, LinearNDInterpolator
 from scipy.spatial import Delaunay, QhullError
 
 from ..acquisition import Acquisition
+from .reconstructor import NoOptions, Reconstructor
 from .result import Callback, ReconstructionInfo
 
 INTERPOLATION_METHODS = ("nearest", "linear", "cubic")
@@ -244,3 +245,10 @@ def interpolate_cubic(acquisition: Acquisition, *,
         A callback that is not callable.
     """
     return _interpolate(acquisition, "cubic", callback)
+
+
+NEAREST = Reconstructor("nearest", interpolate_nearest, NoOptions, "Nearest returned sample (Voronoi cells).")
+LINEAR = Reconstructor("linear", interpolate_linear, NoOptions,
+                       "Piecewise-linear on the Delaunay triangulation of the samples.")
+CUBIC = Reconstructor("cubic", interpolate_cubic, NoOptions,
+                      "Clough-Tocher cubic on the Delaunay triangulation of the samples.")

@@ -48,17 +48,20 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from .._validate import check_choice, check_positive_int, check_positive_real
 from ..acquisition import Acquisition
-from ..engine import native_function, resolve_engine
+from ..engine import ENGINES, native_function, resolve_engine
 from ..operators.base import check_image_shape
 from ..operators.second_order import TV2, TV2_VARIANTS
 from .biharmonic import biharmonic
+from ..options import OptionsRecord, option
 from .interpolate import sample_pattern
 from .proximal import project_box_at, project_linf_ball
+from .reconstructor import Reconstructor
 from .result import ReconstructionInfo
 
 #: One iteration in the Rust kernel; None without the kernel (numpy runs it).
@@ -80,6 +83,19 @@ DEFAULT_MAX_ITERATIONS = 2000
 #: one whose PSNR settles soonest over both variants.
 #: Depth is on [0, 1], so the balance between the two steps does not depend on the scene's unit.
 DEFAULT_SIGMA = 10.0
+
+
+@dataclass(frozen=True)
+class L1TV2Options(OptionsRecord):
+    """The options of :func:`l1_tv2` (``"l1-tv2"``, ``"l1-tv2-diag"``): its signature's defaults are these."""
+
+    epsilon: float = option(0.0, check="nonnegative", help="Constraint half-width on the normalised depth (0: exact).")
+    tol: float = option(DEFAULT_TOL, check="fraction", help="Stop when the mean relative change is below this.")
+    max_iterations: int = option(DEFAULT_MAX_ITERATIONS, check="positive_int", help="Iteration cap.")
+    sigma: float = option(DEFAULT_SIGMA, check="positive", help="Dual step of the primal-dual solver.")
+    initial: object = option(None, optional=True, cli=False, help="Starting depth (H, W); None: the biharmonic fill.")
+    engine: str | None = option(None, check="choice", choices=ENGINES, optional=True, cli=False,
+                                help="Rust kernel or numpy for each iteration (default: native when built).")
 _STOP_WINDOW = 5
 
 
@@ -241,10 +257,10 @@ def tv2_objective(z: np.ndarray, *, variant: str = "L1") -> float:
     return float(np.abs(op.forward(z)).sum())
 
 
-def l1_tv2(acquisition: Acquisition, *, variant: str = "L1", epsilon: float = 0.0, callback=None,
-           tol: float = DEFAULT_TOL, max_iterations: int = DEFAULT_MAX_ITERATIONS,
+def l1_tv2(acquisition: Acquisition, *, variant: str = "L1", epsilon: float = L1TV2Options.epsilon, callback=None,
+           tol: float = L1TV2Options.tol, max_iterations: int = L1TV2Options.max_iterations,
            initial: np.ndarray | None = None,
-           sigma: float = DEFAULT_SIGMA, engine: str | None = None) -> tuple[np.ndarray, ReconstructionInfo]:
+           sigma: float = L1TV2Options.sigma, engine: str | None = None) -> tuple[np.ndarray, ReconstructionInfo]:
     """Minimise ||TV2 z||_1 subject to |z - y|_inf <= epsilon at the returned samples.
 
     Parameters
@@ -335,3 +351,10 @@ def l1_tv2(acquisition: Acquisition, *, variant: str = "L1", epsilon: float = 0.
         history=tuple(history),
     )
     return z, info
+
+
+L1_TV2 = Reconstructor("l1-tv2", l1_tv2, L1TV2Options,
+                       "L1 of second differences [24] under the sample constraints (primal-dual).",
+                       iterative=True, total_iterations=True, fixed={"variant": "L1"})
+L1_TV2_DIAG = Reconstructor("l1-tv2-diag", l1_tv2, L1TV2Options, "L1-TV2 with the mixed second difference as well.",
+                            iterative=True, total_iterations=True, fixed={"variant": "L1-diag"})

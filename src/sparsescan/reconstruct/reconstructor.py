@@ -1,0 +1,123 @@
+"""What a reconstructor is: its entry (:class:`Reconstructor`), declared once, beside its solver.
+
+A solver's file declares its options record (real defaults, which its keyword signature reads
+back, so each default is written once) and, after the solver, its entry::
+
+    L1_TV2 = Reconstructor("l1-tv2", l1_tv2, L1TV2Options, "L1 of second differences ...",
+                           iterative=True, total_iterations=True, fixed={"variant": "L1"})
+
+:mod:`sparsescan.reconstruct.registry` lists the entries; ``reconstruct()``, the CLI's
+``--reconstructor`` and its options, experiment specs and the two-stage sampler's intermediate
+step read them.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable, Mapping
+from dataclasses import MISSING, dataclass, field, fields
+from typing import Any
+
+from ..acquisition import Acquisition
+from ..options import OptionError, OptionsRecord
+
+
+@dataclass(frozen=True)
+class NoOptions(OptionsRecord):
+    """A method without options (the interpolations)."""
+
+
+@dataclass(frozen=True)
+class Reconstructor:
+    """One reconstruction method.
+
+    ``function(acquisition, callback=..., **fixed, **options)`` returns ``(depth,
+    ReconstructionInfo)``; ``options`` is its options record type; ``iterative`` says whether it
+    has iterations to cap or draw a progress bar of; ``total_iterations`` whether it knows its
+    iteration total up front (the ADMM solvers count per scale); ``fixed`` the options the
+    method's name fixes (l1-tv2 / l1-tv2-diag: the variant), refused if given.
+    """
+
+    name: str
+    function: Callable[..., Any]
+    options: type[OptionsRecord]
+    description: str
+    iterative: bool = False
+    total_iterations: bool = False
+    fixed: Mapping[str, Any] = field(default_factory=dict)
+    option_names: frozenset[str] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.options, type) and issubclass(self.options, OptionsRecord)):
+            raise TypeError(f"reconstructor {self.name!r}: options must be an OptionsRecord dataclass")
+        object.__setattr__(self, "option_names", frozenset(self.options.field_names()))
+
+    def options_from(self, options: Mapping[str, Any]) -> OptionsRecord:
+        """The checked options record of ``options`` (an option the method does not take refused).
+
+        Parameters
+        ----------
+        options : mapping
+            Keyword options.
+
+        Returns
+        -------
+        OptionsRecord
+            The method's checked record.
+
+        Raises
+        ------
+        OptionError
+            An option the method does not take or one its name fixes.
+        ValueError, TypeError
+            A value outside what the field allows (naming it).
+        """
+        for name in self.fixed:
+            if name in options:
+                raise OptionError(f"the {name} is chosen by the method name: {self.name!r} fixes "
+                                  f"{name}={self.fixed[name]!r}")
+        return self.options.from_options(options, owner=f"reconstructor {self.name!r}")
+
+    def signature(self) -> inspect.Signature:
+        """The keyword signature of this method's options, generated from its record.
+
+        Returns
+        -------
+        inspect.Signature
+            Keyword-only parameters with the record's defaults and types.
+        """
+        return inspect.Signature([
+            inspect.Parameter(item.name, inspect.Parameter.KEYWORD_ONLY, annotation=item.type,
+                              default=inspect.Parameter.empty if item.default is MISSING else item.default)
+            for item in fields(self.options)])
+
+    def run(self, acquisition: Acquisition, record: OptionsRecord, callback: Callable[..., Any] | None = None
+            ) -> tuple[Any, Any]:
+        """Reconstruct ``acquisition`` with the checked options ``record``.
+
+        Parameters
+        ----------
+        acquisition : Acquisition
+            The samples.
+        record : OptionsRecord
+            The checked options (:meth:`options_from`).
+        callback : callable or None
+            The progress callback (``sparsescan.reconstruct``'s module docstring).
+
+        Returns
+        -------
+        tuple
+            ``(depth, ReconstructionInfo)``.
+
+        Raises
+        ------
+        OptionError
+            When ``record`` is not this method's options record.
+        """
+        if not isinstance(record, self.options):
+            raise OptionError(f"reconstructor {self.name!r} runs with a {self.options.__name__} record; "
+                              f"got {type(record).__name__}")
+        return self.function(acquisition, callback=callback, **self.fixed, **record.as_kwargs())
+
+
+__all__ = ["NoOptions", "Reconstructor"]
