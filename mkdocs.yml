@@ -49,10 +49,9 @@ nav:
   - Guide: index.md
   - Experiments and the result store: experiments.md
   - Adding a sampler: adding-a-sampler.md
+  - Options of every method: options.md
   - Limits: limits.md
   - The frame container (.ssf): container.md
-  - Limits: limits.md
-  - Adding a sampler: adding-a-sampler.md
   - The native kernel: kernel.md
   - The Rust workspace: native.md
   - API reference:

@@ -311,3 +311,15 @@ def test_library_warnings_point_at_the_caller_s_line():
             warnings.simplefilter("always")
             call()
         assert caught and all(w.filename == __file__ for w in caught), [(w.filename, w.message) for w in caught]
+
+
+def test_the_docs_options_table_is_the_record():
+    from sparsescan.options import options_table
+
+    for entry in [*SAMPLERS.values(), *RECONSTRUCTORS.values()]:
+        table = options_table(entry.options)
+        rows = [line for line in table.splitlines() if line.startswith("| `")]
+        assert [row.split("`")[1] for row in rows] == list(entry.options.field_names())
+        for row, item in zip(rows, dataclasses.fields(entry.options)):
+            expected = "required" if item.default is dataclasses.MISSING else f"`{item.default!r}`"
+            assert f"| {expected} |" in row and item.metadata["help"] in row

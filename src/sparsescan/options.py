@@ -221,6 +221,43 @@ class OptionsRecord:
         return dict(stored)
 
 
+#: What each check allows, as the docs table says it.
+_ALLOWED = {"any": "any", "fraction": "in (0, 1)", "positive": "> 0", "nonnegative": ">= 0",
+            "positive_int": "integer >= 1", "nonnegative_int": "integer >= 0", "flag": "true or false",
+            "text": "text", "mapping": "mapping"}
+
+
+def options_table(record: type[OptionsRecord]) -> str:
+    """The Markdown table of ``record``'s options: name, default, what is allowed, whether a
+    sampler stores it, and the help line, all read from the declarations (the docs site's
+    options page is built from it).
+
+    Parameters
+    ----------
+    record : type
+        An options record.
+
+    Returns
+    -------
+    str
+        A Markdown table (a line saying there are none for a record without fields).
+    """
+    items = dataclasses.fields(record)
+    if not items:
+        return "No options.\n"
+    lines = ["| option | default | allowed | stored | description |", "| --- | --- | --- | --- | --- |"]
+    for item in items:
+        meta = item.metadata
+        default = "required" if item.default is dataclasses.MISSING else f"`{item.default!r}`"
+        allowed = (" \\| ".join(f"`{choice!r}`" for choice in meta["choices"]) if meta["check"] == "choice"
+                   else _ALLOWED[meta["check"]])
+        if meta["optional"]:
+            allowed += " or `None`"
+        stored = {"always": "yes", "never": "no", "unless_default": "unless default"}[meta["stored"]]
+        lines.append(f"| `{item.name}` | {default} | {allowed} | {stored} | {meta['help']} |")
+    return "\n".join(lines) + "\n"
+
+
 def cli_fields(record: type[OptionsRecord]) -> list[dataclasses.Field[Any]]:
     """The fields of ``record`` offered on the command line."""
     return [item for item in dataclasses.fields(record)
@@ -228,4 +265,4 @@ def cli_fields(record: type[OptionsRecord]) -> list[dataclasses.Field[Any]]:
 
 
 __all__ = ["CHECKS", "STORED", "OptionDeclaration", "OptionError", "OptionsRecord", "check_field", "cli_fields",
-           "option"]
+           "option", "options_table"]

@@ -36,6 +36,8 @@ NEIGHBOURHOOD: OptionDeclaration = dict(
     check="choice", choices=NEIGHBOURHOODS, optional=True,
     help="k-NN neighbourhood of Fig. 3 (default: square for k=4, 8nn for k=8).")
 ALPHA: OptionDeclaration = dict(check="fraction", help="Pilot share of the budget (eq. 25), in (0, 1).")
+KNN_ALPHA: OptionDeclaration = dict(check="fraction", help="Pilot share of the budget (eq. 25), in (0, 1) and at "
+                                                         "least 1/(1+k), so that eta <= 1 (eq. 29).")
 
 
 class NeighbourhoodChecks:

@@ -34,8 +34,8 @@ from ..budget import eta_for
 from ..engine import native_kernel, resolve_engine
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
-from .declarations import (ALPHA, DRAW, ENGINE, ITERATIONS, K, NEIGHBOURHOOD, PHASE, RATIO, SOLVER,
-                           NeighbourhoodChecks, fraction_param, neighbourhood_param, phase_param)
+from .declarations import (DRAW, ENGINE, ITERATIONS, K, NEIGHBOURHOOD, PHASE, RATIO, SOLVER,
+                           KNN_ALPHA, NeighbourhoodChecks, fraction_param, neighbourhood_param, phase_param)
 from .kernel.grid import grid_pattern
 from .kernel.pipeline import refine_knn
 from .sampler import PatternLayout, SamplerResult, declares
@@ -48,7 +48,7 @@ class KnnOptions(NeighbourhoodChecks, OptionsRecord):
     ratio: float = option(**RATIO)
     k: int = option(4, **K)
     neighbourhood: str | None = option(None, **NEIGHBOURHOOD)
-    alpha: float = option(0.5, **ALPHA)
+    alpha: float = option(0.5, **KNN_ALPHA)
     draw: str = option("random", **DRAW)
     solver: str = option("exact", **SOLVER)
     iterations: int = option(64, **ITERATIONS)

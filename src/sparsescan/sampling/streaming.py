@@ -25,7 +25,7 @@ from ..budget import eta_for
 from ..engine import native_kernel, resolve_engine
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
-from .declarations import ALPHA, ENGINE, K, NEIGHBOURHOOD, RATIO, NeighbourhoodChecks
+from .declarations import ENGINE, K, KNN_ALPHA, NEIGHBOURHOOD, RATIO, NeighbourhoodChecks
 from .kernel.expand import expand_representatives
 from .kernel.grid import grid_axes, grid_indices
 from .kernel.streaming import stream_refine
@@ -44,7 +44,7 @@ class KnnStreamingOptions(NeighbourhoodChecks, OptionsRecord):
     ratio: float = option(**RATIO)
     k: int = option(4, **K)
     neighbourhood: str | None = option(None, **NEIGHBOURHOOD)
-    alpha: float = option(0.5, **ALPHA)
+    alpha: float = option(0.5, **KNN_ALPHA)
     tau: float | None = option(None, check="nonnegative", optional=True,
                                help="tau carried from the previous frame (default: estimated while streaming).")
     engine: str | None = option(None, **ENGINE)
