@@ -9,6 +9,7 @@ import sparsescan as ss
 from sparsescan.budget import budget
 from sparsescan.cli import main
 from sparsescan.container import pack_frame, unpack_frame
+from sparsescan.options import options_table
 from sparsescan.sampling.jittered import cell_edges
 
 
@@ -43,3 +44,11 @@ def test_the_example_works_everywhere_the_entry_reaches():
     assert refused.exit_code == 2 and "--k is not an option of sampler 'jittered'" in refused.output
     spec = ss.experiments.SamplerSpec("jittered")
     assert spec.memory_model == "irregular" and not spec.deterministic
+    seeded = CliRunner().invoke(main, ["sample", "--sampler", "jittered", "--ratio", "0.1", "--seed", "3", "--json"])
+    assert seeded.exit_code == 0, seeded.output
+    # The loop's way: the record checked once, then entry.run frame after frame.
+    entry = ss.SAMPLERS["jittered"]
+    record = entry.options_from({"ratio": 0.1})
+    looped = [entry.run(ss.SimulatedLidar(aloe), record, seed) for seed in (1, 2)]
+    assert np.array_equal(looped[0].indices, acq.indices) and not np.array_equal(looped[1].indices, acq.indices)
+    assert "ratio" in str(entry.signature()) and "| `ratio` | required |" in options_table(entry.options)

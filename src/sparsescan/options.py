@@ -212,11 +212,13 @@ class OptionsRecord:
         """
         stored = self.__dict__.get("_stored")
         if stored is None:
-            stored = {}
-            for item in dataclasses.fields(self):
-                rule, value = item.metadata["stored"], getattr(self, item.name)
-                if rule == "always" or (rule == "unless_default" and value != item.default):
-                    stored[item.name] = value
+            rules = type(self).__dict__.get("_STORED_RULES")
+            if rules is None:  # (name, keep always, default) of the stored fields: once per class
+                rules = tuple((item.name, item.metadata["stored"] == "always", item.default)
+                              for item in dataclasses.fields(self) if item.metadata["stored"] != "never")
+                type.__setattr__(type(self), "_STORED_RULES", rules)
+            values = self.__dict__
+            stored = {name: values[name] for name, always, default in rules if always or values[name] != default}
             object.__setattr__(self, "_stored", stored)
         return dict(stored)
 
