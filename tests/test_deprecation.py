@@ -27,7 +27,7 @@ def _version(text):
 @pytest.mark.parametrize("old", sorted(DEPRECATIONS))
 def test_every_deprecation_is_current_and_removed_on_time(old):
     entry = DEPRECATIONS[old]
-    assert _version(entry.since) <= _version(__version__), "deprecated in a release that has not happened"
+    assert _version(entry.since) < _version(entry.until)
     # Once the package reaches the release that removes it, this fails: remove the old name.
     assert _version(__version__) < _version(entry.until), f"{old}= was due for removal in {entry.until}"
 

@@ -132,7 +132,7 @@ def test_old_keywords_are_deprecated_aliases(old, new):
     with pytest.warns(DeprecationWarning, match=f"{old}= is deprecated.*use {new}="):
         through_sample = ss.sample(random_scene(0), "knn", ratio=0.2, rng=1, **{old: value})
     entry = ss.SAMPLERS["knn"]
-    with pytest.warns(DeprecationWarning, match=f"{old}= is deprecated since sparsescan 0.1.0 and will be removed"):
+    with pytest.warns(DeprecationWarning, match=f"{old}= is deprecated since sparsescan 0.2.0 and will be removed"):
         record = entry.options_from({"ratio": 0.2, old: value})
     direct = entry.run(ss.SimulatedLidar(random_scene(0)), record, 1)
     current = ss.sample(random_scene(0), "knn", ratio=0.2, rng=1, **{new: value})

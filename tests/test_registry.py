@@ -284,7 +284,7 @@ def test_the_method_keyword_is_method_and_sampler_is_its_deprecated_name():
     scene = small_scene()
     by_position = ss.sample(scene, "grid", ratio=0.2)
     assert ss.sample(scene, method="grid", ratio=0.2).indices.tolist() == by_position.indices.tolist()
-    with pytest.warns(DeprecationWarning, match="sampler= is deprecated since sparsescan 0.1.0.*use method="):
+    with pytest.warns(DeprecationWarning, match="sampler= is deprecated since sparsescan 0.2.0.*use method="):
         old = ss.sample(scene, sampler="grid", ratio=0.2)
     assert old.indices.tolist() == by_position.indices.tolist()
 

@@ -44,11 +44,12 @@ class Deprecation:
 
 #: Old name -> its deprecation. The first three are NAMES.md's renamings of sampler options
 #: (``shape=``/``--shape`` ...); ``sampler=`` is the old method keyword of ``sparsescan.sample``.
+#: All four ship first in the release after 0.1.0 (the changelog's Unreleased section).
 DEPRECATIONS: Mapping[str, Deprecation] = {entry.old: entry for entry in (
-    Deprecation("shape", "neighbourhood", since="0.1.0", until="0.2.0"),
-    Deprecation("representatives", "draw", since="0.1.0", until="0.2.0"),
-    Deprecation("pilot_fraction", "alpha", since="0.1.0", until="0.2.0"),
-    Deprecation("sampler", "method", since="0.1.0", until="0.2.0"),
+    Deprecation("shape", "neighbourhood", since="0.2.0", until="0.3.0"),
+    Deprecation("representatives", "draw", since="0.2.0", until="0.3.0"),
+    Deprecation("pilot_fraction", "alpha", since="0.2.0", until="0.3.0"),
+    Deprecation("sampler", "method", since="0.2.0", until="0.3.0"),
 )}
 
 
