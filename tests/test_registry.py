@@ -29,12 +29,18 @@ def small_scene():
     return ss.scene_from_array(depth, color=np.dstack([depth, 1 - depth, depth ** 2]))
 
 
+def small_options(name, extra_ratio=0.05):
+    """Options that make every sampler run quickly on ``small_scene``."""
+    options = {"pilot_ratio": 0.1, "extra_ratio": extra_ratio} if name == "knn-additive" else {"ratio": 0.2}
+    if name.startswith("twostage"):
+        options["reconstructor"] = "nearest"
+    return options
+
+
 @pytest.mark.parametrize("name", sorted(SAMPLERS))
 def test_every_entry_agrees_with_what_its_sampler_returns(name):
     entry = SAMPLERS[name]
-    options = {"pilot_ratio": 0.1, "extra_ratio": 0.05} if name == "knn-additive" else {"ratio": 0.2}
-    if name.startswith("twostage"):
-        options["reconstructor"] = "nearest"
+    options = small_options(name)
     scene = small_scene()
     acq = ss.sample(scene, name, rng=2, **options)
     assert acq.sampler == name and acq.pattern_kind == entry.pattern_kind
@@ -241,9 +247,7 @@ def test_a_deprecated_option_name_warns_on_every_call_not_only_the_first():
 def test_sample_and_entry_run_measure_the_same_frame(name):
     # The two public ways to sample: sparsescan.sample for people, entry.run for loops.
     entry = SAMPLERS[name]
-    options = {"pilot_ratio": 0.1, "extra_ratio": 0.1} if name == "knn-additive" else {"ratio": 0.2}
-    if name.startswith("twostage"):
-        options["reconstructor"] = "nearest"
+    options = small_options(name, extra_ratio=0.1)
     scene = small_scene()
     by_keywords = ss.sample(scene, name, rng=3, **options)
     by_record = entry.run(SimulatedLidar(scene), entry.options_from(options), 3)
@@ -254,14 +258,12 @@ def test_sample_and_entry_run_measure_the_same_frame(name):
 @pytest.mark.parametrize("name", sorted(SAMPLERS))
 def test_every_sampler_takes_rng_and_stores_the_params_its_record_declares(name):
     entry = SAMPLERS[name]
-    options = {"pilot_ratio": 0.1, "extra_ratio": 0.1} if name == "knn-additive" else {"ratio": 0.2}
-    if name.startswith("twostage"):
-        options["reconstructor"] = "nearest"
+    options = small_options(name, extra_ratio=0.1)
     acq = ss.sample(small_scene(), name, rng=np.random.default_rng(5), **options)  # deterministic ones too
     record = entry.options_from(options)
-    stored = record.stored()
-    assert {key: acq.params[key] for key in stored} == {**stored, **{key: acq.params[key] for key in stored
-                                                                    if key == "reconstructor_options"}}
+    for key, value in record.stored().items():
+        # Two-stage stores "no options" (None in its record) as the empty mapping it ran with.
+        assert acq.params[key] == ({} if key == "reconstructor_options" and value is None else value), key
     not_stored = {item.name for item in dataclasses.fields(record) if item.metadata["stored"] == "never"}
     assert not not_stored & set(acq.params)
     # The signature is the record's, with rng: every required field is required there too.

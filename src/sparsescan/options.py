@@ -16,6 +16,7 @@ Deprecated keywords are renamed from the one table of :mod:`sparsescan.deprecati
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 import numbers
 from collections.abc import Mapping
@@ -193,6 +194,40 @@ class OptionsRecord:
         if missing:
             raise OptionError(f"{owner} needs {', '.join(missing)}")
         return cls(**options)
+
+    @classmethod
+    def signature(cls) -> inspect.Signature:
+        """The keyword signature these options make, generated from the fields.
+
+        Returns
+        -------
+        inspect.Signature
+            Keyword-only parameters with the fields' defaults (none for a required one) and types.
+        """
+        return inspect.Signature([
+            inspect.Parameter(item.name, inspect.Parameter.KEYWORD_ONLY, annotation=item.type,
+                              default=inspect.Parameter.empty if item.default is dataclasses.MISSING else item.default)
+            for item in dataclasses.fields(cls)])
+
+    @classmethod
+    def require(cls, record: object, *, owner: str) -> None:
+        """Refuse anything but a record of this type, for a method that trusts its checked record.
+
+        Parameters
+        ----------
+        record : object
+            What the method was handed.
+        owner : str
+            The method, for the message ("sampler 'knn'").
+
+        Raises
+        ------
+        OptionError
+            When ``record`` is no ``cls``.
+        """
+        if not isinstance(record, cls):
+            raise OptionError(f"{owner} runs with a {cls.__name__} record (its entry's options_from, or the "
+                              f"keyword function: sparsescan.sample / reconstruct); got {type(record).__name__}")
 
     def as_kwargs(self) -> dict[str, Any]:
         """The options as keyword arguments (a new shallow dict: no deep copy of arrays)."""

@@ -355,6 +355,7 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = Bih
     if harmonic:
         dense, diagnostics, ran = _harmonic_fill(acquisition.shape, indices, values, iterations, engine)
     elif engine == "native":
+        assert _native_fill is not None  # resolve_engine gives "native" only when the kernel is built
         dense, levels, residual = _native_fill(indices, values, acquisition.shape, iterations=iterations, edge=edge)
         diagnostics = {"levels": levels, "residual": residual}
     else:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Callable, Mapping
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 from ..acquisition import Acquisition
@@ -86,10 +86,7 @@ class Reconstructor:
         inspect.Signature
             Keyword-only parameters with the record's defaults and types.
         """
-        return inspect.Signature([
-            inspect.Parameter(item.name, inspect.Parameter.KEYWORD_ONLY, annotation=item.type,
-                              default=inspect.Parameter.empty if item.default is MISSING else item.default)
-            for item in fields(self.options)])
+        return self.options.signature()
 
     def run(self, acquisition: Acquisition, record: OptionsRecord, callback: Callable[..., Any] | None = None
             ) -> tuple[Any, Any]:
@@ -114,9 +111,7 @@ class Reconstructor:
         OptionError
             When ``record`` is not this method's options record.
         """
-        if not isinstance(record, self.options):
-            raise OptionError(f"reconstructor {self.name!r} runs with a {self.options.__name__} record; "
-                              f"got {type(record).__name__}")
+        self.options.require(record, owner=f"reconstructor {self.name!r}")
         return self.function(acquisition, callback=callback, **self.fixed, **record.as_kwargs())
 
 

@@ -15,6 +15,7 @@ nothing else lists samplers. Adding a sampler is one file plus one line in the l
 from __future__ import annotations
 
 from dataclasses import Field
+from typing import Any
 
 from ..budget import register_memory_model
 from .grid import GridOptions, grid_sampler

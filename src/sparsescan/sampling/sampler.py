@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Callable, Mapping
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from .._validate import RngLike
 from ..acquisition import PATTERN_KINDS, Acquisition
 from ..budget import MEMORY_MODELS
-from ..options import OptionError, OptionsRecord
+from ..options import OptionsRecord
 
 if TYPE_CHECKING:
     import numpy as np
@@ -149,9 +149,7 @@ class Sampler:
         inspect.Signature
             Keyword-only parameters with the record's defaults and types.
         """
-        parameters = [inspect.Parameter(item.name, inspect.Parameter.KEYWORD_ONLY, annotation=item.type,
-                                        default=inspect.Parameter.empty if item.default is MISSING else item.default)
-                      for item in fields(self.options)]
+        parameters = list(self.options.signature().parameters.values())
         parameters.append(inspect.Parameter("rng", inspect.Parameter.KEYWORD_ONLY, default=None,
                                             annotation="numpy.random.Generator | int | None"))
         return inspect.Signature(parameters, return_annotation="Acquisition")
@@ -181,9 +179,7 @@ class Sampler:
         TypeError
             When ``record`` is not this sampler's options record.
         """
-        if not isinstance(record, self.options):
-            raise OptionError(f"sampler {self.name!r} runs with a {self.options.__name__} record (entry.options_from, "
-                              f"or sparsescan.sample with keyword options); got {type(record).__name__}")
+        self.options.require(record, owner=f"sampler {self.name!r}")
         rng = rng if self.randomised else None
         if self.uses_previous:
             result = self.function(lidar, record, rng, previous)
