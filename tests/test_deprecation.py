@@ -84,3 +84,12 @@ import sparsescan
     assert result.returncode != 0
     assert "StaleKernelError" in result.stderr and "stale build: its ABI version is 0" in result.stderr
     assert REBUILD_COMMAND in result.stderr
+
+
+def test_the_kernel_stub_declares_what_the_compiled_kernel_has():
+    stub = (ROOT / "src" / "sparsescan" / "_native.pyi").read_text()
+    names = re.findall(r'^    "(\w+)",$', stub, flags=re.MULTILINE)
+    assert "ABI_VERSION" in names
+    if ss.engine.native_available():
+        kernel = ss.engine.native_kernel()
+        assert [name for name in names if not hasattr(kernel, name)] == []

@@ -27,11 +27,14 @@ __all__ = [
     "harmonic_fill",
     "l1_tv2_step",
     "sensor_measure",
+    "ABI_VERSION",
     "SHAPES",
     "SOLVERS",
     "DRAWS",
 ]
 
+#: The interface version; sparsescan.engine.ABI_VERSION must equal it (a stale build fails at import).
+ABI_VERSION: Final[int]
 SHAPES: Final[tuple[str, str, str]]
 SOLVERS: Final[tuple[str, str, str]]
 DRAWS: Final[tuple[str, str]]
