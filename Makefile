@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml setup.py $(NATIVE_SOURCES)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	rm -f src/sparsescan/_native.cpython-*.so
-	$(BIN)/python -m pip install --quiet -e '.[test,dask,docs,dev]'
+	$(BIN)/python -m pip install --quiet -e '.[all,test,docs,dev]'
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -18,6 +18,17 @@ case $mode in
     "$python" -m venv venv
     venv/bin/python -m pip install --quiet --upgrade pip
     venv/bin/python -m pip install --quiet "$artifact"
+    # The library alone (no extras): it samples and reconstructs; the command says which extra it needs.
+    (cd / && SPARSESCAN_DATA=/nonexistent "$work/venv/bin/python" -c "
+import sparsescan
+scene = sparsescan.load_scene()
+depth, info = sparsescan.reconstruct(sparsescan.sample(scene, 'knn', ratio=0.2, rng=1), method='linear')
+print('library without extras:', info.method, round(sparsescan.psnr(depth, scene.depth, mask=scene.valid), 2), 'dB')")
+    if venv/bin/sparsescan --help > no-cli.txt 2>&1; then
+      echo "smoke: the command ran without its 'cli' extra" >&2; exit 1
+    fi
+    grep -q "pip install 'sparsescan\[cli\]'" no-cli.txt || { cat no-cli.txt; exit 1; }
+    venv/bin/python -m pip install --quiet "$artifact[cli]"
     expect_native=True ;;
   sdist-without-rust)
     no_rust_path=$(printf '%s' "$PATH" | tr ':' '\n' | grep -v -e '\.cargo' -e 'rustup' | paste -sd: -)
@@ -30,7 +41,7 @@ case $mode in
     "$python" -m venv venv
     venv/bin/python -m pip install --quiet --upgrade pip
     # --no-cache-dir: a wheel cached from a build with Rust must not stand in for this build.
-    venv/bin/python -m pip install --no-cache-dir -v "$artifact" > install.log 2>&1 || { tail -40 install.log; exit 1; }
+    venv/bin/python -m pip install --no-cache-dir -v "$artifact[cli]" > install.log 2>&1 || { tail -40 install.log; exit 1; }
     notices=$(grep -c 'sparsescan: native kernel not built' install.log || true)
     if [ "$notices" != 1 ]; then
       echo "smoke: expected the build to say once that the kernel is not built; it said so $notices times" >&2

@@ -8,6 +8,8 @@ working directory. A verb added to ``sparsescan --help`` without a case here fai
 
 from __future__ import annotations
 
+import click
+
 import os
 from pathlib import Path
 
@@ -165,7 +167,7 @@ def test_bad_input_gives_one_line_error_and_writes_nothing(corpus, tmp_path, mon
 
 def test_every_verb_has_bad_input_cases():
     covered = {param.values[0] for param in CASES}
-    assert covered == set(main.commands), f"verbs without bad-input cases: {set(main.commands) - covered}"
+    assert covered == set(main.list_commands(click.Context(main))), f"verbs without bad-input cases: {set(main.list_commands(click.Context(main))) - covered}"
 
 
 def test_a_bad_input_in_a_real_process_prints_no_traceback(corpus, tmp_path):

@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 from sparsescan.cli import main
-from sparsescan.commands.common import CommandGroup, whole_short_help
+from sparsescan.commands.group import CommandGroup, whole_short_help
 from sparsescan.experiments.spec import load_spec
 
 # A path into the source tree: docs/x.md, README.md, benchmarks/..., tests/..., a .py file.
@@ -22,7 +22,9 @@ WIDTHS = (60, 80, 120)
 def _commands(group: click.Group, path: tuple[str, ...] = ()):
     """(argv path, command) of ``group`` and of every command under it, depth first."""
     yield path, group
-    for name, command in group.commands.items():
+    context = click.Context(group)
+    for name in group.list_commands(context):
+        command = group.get_command(context, name)
         if isinstance(command, click.Group):
             yield from _commands(command, path + (name,))
         else:
@@ -82,11 +84,12 @@ def test_help_points_at_no_repository_file(path):
 @pytest.mark.parametrize("width", WIDTHS)
 @pytest.mark.parametrize("path", [path for path, _ in GROUPS], ids=lambda path: " ".join(path) or "main")
 def test_each_listed_command_reads_as_a_whole_sentence(path, width):
-    group = main if not path else main.commands[path[0]]
+    group = main if not path else main.get_command(click.Context(main), path[0])
+    context = click.Context(group)
     listed = _listing(_help(path, width))
-    assert set(listed) == set(group.commands)
+    assert set(listed) == set(group.list_commands(context))
     for name, text in listed.items():
-        assert text == whole_short_help(group.commands[name]), (name, text)
+        assert text == whole_short_help(group.get_command(context, name)), (name, text)
         assert text.endswith(".") and not text.endswith("..."), (name, text)
         assert _balanced(text), (name, text)
         assert text[0].isupper(), (name, text)
@@ -114,6 +117,29 @@ def test_the_group_lists_a_help_click_would_cut_whole():
     assert listed == {"bounds": "Frame-time bounds (eq. 9-11) of each sampler on SCENE and whether they "
                                 "fit T = 1/fps (eq. 12).",
                       "declared": "Declared short help."}
+
+
+def test_the_top_level_help_and_version_import_no_command(tmp_path):
+    """`sparsescan --help` and `--version` list the commands from the table alone: no command
+    module, registry or scipy is imported (issue 19: the light import)."""
+    import subprocess
+    import sys
+
+    probe = ("import sys; from click.testing import CliRunner; from sparsescan.cli import main; "
+             "r = CliRunner().invoke(main, [sys.argv[1]]); assert r.exit_code == 0, r.output; "
+             "print(sorted(m for m in sys.modules if m.startswith(('scipy', 'sparsescan.commands.', "
+             "'sparsescan.sampling', 'matplotlib', 'tqdm')) and m != 'sparsescan.commands.group'))")
+    for flag in ("--help", "--version"):
+        result = subprocess.run([sys.executable, "-c", probe, flag], capture_output=True, text=True, check=True)
+        assert result.stdout.strip() == "[]", (flag, result.stdout)
+
+
+def test_a_loaded_command_takes_its_short_help_from_the_table():
+    from sparsescan.cli import COMMANDS
+
+    context = click.Context(main)
+    for name, entry in COMMANDS.items():
+        assert main.get_command(context, name).short_help == entry.short_help
 
 
 def test_the_experiment_example_in_the_help_is_a_valid_spec(tmp_path):

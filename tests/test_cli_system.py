@@ -1,5 +1,6 @@
 """`sparsescan pack`, `unpack` and `timing` as a user runs them."""
 
+import click
 import json
 
 import numpy as np
@@ -14,7 +15,7 @@ def run(*args):
 
 
 def test_the_system_commands_are_registered():
-    assert {"pack", "unpack", "timing"} <= set(main.commands)
+    assert {"pack", "unpack", "timing"} <= set(main.list_commands(click.Context(main)))
 
 
 def test_pack_then_unpack_round_trip(tmp_path, data_dir):

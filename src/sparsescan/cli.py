@@ -16,19 +16,31 @@ import sys
 import warnings
 from collections.abc import Callable
 
-import click
+try:
+    import click
+except ImportError:  # the library was installed without its command line
+    raise SystemExit("sparsescan's command line needs the 'cli' extra: pip install 'sparsescan[cli]'") from None
 
 from ._version import __version__
-from .commands.common import CommandGroup
-from .commands.data import data
-from .commands.experiments import experiment, report, reproduce
-from .commands.run import reconstruct_command, run
-from .commands.sampling import budget, sample
-from .commands.stream import stream
-from .commands.system import pack, timing, unpack
-from .sampling.engine import native_available
+from .commands.group import LazyCommand, LazyCommandGroup
 
 LIBRARY_LOGGER = "sparsescan"
+
+#: Every top-level command: where it lives and its line in `sparsescan --help` (its one short help).
+COMMANDS = {
+    "sample": LazyCommand("sparsescan.commands.sampling", "sample", "Sample SCENE and report the acquisition."),
+    "budget": LazyCommand("sparsescan.commands.sampling", "budget", "The largest xi each sampler affords at each chi (Table IV)."),
+    "run": LazyCommand("sparsescan.commands.run", "run", "Sample SCENE, reconstruct it and score it against the truth."),
+    "reconstruct": LazyCommand("sparsescan.commands.run", "reconstruct_command", "Reconstruct dense depth from a samples file (.npz)."),
+    "pack": LazyCommand("sparsescan.commands.system", "pack", "Sample SCENE and write the frame to an .ssf file."),
+    "unpack": LazyCommand("sparsescan.commands.system", "unpack", "Decode and check an .ssf frame; optionally save its samples."),
+    "timing": LazyCommand("sparsescan.commands.system", "timing", "Frame-time bounds of each sampler and whether they fit 1/fps."),
+    "stream": LazyCommand("sparsescan.commands.stream", "stream", "Run a sequence frame by frame: sample, pack, unpack, reconstruct, score."),
+    "data": LazyCommand("sparsescan.commands.data", "data", "Fetch scenes; list what the data directory holds."),
+    "reproduce": LazyCommand("sparsescan.commands.experiments", "reproduce", "Reproduce a table or figure of the paper."),
+    "report": LazyCommand("sparsescan.commands.experiments", "report", "Write the tables, figures and index.html of a results store."),
+    "experiment": LazyCommand("sparsescan.commands.experiments", "experiment", "Run the experiment a TOML file declares, into a results store."),
+}
 
 
 class ProgressSafeHandler(logging.Handler):
@@ -79,9 +91,18 @@ def configure_logging(level: int) -> Callable[[], None]:
     return undo
 
 
-@click.group(cls=CommandGroup, context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(__version__, prog_name="sparsescan", message="%(prog)s, version %(version)s" + (
-    "" if native_available() else " (native kernel not built: numpy engine)"))
+def _version_message() -> str:
+    try:
+        from . import _native  # noqa: F401 -- only whether the compiled kernel imports
+    except ImportError:
+        return "%(prog)s, version %(version)s (native kernel not built: numpy engine)"
+    return "%(prog)s, version %(version)s"
+
+
+# The commands are imported when one is run (or its --help asked for), not for `sparsescan --help`
+# or `--version`: each pulls in the registries, and so scipy (commands.COMMANDS).
+@click.group(cls=LazyCommandGroup, commands_table=COMMANDS, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="sparsescan", message=_version_message())
 @click.option("-v", "--verbose", count=True, help="Also show what the library reports as it works; -vv: details.")
 @click.option("-q", "--quiet", count=True, help="Show errors only (no warnings).")
 @click.pass_context
@@ -89,7 +110,3 @@ def main(context: click.Context, verbose: int, quiet: int) -> None:
     """Adaptive depth acquisition for scanning LiDAR: sample, budget, reconstruct, reproduce."""
     context.call_on_close(configure_logging(log_level(verbose, quiet)))
 
-
-for command in (sample, budget, run, reconstruct_command, pack, unpack, timing, stream, data, reproduce, report,
-                experiment):
-    main.add_command(command)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import inspect
 import json
 import math
 import os
@@ -37,47 +36,6 @@ Command = Callable[..., Any]
 DEPRECATED_FLAGS = {"shape": "neighbourhood", "representatives": "draw"}
 _SAMPLER_PREFIX = "sampler_option_"
 _RECONSTRUCTOR_PREFIX = "reconstructor_option_"
-
-
-def whole_short_help(command: click.Command) -> str:
-    """The one-line description of ``command`` in its group's listing, never cut.
-
-    Its ``short_help`` when it declares one, else the first paragraph of its help, whole. (Click
-    itself cuts the help at the first word that ends in a period -- "Frame-time bounds (eq." -- or
-    at the terminal's width with "...".)
-
-    Parameters
-    ----------
-    command
-        A command or group of the command line.
-
-    Returns
-    -------
-    str
-        The description on one line (whitespace runs collapsed); empty when it has no help.
-    """
-    if command.short_help:
-        text = command.short_help
-    else:
-        paragraphs = inspect.cleandoc(command.help or "").split("\n\n")
-        # "\b" alone on a line is click's mark for "do not rewrap the next paragraph".
-        text = next((p for p in paragraphs if p.strip() not in ("", "\b")), "")
-    return " ".join(text.split())
-
-
-class CommandGroup(click.Group):
-    """A group whose listing of commands shows each one's :func:`whole_short_help`, wrapped to the
-    terminal's width instead of cut."""
-
-    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
-        rows = []
-        for name in self.list_commands(ctx):
-            command = self.get_command(ctx, name)
-            if command is not None and not command.hidden:
-                rows.append((name, whole_short_help(command)))
-        if rows:
-            with formatter.section("Commands"):
-                formatter.write_dl(rows)
 
 
 def scene_options(func: Command) -> Command:

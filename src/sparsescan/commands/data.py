@@ -6,12 +6,12 @@ import json
 
 import click
 
-from .common import CommandGroup
+from .group import CommandGroup
 
 _DATA_DIR_HELP = "Data directory (default: $SPARSESCAN_DATA, then ~/.local/share/sparsescan)."
 
 
-@click.group(cls=CommandGroup, short_help="Fetch scenes; list what the data directory holds.")
+@click.group(cls=CommandGroup)
 def data() -> None:
     """Fetch the registered scenes (the Middlebury 2005/2006 ThirdSize ones; the KITTI frame is
     placed by hand) and list what the data directory holds."""

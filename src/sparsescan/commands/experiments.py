@@ -114,7 +114,7 @@ def _set_data_dir(data_dir) -> None:
         os.environ["SPARSESCAN_DATA"] = os.path.abspath(data_dir)
 
 
-@click.command(short_help="Reproduce a table or figure of the paper.")
+@click.command
 @click.argument("name", type=click.Choice(["table1", "table2", "table3", "table4", "table5", "table6", "fig8",
                                            "fig11", "all", "beyond"]))
 @click.option("--quick", is_flag=True, help="Few trials, crops and capped iterations: all presets in ~15 min on 2 cores.")
@@ -156,7 +156,7 @@ def reproduce(name: str, quick: bool, store: str, unknown: str | None, report_di
     _finish(failed, store)
 
 
-@click.command(short_help="Run the experiment a TOML file declares, into a results store.")
+@click.command
 @click.argument("spec_file", type=click.Path(exists=True, dir_okay=False))
 @click.option("--store", type=click.Path(dir_okay=False), default=None,
               help="Results store (default: SPEC_FILE with the suffix .sqlite).")
@@ -221,7 +221,7 @@ def _write_report(store, out_dir, *, figures, panels):
     return summary
 
 
-@click.command(short_help="Write the tables, figures and index.html of a results store.")
+@click.command
 @click.argument("store", type=click.Path(exists=True, dir_okay=False))
 @click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False), required=True,
               help="Directory for the Markdown, CSV and PNG files and index.html (one page holding them all).")

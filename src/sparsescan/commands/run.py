@@ -37,7 +37,7 @@ _FIELD_PIXELS_RUN = "pixels with a return (known truth)"
 _FIELD_PIXELS_HELDOUT = "held-out returns only (never given to the reconstructor)"
 
 
-@click.command(short_help="Sample SCENE, reconstruct it and score it against the truth.")
+@click.command
 @scene_options
 @sampler_options
 @reconstructor_options
@@ -226,7 +226,7 @@ def save_depth(depth: np.ndarray, path: str, png_bits: int) -> str:
     raise click.BadParameter(f"the output must end in .png or .npy; got {path!r}", param_hint="-o/--output")
 
 
-@click.command("reconstruct", short_help="Reconstruct dense depth from a samples file (.npz).")
+@click.command("reconstruct")
 @click.argument("samples", type=click.Path(dir_okay=False, exists=True))
 @reconstructor_options
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,

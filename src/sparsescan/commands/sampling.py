@@ -11,7 +11,7 @@ from .common import (FIGURE_SUFFIXES, SamplerRequest, check_output_path, echo_js
 from .figures import save_pattern_figure
 
 
-@click.command(short_help="Sample SCENE and report the acquisition.")
+@click.command
 @scene_options
 @sampler_options
 @click.option("--bits", type=int, default=8, show_default=True, help="Bits per sample n for the memory figure.")
@@ -52,7 +52,7 @@ def sample(scene: str | None, data_dir: str | None, unknown: str, request: Sampl
 TABLE_IV_SAMPLERS = ("grid", "oracle", "twostage", "knn")
 
 
-@click.command(short_help="The largest xi each sampler affords at each chi (Table IV).")
+@click.command
 @click.option("--chi", default="0.05,0.10,0.15,0.20,0.25", show_default=True,
               help="Comma-separated target compression ratios chi = C / (n N).")
 @click.option("--bits", type=int, default=8, show_default=True, help="Bits per sample n.")

@@ -110,7 +110,7 @@ def run_frame(scene, request, reconstruction, *, bits: int) -> tuple[dict, objec
     return record, decoded, depth
 
 
-@click.command(short_help="Run a sequence frame by frame: sample, pack, unpack, reconstruct, score.", context_settings={"default_map": {"reconstructor_method": "biharmonic"}})
+@click.command(context_settings={"default_map": {"reconstructor_method": "biharmonic"}})
 @click.argument("sequence", required=False)
 @click.option("--data-dir", type=click.Path(file_okay=False), default=None,
               help="Data directory (default: $SPARSESCAN_DATA).")

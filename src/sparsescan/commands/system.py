@@ -18,7 +18,7 @@ from .common import (SamplerRequest, check_output_path, echo_json, load_scene_or
 ORDER_CHOICES = ("stage-serpentine", "stage-raster", "as-measured", "streaming")
 
 
-@click.command(short_help="Sample SCENE and write the frame to an .ssf file.")
+@click.command
 @scene_options
 @sampler_options
 @click.option("--bits", type=int, default=8, show_default=True, help="Bits per stored sample n (1-16).")
@@ -60,7 +60,7 @@ def pack(scene: str | None, data_dir: str | None, unknown: str, request: Sampler
                f"(G = {acq.samples} x {bits} + {acq.pattern_bits} pattern bits = {g} bits) + CRC-32")
 
 
-@click.command(short_help="Decode and check an .ssf frame; optionally save its samples.")
+@click.command
 @click.argument("frame", type=click.Path(dir_okay=False, exists=True))
 @click.option("-o", "--output", type=click.Path(dir_okay=False), default=None,
               help="Write the samples to an .npz (indices, rows, cols, values, codes, ...).")
@@ -108,7 +108,7 @@ def unpack(frame: str, output: str | None, as_json: bool) -> None:
         click.echo(f"samples: {output}")
 
 
-@click.command(short_help="Frame-time bounds of each sampler and whether they fit 1/fps.")
+@click.command
 @scene_options
 @sampler_options(multiple=True, ratio_default=0.1)
 @click.option("--fps", type=float, default=30.0, show_default=True, help="Frame rate: the budget is T = 1/fps.")

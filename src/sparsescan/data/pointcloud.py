@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 #: A file path as the readers take it.
 StrPath = str | os.PathLike[str]
 
+from ..extras import MissingExtraError, import_extra
 from ..limits import MAX_POINTS  # the most points a cloud may hold (docs/limits.md)
 from .errors import CorruptFileError, DataError, SceneNotFoundError
 
@@ -181,13 +182,11 @@ def _pcd_point_count(path: Path) -> int:
 
 
 def _library(name: str, *, purpose: str) -> ModuleType:
-    """Import plyfile or pypcd4, or say which package to install."""
-    import importlib
-
+    """Import plyfile or pypcd4, or say which extra to install."""
     try:
-        return importlib.import_module(name)
-    except ImportError:
-        raise DataError(f"{purpose} needs the package {name}: pip install {name}") from None
+        return import_extra(name, purpose=purpose)
+    except MissingExtraError as exc:
+        raise DataError(str(exc)) from None
 
 
 def _first_field(names: Iterable[str], candidates: Iterable[str]) -> str | None:

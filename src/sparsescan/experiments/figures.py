@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..extras import import_extra
 from .published import column_label, published_lookup
 from .report_paths import image_labels, output_file, paper_image
 
@@ -24,12 +25,8 @@ if TYPE_CHECKING:  # the report imports this module: these are for the annotatio
 
 
 def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+    import_extra("matplotlib", purpose="drawing the report's figures").use("Agg", force=False)
+    return import_extra("matplotlib.pyplot", purpose="drawing the report's figures")
 
 
 def _grid_shape(count: int) -> tuple[int, int]:
