@@ -22,7 +22,7 @@ case $mode in
     (cd / && SPARSESCAN_DATA=/nonexistent "$work/venv/bin/python" -c "
 import sparsescan
 scene = sparsescan.load_scene()
-depth, info = sparsescan.reconstruct(sparsescan.sample(scene, 'knn', ratio=0.2, rng=1), method='linear')
+depth, info = sparsescan.reconstruct(sparsescan.sample(scene, sampler='knn', ratio=0.2, rng=1), method='linear')
 print('library without extras:', info.method, round(sparsescan.psnr(depth, scene.depth, mask=scene.valid), 2), 'dB')")
     if venv/bin/sparsescan --help > no-cli.txt 2>&1; then
       echo "smoke: the command ran without its 'cli' extra" >&2; exit 1

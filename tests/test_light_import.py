@@ -45,7 +45,7 @@ def test_sampling_and_reconstructing_need_no_extra():
     blocked = ", ".join(repr(name) for name in ("matplotlib", "click", "tqdm", "plyfile", "pypcd4", "dask"))
     code = (f"import sys\nfor name in ({blocked},):\n    sys.modules[name] = None\n"
             "import sparsescan\nscene = sparsescan.load_scene()\n"
-            "acq = sparsescan.sample(scene, 'knn', ratio=0.2, rng=1)\n"
+            "acq = sparsescan.sample(scene, sampler='knn', ratio=0.2, rng=1)\n"
             "depth, info = sparsescan.reconstruct(acq, method='biharmonic')\n"
             "assert sparsescan.psnr(depth, scene.depth, mask=scene.valid) > 25\n")
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)

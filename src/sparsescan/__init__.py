@@ -2,7 +2,7 @@
 
 >>> import sparsescan
 >>> scene = sparsescan.load_scene()            # built-in synthetic scene
->>> acq = sparsescan.sample(scene, "knn", ratio=0.2, k=4, neighbourhood="square", alpha=0.5, rng=1)
+>>> acq = sparsescan.sample(scene, sampler="knn", ratio=0.2, k=4, neighbourhood="square", alpha=0.5, rng=1)
 >>> acq.ratio_achieved, acq.memory_bits(8)
 
 The names below are loaded on first use (SPEC 1 lazy loading, with scientific Python's
