@@ -72,18 +72,28 @@ def test_the_compiled_kernel_and_the_python_agree_on_the_abi_version():
         assert ss.engine.native_kernel().ABI_VERSION == ABI_VERSION
 
 
-def test_a_stale_kernel_fails_the_import_naming_the_rebuild_command():
-    code = """
+STALE = """
 import sys, types
 stale = types.ModuleType("sparsescan._native")
 stale.ABI_VERSION = 0
 sys.modules["sparsescan._native"] = stale
-import sparsescan
 """
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+
+
+def test_a_stale_kernel_fails_the_import_naming_the_rebuild_command():
+    # The first module that needs an engine (the sensor, any sampler) imports sparsescan.engine.
+    result = subprocess.run([sys.executable, "-c", STALE + "import sparsescan\nsparsescan.SimulatedLidar\n"],
+                            capture_output=True, text=True, timeout=120)
     assert result.returncode != 0
     assert "StaleKernelError" in result.stderr and "stale build: its ABI version is 0" in result.stderr
     assert REBUILD_COMMAND in result.stderr
+
+
+def test_the_command_line_refuses_a_stale_kernel_in_one_line():
+    code = STALE + "sys.argv = ['sparsescan', '--version']\nfrom sparsescan.cli import main\nmain()\n"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 1 and "Traceback" not in result.stderr
+    assert result.stderr.startswith("Error: the compiled kernel") and REBUILD_COMMAND in result.stderr
 
 
 def test_the_kernel_stub_declares_what_the_compiled_kernel_has():

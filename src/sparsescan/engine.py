@@ -6,7 +6,8 @@ The compiled module is imported here, once, when sparsescan is imported, and its
 ``ABI_VERSION`` (``native/python/src/lib.rs``) must equal :data:`ABI_VERSION`: a build left over
 from an older source fails the import with :class:`StaleKernelError`, naming the rebuild command,
 instead of misbehaving in the middle of a frame. Every module asks :func:`resolve_engine` for an
-engine name and :func:`native_kernel` for the module; none imports ``_native`` itself.
+engine name and :func:`native_kernel` for the module; none imports ``_native`` itself. It imports
+nothing but the kernel, so that ``sparsescan --version`` can say which engine runs at no cost.
 """
 
 from __future__ import annotations
@@ -15,8 +16,6 @@ import os
 from collections.abc import Callable
 from types import ModuleType
 from typing import Any
-
-from ._validate import check_choice
 
 #: The engines an ``engine=`` option takes (None picks "native" when it is built).
 ENGINES = ("native", "numpy")
@@ -118,7 +117,8 @@ def resolve_engine(engine: str | None) -> str:
     """
     if engine is None:
         return "numpy" if _KERNEL is None else "native"
-    check_choice(engine, name="engine", choices=ENGINES)
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(repr(name) for name in ENGINES)}; got {engine!r}")
     if engine == "native" and _KERNEL is None:
         raise RuntimeError(f"engine='native' was asked for but sparsescan._native is not built; rebuild it "
                            f"({REBUILD_COMMAND}) or pass engine='numpy'")
