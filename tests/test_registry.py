@@ -143,6 +143,14 @@ def test_a_new_sampler_is_one_entry():
         return SAMPLERS["grid"].function(lidar, options, rng)
 
     assert isinstance(entry, Sampler) and entry.label == "grid-copy"
+
+    @declares("grid-acquisition", GridOptions, pattern_kind="none", memory_model="grid", randomised=False,
+              layout=grid_layout, help="Returns what Sampler.run builds.")
+    def returns_an_acquisition(lidar, options, rng):
+        return SAMPLERS["grid"].run(lidar, options, rng)
+
+    with pytest.raises(TypeError, match="must return a SamplerResult .* got Acquisition"):
+        returns_an_acquisition.run(SimulatedLidar(small_scene()), GridOptions(ratio=0.1))
     register(entry)
     try:
         assert memory_model_of("grid-copy") == "grid"

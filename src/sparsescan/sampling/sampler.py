@@ -176,8 +176,10 @@ class Sampler:
 
         Raises
         ------
+        OptionError
+            When ``record`` is not this sampler's options record (a TypeError).
         TypeError
-            When ``record`` is not this sampler's options record.
+            When the function returns anything but a :class:`SamplerResult`.
         """
         self.options.require(record, owner=f"sampler {self.name!r}")
         rng = rng if self.randomised else None
@@ -185,6 +187,9 @@ class Sampler:
             result = self.function(lidar, record, rng, previous)
         else:
             result = self.function(lidar, record, rng)
+        if not isinstance(result, SamplerResult):
+            raise TypeError(f"sampler {self.name!r}: its function must return a SamplerResult (the run builds the "
+                            f"Acquisition from the sensor's record); got {type(result).__name__}")
         params = record.stored()
         params.update(result.params)
         return Acquisition.measured_by(lidar, sampler=self.name, ratio_target=result.ratio_target,
