@@ -60,7 +60,7 @@ set -x
 "$bin/sparsescan" --version
 "$bin/python" -c "
 import sparsescan
-from sparsescan.sampling.engine import native_available
+from sparsescan.engine import native_available
 assert native_available() is $expect_native, ('native kernel built:', native_available())
 assert '$work' in sparsescan.__file__, sparsescan.__file__
 print('sparsescan', sparsescan.__version__, 'from', sparsescan.__file__, '; native kernel:', native_available())"

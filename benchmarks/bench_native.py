@@ -34,11 +34,10 @@ import numpy as np
 from sparsescan import _native
 from sparsescan.metrics import psnr
 from sparsescan.reconstruct import reconstruct
-from sparsescan.sampling import knn, streaming
+from sparsescan.sampling import sample
 from sparsescan.sampling.kernel.grid import grid_positions
 from sparsescan.sampling.kernel.pipeline import refine_knn
 from sparsescan.scene import Scene
-from sparsescan.sensor import SimulatedLidar
 
 ROOT = Path(__file__).resolve().parent.parent
 NATIVE = ROOT / "native"
@@ -197,12 +196,11 @@ def bench_streaming(quick: bool) -> list[dict]:
             scores = {"two_pass": [], "running": [], "previous": []}
             achieved = {key: [] for key in scores}
             for seed in seeds:
-                before = knn.sample_knn(SimulatedLidar(previous), ratio=xi, rng=seed)
+                before = sample(previous, "knn", ratio=xi, rng=seed)
                 runs = {
-                    "two_pass": knn.sample_knn(SimulatedLidar(frame), ratio=xi, rng=seed),
-                    "running": streaming.sample_knn_streaming(SimulatedLidar(frame), ratio=xi, rng=seed),
-                    "previous": streaming.sample_knn_streaming(SimulatedLidar(frame), ratio=xi, rng=seed,
-                                                               tau=before.info["tau"]),
+                    "two_pass": sample(frame, "knn", ratio=xi, rng=seed),
+                    "running": sample(frame, "knn-streaming", ratio=xi, rng=seed),
+                    "previous": sample(frame, "knn-streaming", ratio=xi, rng=seed, tau=before.info["tau"]),
                 }
                 for key, acquisition in runs.items():
                     estimate, _ = reconstruct(acquisition, method="linear")

@@ -1,8 +1,9 @@
 """What ``sparsescan.sample`` adds on top of a sampler: the registry lookup and the options record.
 
 Prints, for each sampler at 463x370 and xi = 0.2, the median time of the dispatch alone (the
-options record, checked once per distinct set of plain values and kept; the sampler takes it as
-it is) and of the whole ``sample()`` call, which includes the sensor and the sampler's own work.
+options record, built and checked on every ``sample()`` call; a loop builds it once and calls
+``entry.run``, which takes it as it is) and of the whole ``sample()`` call, which includes the
+sensor and the sampler's own work.
 One core:
 
     OMP_NUM_THREADS=1 python benchmarks/bench_sample_dispatch.py [--repeats 200]
