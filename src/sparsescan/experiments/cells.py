@@ -17,8 +17,10 @@ from statistics import mean
 from typing import Any
 
 from ..metrics import field_metrics
+from .presets import declared_report
 from .report_paths import image_labels
-from .spec import ExperimentSpec
+from .spec_axes import SamplerSpec
+from .spec_grid import ExperimentSpec
 
 #: One trial as the store gives it back: column name -> value.
 Row = Mapping[str, Any]
@@ -167,16 +169,36 @@ CELLS_CSV_HEADER = ["unknown", "image", "scene", "sampler", "reconstructor", "bu
                     "sample_ms", "reconstruct_s", "iterations"] + list(FIELD_METRIC_KEYS)
 
 
-def _grid_sampler(spec):
+def baseline_sampler(spec: ExperimentSpec) -> SamplerSpec | None:
+    """The sampler every gain of ``spec`` is measured against.
+
+    A preset's is the one its declaration names (:data:`sparsescan.experiments.presets.PRESET_REPORTS`);
+    any other spec's is its first uniform grid (sampler ``"grid"``), the reference pattern of the
+    paper's every comparison.
+
+    Parameters
+    ----------
+    spec
+        The experiment.
+
+    Returns
+    -------
+    SamplerSpec or None
+        None where the spec has no such sampler (it then has no gains).
+    """
+    declared = declared_report(spec)
+    if declared is not None:
+        return next((s for s in spec.samplers if s.label == declared.baseline), None)
     return next((s for s in spec.samplers if s.name == "grid"), None)
 
 
 def cell_results(spec: ExperimentSpec, rows: Sequence[Row]) -> list[CellResult]:
     """Every cell of ``spec`` in its expansion order, each once, with the means of its stored trials.
 
-    ``gain`` is the cell's PSNR minus the grid sampler's in the cell of the same scene, convention,
-    reconstructor and budget (or, when the grid runs at one budget only, as Fig. 8's pilot grid
-    does, at that budget); None where the spec has no grid sampler or either PSNR is missing.
+    ``gain`` is the cell's PSNR minus the baseline sampler's (:func:`baseline_sampler`, the grid)
+    in the cell of the same scene, convention, reconstructor and budget (or, when the baseline
+    runs at one budget only, as Fig. 8's pilot grid does, at that budget); None where the spec has
+    no baseline or either PSNR is missing.
 
     Parameters
     ----------
@@ -192,7 +214,7 @@ def cell_results(spec: ExperimentSpec, rows: Sequence[Row]) -> list[CellResult]:
     """
     labels = image_labels(spec.scenes)
     groups = group_rows(rows, "scene", "unknown", "sampler_label", "budget_kind", "budget_value", "reconstructor_label")
-    grid = _grid_sampler(spec)
+    grid = baseline_sampler(spec)
     grid_budgets = tuple(grid.budgets or spec.budgets) if grid is not None else ()
 
     def found(cell, sampler_label, budget):
@@ -322,7 +344,7 @@ def cells_markdown(spec: ExperimentSpec, cells: Sequence[CellResult]) -> str:
         The Markdown text.
     """
     columns = cell_columns(cells)
-    grid = _grid_sampler(spec)
+    grid = baseline_sampler(spec)
     parts = []
     for unknown in spec.unknown:
         mine = [c for c in cells if c.unknown == unknown]
@@ -383,6 +405,6 @@ def cells_csv_rows(cells: Iterable[CellResult]) -> list[list[Any]]:
     return out
 
 
-__all__ = ["CELLS_CSV_HEADER", "CELL_COLUMNS", "FIELD_METRIC_KEYS", "UNKNOWN_WORDS", "CellResult", "cell_columns",
-           "cell_results", "cell_value", "cells_csv_rows", "cells_markdown", "csv_number", "group_rows",
+__all__ = ["CELLS_CSV_HEADER", "CELL_COLUMNS", "FIELD_METRIC_KEYS", "UNKNOWN_WORDS", "CellResult", "baseline_sampler",
+           "cell_columns", "cell_results", "cell_value", "cells_csv_rows", "cells_markdown", "csv_number", "group_rows",
            "markdown_text", "mean_of_present", "shown_value", "trial_field_metrics"]

@@ -1,6 +1,9 @@
-"""Figures of the report (matplotlib, Agg backend): PSNR vs ratio, Fig. 11 gain bars, Fig. 7 /
-Fig. 10-style pattern and reconstruction panels, and for an experiment that is no preset its
-results per cell (PSNR, or the achieved ratio, against the budget; the gain over the grid).
+"""Figures of the report (matplotlib, Agg backend), a renderer of the report model
+(:mod:`sparsescan.experiments.report_model`): PSNR vs ratio, Fig. 11 gain bars, the pattern
+panels recomputed by :mod:`sparsescan.experiments.pattern_panels` (Fig. 7 / Fig. 10 style), and
+for an experiment that is no preset its results per cell (PSNR, or the achieved ratio, against
+the budget; the gain over the baseline). Which figures a preset's tables get is its declaration's
+(:class:`~sparsescan.experiments.preset_report.PresetReport` ``plots``); nothing here runs a trial.
 
 Every file goes through :func:`sparsescan.experiments.report_paths.output_file`: its name is
 built from a sanitised stem and checked to land inside the output folder."""
@@ -10,17 +13,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .cells import CellResult
+from .comparison import ComparisonTable
 from .published import column_label, published_lookup
-from .report_paths import image_labels, output_file, paper_image
-
-if TYPE_CHECKING:  # the report imports this module: these are for the annotations only
-    from .cells import CellResult
-    from .report import ComparisonTable
-    from .spec import ExperimentSpec
+from .report_model import PanelFigure, SpecReport
+from .report_paths import output_file
+from .spec_grid import ExperimentSpec
 
 
 def _pyplot():
@@ -136,46 +137,39 @@ def fig11_bars(path: Path, table: ComparisonTable) -> str:
     return str(path)
 
 
-def spec_figures(out: Path, spec: ExperimentSpec, rows: Sequence[dict[str, Any]],
-                 tables: Sequence[ComparisonTable], *, stem: str, cells: Sequence[CellResult] = ()) -> list[str]:
-    """The figures of one spec: a preset's from its paper-layout ``tables`` (whose keys start with
-    ``stem``), any other spec's from its per-cell results ``cells``.
+def spec_figures(out: Path, report: SpecReport) -> list[str]:
+    """The figures of one spec: a preset's from its paper-layout tables, as its declaration's
+    ``plots`` say, any other spec's from its results per cell.
 
     Parameters
     ----------
     out
         The report's folder.
-    spec
-        The experiment.
-    rows
-        Its finished trials.
-    tables
-        Its paper-layout tables (a preset's; none for another spec).
-    stem
-        The spec's file stem: every figure's name starts with it.
-    cells
-        Its per-cell results (used where there are no paper tables).
+    report
+        The spec's part of the report model.
 
     Returns
     -------
     list of str
-        The PNG files written.
+        The PNG files written (every name starts with the spec's stem).
     """
-    preset = spec.metadata.get("preset")
     files = []
-    for table in tables:
-        if preset in ("table3", "table6"):
-            xlabel = "target compression ratio χ (%)" if preset == "table6" else "sampling ratio ξ (%)"
-            files.append(psnr_vs_ratio(output_file(out, f"{table.key}_psnr.png"), table, paper_table=table.table,
-                                       xlabel=xlabel))
-        elif preset == "fig11":
-            files.append(fig11_bars(output_file(out, f"{table.key}_gain.png"), table))
-            files.append(_fig11_psnr(output_file(out, f"{table.key}_psnr.png"), table))
-    if not tables:
-        for unknown in spec.unknown:
-            mine = [c for c in cells if c.unknown == unknown]
+    if report.preset and report.declaration is not None:
+        for table in report.tables:
+            for plot in report.declaration.plots:
+                if plot == "psnr_vs_budget":
+                    files.append(psnr_vs_ratio(output_file(out, f"{table.key}_psnr.png"), table,
+                                               paper_table=table.table, xlabel=report.declaration.budget_axis))
+                elif plot == "gain_bars":
+                    files.append(fig11_bars(output_file(out, f"{table.key}_gain.png"), table))
+                else:  # "psnr_per_image"
+                    files.append(_fig11_psnr(output_file(out, f"{table.key}_psnr.png"), table))
+    if not report.preset:
+        for unknown in report.spec.unknown:
+            mine = [c for c in report.cells if c.unknown == unknown]
             if any(c.psnr is not None or c.ratio_achieved is not None for c in mine):
-                files.append(cells_figure(output_file(out, f"{stem}_{unknown}_psnr.png"), spec, mine, unknown))
+                files.append(cells_figure(output_file(out, f"{report.stem}_{unknown}_psnr.png"), report.spec, mine,
+                                          unknown))
     return files
 
 
@@ -290,97 +284,59 @@ def _fig11_psnr(path: Path, table) -> str:
 # ------------------------------------------------------------------------------------ panels
 
 
-def _run_config(config: dict, seed: int):
-    """Recompute one trial's pattern and reconstruction (the store keeps numbers, not images)."""
-    from ..metrics import psnr
-    from ..reconstruct import reconstruct
-    from .trial import load_trial_scene, sample_for
-
-    scene = load_trial_scene(config)
-    acquisition = sample_for(config, scene, seed)
-    depth, _ = reconstruct(acquisition, method=config["reconstructor"], **config["reconstructor_options"])
-    truth = np.nan_to_num(scene.depth, nan=0.0)
-    score = psnr(depth, truth, mask=scene.valid if config["unknown"] == "mask" else None)
-    return scene, acquisition, depth, score
-
-
-def _cell_config(spec, *, scene, sampler_label, ratio):
-    from .spec_axes import Budget
-    from .spec_grid import Cell
-
-    sampler = next(s for s in spec.samplers if s.label == sampler_label)
-    budget = Budget("xi", ratio)
-    return spec.config_for(Cell(scene, spec.unknown[0], sampler, budget, spec.reconstructors[0], ratio))
-
-
-def pattern_panels(out: Path, spec: ExperimentSpec, *, stem: str) -> list[str]:
-    """Fig. 7 (from a fig8 spec: grid 10% and the three patterns with 5% added) or Fig. 10
-    (from a fig11 spec: Aloe, Art, Moebius at 20%, truth / grid / proposed).
-
-    The panels recompute the trials they show (with the spec's first seed).
+def panel_figures(out: Path, report: SpecReport) -> list[str]:
+    """The spec's pattern panels (recomputed into the model beforehand), one PNG each.
 
     Parameters
     ----------
     out
         The report's folder.
-    spec
-        A fig8 or fig11 preset's spec (any other gives no panels).
-    stem
-        The spec's file stem.
+    report
+        The spec's part of the report model.
 
     Returns
     -------
     list of str
-        The PNG files written.
+        The PNG files written (``<stem>_<figure>_panels.png``); none where the model holds no panels.
     """
-    preset = spec.metadata.get("preset")
-    image_label = image_labels(spec.scenes)
+    return [draw_panels(output_file(out, f"{report.stem}_{panels.figure}_panels.png"), panels)
+            for panels in report.panels]
+
+
+def draw_panels(path: Path, panels: PanelFigure) -> str:
+    """A panel figure: its tiles row by row, patterns black on white, depth maps grey over [0, 1].
+
+    Parameters
+    ----------
+    path
+        The PNG to write.
+    panels
+        The recomputed panels.
+
+    Returns
+    -------
+    str
+        The path of the PNG written.
+    """
     plt = _pyplot()
-    if preset == "fig8":
-        scene = spec.scenes[0]
-        pilot = float(spec.metadata.get("pilot_ratio", 0.1))
-        labels = [s.label for s in spec.samplers]
-        configs = [(labels[0], _cell_config(spec, scene=scene, sampler_label=labels[0], ratio=pilot))]
-        configs += [(label, _cell_config(spec, scene=scene, sampler_label=label, ratio=round(pilot + 0.05, 4)))
-                    for label in labels[1:]]
-        fig, axes = plt.subplots(2, len(configs), figsize=(3.0 * len(configs), 5.2), squeeze=False)
-        for column, (label, config) in enumerate(configs):
-            scene_obj, acquisition, depth, score = _run_config(config, spec.seed)
-            axes[0][column].imshow(acquisition.mask, cmap="gray_r", interpolation="nearest")
-            axes[0][column].set_title(f"{label}\n{acquisition.ratio_achieved:.2%} sampled", fontsize=8)
-            axes[1][column].imshow(depth, cmap="gray", vmin=0, vmax=1)
-            axes[1][column].set_title(f"{config['reconstructor']}: {score:.2f} dB", fontsize=8)
-        for ax in axes.ravel():
-            ax.axis("off")
-        fig.suptitle(_fit(f"Fig. 7-style patterns and reconstructions, {image_label[scene]} ({spec.name})", 90), fontsize=9)
-        path = output_file(out, f"{stem}_fig7_panels.png")
-    elif preset == "fig11":
-        wanted = [s for s in image_label if paper_image(s) in ("Aloe", "Art", "Moebius")] or list(image_label)[:3]
-        fig, axes = plt.subplots(3, len(wanted), figsize=(3.0 * len(wanted), 7.4), squeeze=False)
-        grid_label, knn_label = spec.samplers[0].label, spec.samplers[1].label
-        for column, scene in enumerate(wanted):
-            grid = _cell_config(spec, scene=scene, sampler_label=grid_label, ratio=0.2)
-            knn = _cell_config(spec, scene=scene, sampler_label=knn_label, ratio=0.2)
-            scene_obj, _, grid_depth, grid_score = _run_config(grid, spec.seed)
-            _, _, knn_depth, knn_score = _run_config(knn, spec.seed)
-            axes[0][column].imshow(np.nan_to_num(scene_obj.depth), cmap="gray", vmin=0, vmax=1)
-            axes[0][column].set_title(_fit(f"{image_label[scene]}: ground truth", 40), fontsize=8)
-            axes[1][column].imshow(grid_depth, cmap="gray", vmin=0, vmax=1)
-            axes[1][column].set_title(f"grid 20%: {grid_score:.2f} dB", fontsize=8)
-            axes[2][column].imshow(knn_depth, cmap="gray", vmin=0, vmax=1)
-            axes[2][column].set_title(f"4-NN square 20%: {knn_score:.2f} dB", fontsize=8)
-        for ax in axes.ravel():
-            ax.axis("off")
-        fig.suptitle(_fit(f"Fig. 10-style comparison, {spec.reconstructors[0].method}, unknown={spec.unknown[0]} "
-                          f"({spec.name})", 90), fontsize=9)
-        path = output_file(out, f"{stem}_fig10_panels.png")
-    else:
-        return []
+    rows, cols = len(panels.tiles), len(panels.tiles[0])
+    fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols, 2.2 * rows + 0.8), squeeze=False)
+    for row, tiles in enumerate(panels.tiles):
+        for column, tile in enumerate(tiles):
+            ax = axes[row][column]
+            if tile.kind == "pattern":
+                ax.imshow(tile.values, cmap="gray_r", interpolation="nearest")
+            else:
+                ax.imshow(tile.values, cmap="gray", vmin=0, vmax=1)
+            ax.set_title(_fit(tile.title, 40), fontsize=8)
+    for ax in axes.ravel():
+        ax.axis("off")
+    fig.suptitle(_fit(panels.title, 90), fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    return [str(path)]
+    return str(path)
 
 
-__all__ = ["cells_figure", "psnr_vs_ratio", "fig11_bars", "pattern_panels", "spec_figures", "column_label",
-           "published_lookup"]
+__all__ = ["cells_figure", "draw_panels", "fig11_bars", "panel_figures", "psnr_vs_ratio", "spec_figures",
+           "column_label", "published_lookup"]

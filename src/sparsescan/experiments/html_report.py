@@ -1,4 +1,5 @@
-"""The report as one self-contained HTML page (``index.html``): every table and figure of a store.
+"""The report as one self-contained HTML page (``index.html``): every table and figure of a store,
+a renderer of the report model (:mod:`sparsescan.experiments.report_model`).
 
 The page needs nothing beside itself: figures are embedded as ``data:`` URIs, the style sheet is
 inline, there is no script. Each spec is a section with links to the previous and next one and
@@ -15,16 +16,14 @@ from __future__ import annotations
 
 import base64
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from html import escape
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from .._version import __version__
 from .cells import UNKNOWN_WORDS, CellResult, cell_columns, cell_value, shown_value
-
-if TYPE_CHECKING:  # the report imports this module: for the annotations only
-    from .report import ComparisonTable, SpecReport
+from .comparison import ComparisonTable
+from .report_model import Report, SpecReport
 
 _STYLE = """
 body { font-family: system-ui, -apple-system, "Segoe UI", "DejaVu Sans", sans-serif; margin: 0 auto;
@@ -177,7 +176,7 @@ def _figure_html(path) -> str:
             f"<figcaption>{_e(name)}</figcaption></figure>")
 
 
-def _section_links(reports, index: int, has_table4: bool) -> str:
+def _section_links(reports: Sequence[SpecReport], index: int, has_table4: bool) -> str:
     links = ['<a href="#top">↑ contents</a>']
     if index > 0:
         previous = reports[index - 1]
@@ -190,15 +189,14 @@ def _section_links(reports, index: int, has_table4: bool) -> str:
     return '<p class="links">' + "".join(links) + "</p>"
 
 
-def _spec_section(reports, index: int, has_table4: bool) -> str:
+def _spec_section(reports: Sequence[SpecReport], index: int, has_table4: bool, figure_files: Sequence[str]) -> str:
     report = reports[index]
     spec = report.spec
-    grid = next((s.label for s in spec.samplers if s.name == "grid"), None)
-    missing = report.planned - len(report.rows)
+    missing = report.missing
     parts = [f'<section id="spec-{report.stem}">', f"<h2>{_e(spec.name)}</h2>", _section_links(reports, index, has_table4)]
     if spec.description:
         parts.append(f"<p>{_e(spec.description)}</p>")
-    parts.append(f'<p class="meta">Trials in the store: {len(report.rows)} of {report.planned} planned'
+    parts.append(f'<p class="meta">Trials in the store: {report.stored} of {report.planned} planned'
                  + (f" (<b>{missing} missing</b>: the means are partial)" if missing else "")
                  + (f"; {report.failures} failed (see the store's failures table)" if report.failures else "")
                  + f". Compute: {report.cpu_s:.0f} CPU-seconds over the trials ({report.wall_s:.0f} s of trial wall "
@@ -207,9 +205,9 @@ def _spec_section(reports, index: int, has_table4: bool) -> str:
         parts.append(f'<p class="meta"><b>{_e(report.layout_note)}</b></p>')
     for table in report.tables:
         parts.append(comparison_table_html(table))
-    figures = "\n".join(_figure_html(path) for path in report.figures)
+    figures = "\n".join(_figure_html(path) for path in figure_files)
     cells = "\n".join(cells_table_html([c for c in report.cells if c.unknown == unknown], unknown=unknown,
-                                       grid_label=grid) for unknown in spec.unknown)
+                                       grid_label=report.baseline) for unknown in spec.unknown)
     if report.preset:
         parts.append(figures)
         parts.append("<details><summary>Results per cell (gain over the grid, achieved ratio, times)</summary>"
@@ -224,31 +222,29 @@ def _spec_section(reports, index: int, has_table4: bool) -> str:
     return "\n".join(parts)
 
 
-def render_report(reports: Sequence[SpecReport], table4: ComparisonTable | None = None, *,
-                  store_name: str = "") -> str:
-    """The page for the spec reports of one store (``report.SpecReport``), with Table IV when
-    given (a store of presets).
+def render_report(report: Report, figures: Mapping[str, Sequence[str]] | None = None) -> str:
+    """The page of a report model, with Table IV where the model holds it (a store of presets).
 
     Parameters
     ----------
-    reports
-        One per spec in the store: its tables, cells and figures.
-    table4
-        Table IV (from the memory model), or None.
-    store_name
-        The store's file name, for the title.
+    report
+        The model (:func:`sparsescan.experiments.report_model.read_report`).
+    figures
+        Per spec stem, the PNG files of that spec to embed, in order (none: a page of tables).
 
     Returns
     -------
     str
         One self-contained HTML page (figures embedded as data URIs).
     """
+    figures = figures or {}
+    reports, table4, store_name = report.specs, report.table4, report.store_name
     contents = []
-    for report in reports:
-        spec = report.spec
-        kind = f"preset {spec.metadata['preset']}" if report.preset else "experiment"
-        contents.append(f'<li><a href="#spec-{report.stem}">{_e(spec.name)}</a> '
-                        f'<span class="meta">({_e(kind)}; {len(report.rows)}/{report.planned} trials)</span></li>')
+    for spec_report in reports:
+        spec = spec_report.spec
+        kind = f"preset {spec.metadata['preset']}" if spec_report.preset else "experiment"
+        contents.append(f'<li><a href="#spec-{spec_report.stem}">{_e(spec.name)}</a> '
+                        f'<span class="meta">({_e(kind)}; {spec_report.stored}/{spec_report.planned} trials)</span></li>')
     if table4 is not None:
         contents.append('<li><a href="#table4">Table IV</a> <span class="meta">(the memory model, arithmetic)</span></li>')
     body = ['<header id="top"><h1>sparsescan report</h1>',
@@ -258,7 +254,8 @@ def render_report(reports: Sequence[SpecReport], table4: ComparisonTable | None 
             "<nav><ul>" + "".join(contents) + "</ul></nav></header>"]
     if not reports:
         body.append("<p>The store holds no spec yet.</p>")
-    body += [_spec_section(reports, index, table4 is not None) for index in range(len(reports))]
+    body += [_spec_section(reports, index, table4 is not None, figures.get(reports[index].stem, ()))
+             for index in range(len(reports))]
     if table4 is not None:
         previous = (f'<a href="#spec-{reports[-1].stem}">← {_e(reports[-1].spec.name)}</a>' if reports else "")
         body.append('<section id="table4"><h2>Table IV</h2><p class="links"><a href="#top">↑ contents</a>'

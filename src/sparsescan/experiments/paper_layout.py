@@ -8,8 +8,9 @@ from collections import defaultdict
 from collections.abc import Sequence
 from statistics import mean
 
-from .cells import Row, group_rows, mean_of_present
+from .cells import Row, baseline_sampler, group_rows, mean_of_present
 from .comparison import Comparison, ComparisonTable
+from .presets import declared_report
 from .published import column_label, published_lookup
 from .report_paths import file_stems, image_labels, paper_image
 from .spec import ExperimentSpec
@@ -18,6 +19,16 @@ from .spec import ExperimentSpec
 def _paper_value(lookup, image, method, column):
     entry = lookup.get((image, method, column))
     return (entry.value, entry.note) if entry is not None else (None, "")
+
+
+def _baseline(spec: ExperimentSpec):
+    """The sampler a paper table's differences are taken against; a spec without one does not fit
+    the layout (the report then shows its plain results)."""
+    baseline = baseline_sampler(spec)
+    if baseline is None:
+        raise LookupError(f"the spec has no baseline sampler (its preset's is "
+                          f"{getattr(declared_report(spec), 'baseline', None)!r})")
+    return baseline
 
 
 def _psnr_grid_table(spec: ExperimentSpec, rows, stem: str, *, table: str, title: str) -> list[ComparisonTable]:
@@ -87,15 +98,16 @@ def _table2(spec, rows, stem):
     lookup = published_lookup("II")
     columns = ("actual sampling ratio", "average PSNR (dB)", "PSNR difference (dB)")
     out = []
+    baseline = _baseline(spec)
     for unknown in spec.unknown:
         groups = group_rows([r for r in rows if r["unknown"] == unknown], "sampler_label")
-        grid = mean_of_present(r["psnr"] for r in groups.get(("Uniform grid",), []))
+        grid = mean_of_present(r["psnr"] for r in groups.get((baseline.label,), []))
         comparisons = []
         for sampler in spec.samplers:
             found = groups.get((sampler.label,), [])
             ratio, psnr = mean_of_present(r["ratio_achieved"] for r in found), mean_of_present(r["psnr"] for r in found)
             values = {"actual sampling ratio": ratio, "average PSNR (dB)": psnr,
-                      "PSNR difference (dB)": None if sampler.label == "Uniform grid" or psnr is None or grid is None
+                      "PSNR difference (dB)": None if sampler == baseline or psnr is None or grid is None
                       else psnr - grid}
             for column in columns:
                 paper, note = _paper_value(lookup, "Fig. 9 image", sampler.label, column)
@@ -162,8 +174,9 @@ def _table5(spec, rows, stem):
 def _fig8(spec, rows, stem):
     lookup = published_lookup("fig8")
     pilot = float(spec.metadata.get("pilot_ratio", 0.1))
-    additive = [s for s in spec.samplers if s.name == "knn-additive"]
-    grid_label = next(s.label for s in spec.samplers if s.name == "grid")
+    baseline = _baseline(spec)
+    additive = [s for s in spec.samplers if s != baseline]
+    grid_label = baseline.label
     columns = tuple("+" + column_label(b.value - pilot) for b in spec.budgets)
     out = []
     for unknown in spec.unknown:
@@ -209,8 +222,13 @@ def _fig8(spec, rows, stem):
 def fig11_gains(spec: ExperimentSpec, rows: Sequence[Row], unknown: str
                 ) -> dict[tuple[str, str], tuple[float | None, float | None, float | None, int, int]]:
     """``{(image, column): (grid PSNR, 4-NN PSNR, gain, grid trials, 4-NN trials)}`` for one
-    unknown-pixel convention."""
-    grid_label, knn_label = spec.samplers[0].label, spec.samplers[1].label
+    unknown-pixel convention: the baseline (the grid) against the spec's first other sampler."""
+    baseline = _baseline(spec)
+    grid_label = baseline.label
+    others = [s.label for s in spec.samplers if s != baseline]
+    if not others:
+        raise LookupError(f"the spec has no sampler to compare with its baseline {grid_label!r}")
+    knn_label = others[0]
     mine = group_rows([r for r in rows if r["unknown"] == unknown], "scene", "sampler_label", "budget_value")
     labels = image_labels(spec.scenes)
     out = {}

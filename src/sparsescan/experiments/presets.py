@@ -43,6 +43,7 @@ from typing import TypedDict
 
 from ..data.resize import resize_query
 from ..sampling.kernel.grid import GRID_PHASES
+from .preset_report import PanelTrial, PatternPanels, PresetReport
 from .spec_axes import Budget, ReconstructorSpec, SamplerSpec
 from .spec_grid import ExperimentSpec
 
@@ -219,15 +220,20 @@ def table6(*, quick: bool = False, unknown=None) -> ExperimentSpec:
     )
 
 
+#: Fig. 8: the pilot grid's ratio, and the three patterns that add points to it (label, k, neighbourhood).
+_FIG8_PILOT = 0.10
+_FIG8_GRID = "Grid 10%"
+_FIG8_PATTERNS = (("4-NN, square", 4, "square"), ("4-NN, diamond", 4, "diamond"), ("8-NN", 8, "8nn"))
+
+
 def fig8(*, quick: bool = False, unknown=None) -> ExperimentSpec:
     extras = QUICK["fig8_extras"] if quick else tuple(round(0.01 * i, 2) for i in range(1, 11))
-    pilot = 0.10
+    pilot = _FIG8_PILOT
     additive = tuple(SamplerSpec("knn-additive", label, {"pilot_ratio": pilot, "k": k, "neighbourhood": neighbourhood})
-                     for label, k, neighbourhood in (("4-NN, square", 4, "square"), ("4-NN, diamond", 4, "diamond"),
-                                             ("8-NN", 8, "8nn")))
+                     for label, k, neighbourhood in _FIG8_PATTERNS)
     return ExperimentSpec(
         name=_name("fig8", quick), scenes=("middlebury/2006/Aloe",) if quick else SIX_TESTBEDS,
-        samplers=(SamplerSpec("grid", "Grid 10%", budgets=(Budget("xi", pilot),)),) + additive,
+        samplers=(SamplerSpec("grid", _FIG8_GRID, budgets=(Budget("xi", pilot),)),) + additive,
         budgets=tuple(Budget("xi", round(pilot + e, 4)) for e in extras),
         reconstructors=(_admm("admm-wt", quick),), trials=1 if quick else 4,
         description="Fig. 8: a 10% grid plus 1..10% points added by k-NN expansion, reconstructed by ADMM (wavelets).",
@@ -305,6 +311,46 @@ def beyond(*, quick: bool = False, unknown=None) -> ExperimentSpec:
 
 _BUILDERS = {"table1": table1, "table2": table2, "table3": table3, "table5": table5, "table6": table6,
              "fig8": fig8, "fig11": fig11, "beyond": beyond}
+
+#: How the report shows each preset: the sampler its gains are measured against, the figures of
+#: its paper-layout tables and its pattern panels (:mod:`sparsescan.experiments.preset_report`).
+#: The labels are the builders' own; tests/test_report.py checks that every one names a sampler
+#: of the preset's specs.
+PRESET_REPORTS: dict[str, PresetReport] = {
+    "table1": PresetReport(),
+    "table2": PresetReport(baseline="Uniform grid"),
+    "table3": PresetReport(baseline="Grid", plots=("psnr_vs_budget",), budget_axis="sampling ratio ξ (%)"),
+    "table5": PresetReport(baseline="Uniform grid"),
+    "table6": PresetReport(baseline="Grid", plots=("psnr_vs_budget",), budget_axis="target compression ratio χ (%)"),
+    # Fig. 7: the pilot grid, and each pattern with 5 % added, on the spec's first image.
+    "fig8": PresetReport(baseline=_FIG8_GRID, panels=(PatternPanels(
+        "fig7", "Fig. 7-style patterns and reconstructions", "by_trial",
+        (PanelTrial(_FIG8_GRID, _FIG8_PILOT),) + tuple(PanelTrial(label, round(_FIG8_PILOT + 0.05, 4))
+                                                       for label, _, _ in _FIG8_PATTERNS)),)),
+    # Fig. 10: Aloe, Art and Moebius at 20 %, the grid beside 4-NN square.
+    "fig11": PresetReport(baseline="Grid", plots=("gain_bars", "psnr_per_image"), panels=(PatternPanels(
+        "fig10", "Fig. 10-style comparison", "by_image",
+        (PanelTrial("Grid", 0.2, "grid 20%"), PanelTrial("4-NN square", 0.2, "4-NN square 20%")),
+        images=("Aloe", "Art", "Moebius"), count=3),)),
+    "beyond": PresetReport(baseline="Grid"),
+}
+
+
+def declared_report(spec: ExperimentSpec) -> PresetReport | None:
+    """How the report shows ``spec``: its preset's :data:`PRESET_REPORTS` entry.
+
+    Parameters
+    ----------
+    spec
+        Any spec; a preset's names it in ``metadata["preset"]``.
+
+    Returns
+    -------
+    PresetReport or None
+        None for a spec that names no preset (or one this version does not know).
+    """
+    preset = spec.metadata.get("preset")
+    return PRESET_REPORTS.get(preset) if isinstance(preset, str) else None
 
 
 def preset_specs(name: str, *, quick: bool = False, unknown=None, size: str | None = None,

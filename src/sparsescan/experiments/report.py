@@ -12,6 +12,12 @@ its per-cell results (:func:`cell_results`: mean PSNR, gain over the grid, achie
 field metrics where the trials carry them), one cell per line (:data:`CELLS_CSV_HEADER`): the
 main CSV of a spec that is not a preset, ``<stem>_cells.csv`` beside a preset's.
 
+The report is a model and renderers: :func:`sparsescan.experiments.report_model.read_report`
+builds a frozen model of the store, :func:`sparsescan.experiments.pattern_panels.recompute_panels`
+adds the pattern panels (recomputed trials), and the Markdown, CSV, figures and HTML renderers
+(``report_markdown``, ``report_csv``, ``figures``, ``html_report``) each read the model; this module
+only orders those steps and collects the files.
+
 Every file name is built from store content (a spec's name), so it is sanitised
 (:func:`file_stems`) and checked to resolve inside the output folder before anything is written:
 a store is something people hand each other.
@@ -19,55 +25,31 @@ a store is something people hand each other.
 
 from __future__ import annotations
 
-import csv
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .cells import (CELLS_CSV_HEADER, FIELD_METRIC_KEYS, CellResult, cell_results, cells_csv_rows, cells_markdown,
-                    markdown_text)
+from .cells import CELLS_CSV_HEADER, FIELD_METRIC_KEYS, CellResult, cell_results
 from .comparison import CSV_HEADER, Comparison, ComparisonTable
 from .paper_layout import comparison_tables, table4_comparison
 from .paper_layout import fig11_gains as fig11_gains  # a public helper of the figures, importable from here as before
 from .presets import ARITHMETIC
+from .report_csv import write_spec_csv, write_table4_csv
+from .report_markdown import write_index, write_spec_markdown, write_table4_markdown
+from .report_model import read_report
 from .report_paths import file_stems, image_labels, output_file, paper_image
-from .spec import ExperimentSpec
-from .store import ResultStore
-
-# ------------------------------------------------------------------------------------ writing
 
 
 @dataclass(frozen=True)
 class ReportSummary:
+    """What :func:`write_report` wrote: the folder, every file in order, the specs, and per spec
+    how many planned trials are not in the store yet."""
+
     directory: str
     files: tuple
     specs: tuple
     missing_trials: dict = field(default_factory=dict)
-
-
-@dataclass
-class SpecReport:
-    """What the report holds for one spec (the HTML page is built from these)."""
-
-    spec: ExperimentSpec
-    stem: str
-    rows: list
-    planned: int
-    failures: int
-    tables: list
-    cells: list
-    cpu_s: float
-    wall_s: float
-    figures: list = field(default_factory=list)
-    #: Why a spec that names a preset is shown as plain results (its grid does not fit the
-    #: preset's layout: a store edited by hand, or handed over damaged); "" otherwise.
-    layout_note: str = ""
-
-    @property
-    def preset(self) -> bool:
-        """Whether the spec is shown in a preset's paper layout."""
-        return bool(self.tables)
 
 
 def write_report(store_path: str | os.PathLike[str], out_dir: str | os.PathLike[str], *, figures: bool = True,
@@ -89,7 +71,7 @@ def write_report(store_path: str | os.PathLike[str], out_dir: str | os.PathLike[
         Also write the PNG figures.
     panels
         Also write the Fig. 7 / Fig. 10 panels (they recompute a few trials, which takes a while
-        for whole images).
+        for whole images; only with ``figures``).
     html
         Also write ``index.html``.
     progress
@@ -108,109 +90,36 @@ def write_report(store_path: str | os.PathLike[str], out_dir: str | os.PathLike[
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    files, missing = [], {}
     say = progress or (lambda message: None)
-    reports = []
-    with ResultStore(store_path, readonly=True) as store:
-        stored = store.specs()
-        stems = file_stems(entry.name for entry in stored)
-        for entry in stored:
-            spec = ExperimentSpec.from_dict(entry.spec, source=f"{store_path}: spec {entry.name!r}")
-            rows = store.rows_for(spec)
-            planned = len(spec.expand())
-            missing[spec.name] = planned - len(rows)
-            say(f"tables of {spec.name} ({len(rows)}/{planned} trials)")
-            stem = stems[entry.name]
-            layout_note = ""
-            try:
-                tables = comparison_tables(spec, rows, stem=stem)
-            except (LookupError, StopIteration, TypeError, ValueError, ArithmeticError) as exc:
-                tables = []
-                layout_note = (f"The spec names preset {spec.metadata.get('preset')!r} but its grid does not fit that "
-                               f"table's layout ({type(exc).__name__}: {exc}); shown as plain results.")
-            reports.append(SpecReport(
-                spec, stem, rows, planned, len(store.failures(spec.name)), tables, cell_results(spec, rows),
-                sum(r.get("cpu_s") or 0.0 for r in rows), sum(r.get("wall_s") or 0.0 for r in rows),
-                layout_note=layout_note))
-    for report in reports:
-        files += _write_spec_tables(out, report)
-    # Table IV is the memory model behind the presets' chi budgets: it belongs to a store of presets.
-    table4 = table4_comparison() if any(r.preset for r in reports) else None
-    if table4 is not None:
-        files += _write_table4(out, table4)
+    report = read_report(store_path, progress=say)
+    files: list[str] = []
+    for spec_report in report.specs:
+        files.append(write_spec_markdown(out, spec_report))
+        files += write_spec_csv(out, spec_report)
+    if report.table4 is not None:
+        files += [write_table4_markdown(out, report.table4), write_table4_csv(out, report.table4)]
+    figure_files: dict[str, list[str]] = {}
     if figures:
         from . import figures as plots
 
-        for report in reports:
-            say(f"figures of {report.spec.name}")
-            report.figures += plots.spec_figures(out, report.spec, report.rows, report.tables, stem=report.stem,
-                                                 cells=report.cells)
-            if panels and report.spec.metadata.get("preset") in ("fig8", "fig11"):
-                say(f"pattern panels of {report.spec.name} (recomputing a few trials)")
-                report.figures += plots.pattern_panels(out, report.spec, stem=report.stem)
-            files += report.figures
-    index = output_file(out, "README.md")
-    index.write_text(_index(reports, files), encoding="utf-8")
-    files.append(str(index))
+        if panels:
+            from .pattern_panels import recompute_panels
+
+            report = recompute_panels(report, progress=say)
+        for spec_report in report.specs:
+            say(f"figures of {spec_report.spec.name}")
+            figure_files[spec_report.stem] = (plots.spec_figures(out, spec_report)
+                                              + plots.panel_figures(out, spec_report))
+            files += figure_files[spec_report.stem]
+    files.append(write_index(out, report, files))
     if html:
         from .html_report import render_report
 
         say("index.html")
         page = output_file(out, "index.html")
-        page.write_text(render_report(reports, table4, store_name=Path(store_path).name), encoding="utf-8")
+        page.write_text(render_report(report, figure_files), encoding="utf-8")
         files.append(str(page))
-    return ReportSummary(str(out), tuple(files), tuple(r.spec.name for r in reports), missing)
-
-
-def _spec_header(report: SpecReport) -> list[str]:
-    spec = report.spec
-    counts = (f"Trials in the store: {len(report.rows)} of {report.planned} planned"
-              + (f"; {report.failures} failed (see the store's failures table)" if report.failures else "")
-              + f". Compute: {report.cpu_s:.0f} CPU-seconds over the trials ({report.wall_s:.0f} s of trial wall time).")
-    return ([spec.description, ""] if spec.description else []) + [counts, ""] + (
-        [report.layout_note, ""] if report.layout_note else [])
-
-
-def _write_csv(path: Path, header, rows) -> None:
-    with path.open("w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(header)
-        writer.writerows(rows)
-
-
-def _write_spec_tables(out: Path, report: SpecReport) -> list[str]:
-    markdown = output_file(out, f"{report.stem}.md")
-    parts = [f"## {markdown_text(report.spec.name)}", ""] + _spec_header(report)
-    if report.preset:
-        parts += [t.to_markdown() for t in report.tables]
-    else:
-        parts.append(cells_markdown(report.spec, report.cells))
-    markdown.write_text("\n".join(parts), encoding="utf-8")
-    main_csv = output_file(out, f"{report.stem}.csv")
-    written = [str(markdown), str(main_csv)]
-    if report.preset:
-        _write_csv(main_csv, CSV_HEADER, [row for table in report.tables for row in table.csv_rows()])
-        cells_csv = output_file(out, f"{report.stem}_cells.csv")
-        _write_csv(cells_csv, CELLS_CSV_HEADER, cells_csv_rows(report.cells))
-        written.append(str(cells_csv))
-    else:
-        _write_csv(main_csv, CELLS_CSV_HEADER, cells_csv_rows(report.cells))
-    return written
-
-
-def _write_table4(out: Path, table: ComparisonTable) -> list[str]:
-    markdown, table_csv = output_file(out, "table4.md"), output_file(out, "table4.csv")
-    markdown.write_text("\n".join(["## table4", "", table.to_markdown()]), encoding="utf-8")
-    _write_csv(table_csv, CSV_HEADER, table.csv_rows())
-    return [str(markdown), str(table_csv)]
-
-
-def _index(reports, files) -> str:
-    lines = ["# sparsescan report", "", "index.html holds every table and figure on one page.", "",
-             "| spec | files | trials missing |", "|---|---|---|"]
-    lines += [f"| {markdown_text(r.spec.name)} | {r.stem}.* | {r.planned - len(r.rows)} |" for r in reports]
-    lines += ["", "Files:", ""] + [f"- {Path(f).name}" for f in files]
-    return "\n".join(lines) + "\n"
+    return ReportSummary(str(out), tuple(files), tuple(s.spec.name for s in report.specs), report.missing_trials)
 
 
 __all__ = ["CELLS_CSV_HEADER", "CSV_HEADER", "CellResult", "Comparison", "ComparisonTable", "FIELD_METRIC_KEYS",
