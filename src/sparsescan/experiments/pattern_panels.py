@@ -86,7 +86,8 @@ def panel_figure(spec_report: SpecReport, panels: PatternPanels) -> PanelFigure:
             depths.append(PanelTile(depth, "depth", f"{spec.reconstructors[0].method}: {score:.2f} dB"))
         return PanelFigure(panels.figure, f"{panels.title}, {labels[scene]} ({spec.name})",
                            (tuple(patterns), tuple(depths)))
-    truths, rows = [], [[] for _ in panels.trials]
+    truths: list[PanelTile] = []
+    rows: list[list[PanelTile]] = [[] for _ in panels.trials]
     for scene in scenes:
         for row, trial in zip(rows, panels.trials):
             scene_data, _, depth, score = _recompute(spec, scene, trial)
