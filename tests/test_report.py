@@ -19,7 +19,8 @@ from hypothesis import strategies as st
 from sparsescan.commands.experiments import report as report_command
 from sparsescan.experiments import (Budget, ExperimentSpec, ReconstructorSpec, ResultStore, SamplerSpec,
                                     SerialExecutor, preset_specs, run_experiment, write_report)
-from sparsescan.experiments.cells import CELLS_CSV_HEADER, FIELD_METRIC_KEYS, cell_results
+from sparsescan.experiments.cells import FIELD_METRIC_KEYS, cell_results
+from sparsescan.experiments.report_csv import CELLS_CSV_HEADER
 from sparsescan.experiments.report_paths import file_stems, image_labels, output_file, paper_image
 
 SCENE = "synthetic/planes?seed=2&shape=40x56"

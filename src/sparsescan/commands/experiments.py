@@ -138,6 +138,7 @@ def reproduce(name: str, quick: bool, store: str, unknown: str | None, report_di
     against [13], not in the paper)."""
     from ..experiments.presets import preset_specs
     from ..experiments.report import table4_comparison
+    from ..experiments.report_markdown import comparison_markdown
 
     _set_data_dir(data_dir)
     policies = None if unknown is None else (("zero", "mask") if unknown == "both" else (unknown,))
@@ -146,7 +147,7 @@ def reproduce(name: str, quick: bool, store: str, unknown: str | None, report_di
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="--size/--resample") from None
     if name in ("table4", "all"):
-        click.echo(table4_comparison().to_markdown())
+        click.echo(comparison_markdown(table4_comparison()))
     failed = _run_specs(specs, store, jobs=jobs, scheduler=scheduler, dask_workers=dask_workers,
                         allow_spec_change=allow_spec_change) if specs else 0
     if report_dir is not None and specs:

@@ -3,7 +3,9 @@ the means of its stored trials, the PSNR gain over the spec's grid sampler, the 
 the times, and the field metrics (``sparsescan.metrics.field_metrics``) where trials carry them.
 
 These are the report's plain results: the main table of an experiment that is no preset, and the
-detail beside a preset's paper-layout tables (:mod:`sparsescan.experiments.report`).
+detail beside a preset's paper-layout tables (:mod:`sparsescan.experiments.report_model`); how a
+table of them shows each column (:func:`cell_columns`, :func:`shown_value`) is here, shared by the
+Markdown and HTML renderers.
 """
 
 from __future__ import annotations
@@ -30,22 +32,6 @@ UNKNOWN_WORDS = {
     "mask": "excluded: no return where the truth is unknown, and left out of PSNR",
     "-": "not applicable",
 }
-
-
-def csv_number(value: float | None) -> str:
-    """A number for a CSV cell: its repr (round-trip exact), or "" for None.
-
-    Parameters
-    ----------
-    value
-        The number, or None.
-
-    Returns
-    -------
-    str
-        The text.
-    """
-    return "" if value is None else repr(float(value))
 
 
 def mean_of_present(values: Iterable[float | None]) -> float | None:
@@ -160,13 +146,6 @@ class CellResult:
     @property
     def budget(self) -> str:
         return f"{self.budget_kind}={self.budget_value:g}"
-
-
-#: The per-cell CSV: one cell per line; the field metrics' columns follow (empty where a trial
-#: carries none).
-CELLS_CSV_HEADER = ["unknown", "image", "scene", "sampler", "reconstructor", "budget_kind", "budget_value", "ratio",
-                    "trials", "planned", "psnr", "gain_over_grid", "ratio_achieved", "memory_ratio", "t_pos_ms",
-                    "sample_ms", "reconstruct_s", "iterations"] + list(FIELD_METRIC_KEYS)
 
 
 def baseline_sampler(spec: ExperimentSpec) -> SamplerSpec | None:
@@ -328,83 +307,6 @@ def shown_value(cell: CellResult, key: str, fmt: str) -> str:
     return "reference" if key == "gain" and cell.reference else "N/A"
 
 
-def cells_markdown(spec: ExperimentSpec, cells: Sequence[CellResult]) -> str:
-    """The per-cell results as one Markdown table per unknown-pixel convention.
-
-    Parameters
-    ----------
-    spec
-        The experiment.
-    cells
-        Its :func:`cell_results`.
-
-    Returns
-    -------
-    str
-        The Markdown text.
-    """
-    columns = cell_columns(cells)
-    grid = baseline_sampler(spec)
-    parts = []
-    for unknown in spec.unknown:
-        mine = [c for c in cells if c.unknown == unknown]
-        lines = [f"### {spec.name}: results per cell", "",
-                 f"Unknown pixels: **{unknown}** ({UNKNOWN_WORDS.get(unknown, unknown)}). Means over each cell's "
-                 "stored trials; no paper value exists for this experiment."
-                 + (f" Gain: PSNR minus the grid sampler's ({grid.label}) in the same cell." if grid is not None
-                    else ""), "",
-                 "| image | sampler | reconstructor | budget | ξ | trials | " + " | ".join(h for _, h, _ in columns) + " |",
-                 "|---|---|---|---|---|---|" + "---|" * len(columns)]
-        for c in mine:
-            values = [shown_value(c, key, fmt) for key, _, fmt in columns]
-            ratio = "N/A (infeasible)" if c.ratio is None else f"{c.ratio:.4g}"
-            names = " | ".join(markdown_text(text) for text in (c.image, c.sampler, c.reconstructor))
-            lines.append(f"| {names} | {c.budget} | {ratio} | "
-                         f"{c.trials}/{c.planned} | " + " | ".join(values) + " |")
-        parts.append("\n".join(lines) + "\n")
-    for note in spec.notes:
-        parts.append(f"- {note}\n")
-    return "\n".join(parts)
-
-
-def markdown_text(text: str) -> str:
-    """Text for a Markdown table cell: a "|" or a line break would split the row.
-
-    Parameters
-    ----------
-    text
-        Any text.
-
-    Returns
-    -------
-    str
-        ``text`` with "|" escaped and line breaks as spaces.
-    """
-    return str(text).replace("|", "\\|").replace("\n", " ")
-
-
-def cells_csv_rows(cells: Iterable[CellResult]) -> list[list[Any]]:
-    """The per-cell results as CSV rows, in the columns of :data:`CELLS_CSV_HEADER`.
-
-    Parameters
-    ----------
-    cells
-        The cells.
-
-    Returns
-    -------
-    list of list
-        One row per cell.
-    """
-    out = []
-    for c in cells:
-        out.append([c.unknown, c.image, c.scene, c.sampler, c.reconstructor, c.budget_kind, repr(c.budget_value),
-                    csv_number(c.ratio), c.trials, c.planned] + [csv_number(getattr(c, name)) for name in
-                   ("psnr", "gain", "ratio_achieved", "memory_ratio", "t_pos_ms", "sample_ms", "reconstruct_s",
-                    "iterations")] + [csv_number(c.metrics.get(k)) for k in FIELD_METRIC_KEYS])
-    return out
-
-
-__all__ = ["CELLS_CSV_HEADER", "CELL_COLUMNS", "FIELD_METRIC_KEYS", "UNKNOWN_WORDS", "CellResult", "baseline_sampler",
-           "cell_columns", "cell_results", "cell_value", "cells_csv_rows", "cells_markdown", "csv_number", "group_rows",
-           "markdown_text", "mean_of_present", "shown_value", "trial_field_metrics"]
+__all__ = ["CELL_COLUMNS", "FIELD_METRIC_HEADINGS", "FIELD_METRIC_KEYS", "UNKNOWN_WORDS", "CellResult",
+           "baseline_sampler", "cell_columns", "cell_results", "cell_value", "group_rows", "mean_of_present",
+           "shown_value", "trial_field_metrics"]

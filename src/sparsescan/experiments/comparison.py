@@ -1,10 +1,10 @@
-"""One table of the report: our value beside the published one, cell by cell, as Markdown and CSV."""
+"""One table of the report: our value beside the published one, cell by cell (rendered as Markdown by
+:mod:`~sparsescan.experiments.report_markdown`, as CSV by :mod:`~sparsescan.experiments.report_csv`, as HTML
+by :mod:`~sparsescan.experiments.html_report`)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-from .cells import UNKNOWN_WORDS, csv_number
 
 
 @dataclass(frozen=True)
@@ -68,50 +68,5 @@ class ComparisonTable:
                 return c
         return None
 
-    def to_markdown(self) -> str:
-        fmt = f"{{:.{self.digits}f}}"
 
-        def show(value):
-            return "N/A" if value is None else fmt.format(value)
-
-        lines = [f"### {self.title}", "",
-                 f"Unknown pixels: **{self.unknown}** ({UNKNOWN_WORDS.get(self.unknown, self.unknown)}). "
-                 + (f"Cells: ours / paper (difference), {self.unit}." if self.has_published
-                    else f"Cells: ours, {self.unit} (the paper gives no value here)."), ""]
-        lines.append("| image | method | " + " | ".join(self.columns) + " |")
-        lines.append("|---|---|" + "---|" * len(self.columns))
-        flagged = False
-        for image, method in self.rows():
-            cells = []
-            for column in self.columns:
-                c = self.cell(image, method, column)
-                if c is None:
-                    cells.append("")
-                    continue
-                mark = " †" if "INCONSISTENT" in c.note else ""
-                flagged |= bool(mark)
-                text = show(c.ours)
-                if self.has_published and (c.published is not None or "paper" in c.note or c.ours is None):
-                    text += f" / {show(c.published)}{mark}"
-                if c.difference is not None:
-                    text += f" ({c.difference:+.{self.digits}f})"
-                cells.append(text)
-            lines.append(f"| {image} | {method} | " + " | ".join(cells) + " |")
-        if flagged:
-            lines += ["", "† The paper's row repeats another image's row digit for digit (see the note in the CSV)."]
-        for note in self.notes:
-            lines += ["", f"- {note}"]
-        return "\n".join(lines) + "\n"
-
-    def csv_rows(self) -> list[list]:
-        out = []
-        for c in self.comparisons:
-            out.append([self.table, self.unknown, c.image, c.method, c.column, csv_number(c.ours), csv_number(c.published),
-                        csv_number(c.difference), c.trials, c.note])
-        return out
-
-
-CSV_HEADER = ["table", "unknown", "image", "method", "column", "ours", "published", "difference", "trials", "note"]
-
-
-__all__ = ["CSV_HEADER", "Comparison", "ComparisonTable"]
+__all__ = ["Comparison", "ComparisonTable"]

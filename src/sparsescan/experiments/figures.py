@@ -285,20 +285,8 @@ def _fig11_psnr(path: Path, table) -> str:
 
 
 def panel_figures(out: Path, report: SpecReport) -> list[str]:
-    """The spec's pattern panels (recomputed into the model beforehand), one PNG each.
-
-    Parameters
-    ----------
-    out
-        The report's folder.
-    report
-        The spec's part of the report model.
-
-    Returns
-    -------
-    list of str
-        The PNG files written (``<stem>_<figure>_panels.png``); none where the model holds no panels.
-    """
+    """Draw the spec's pattern panels (recomputed into the model beforehand) into ``out``, one
+    ``<stem>_<figure>_panels.png`` each, and return their paths (none where the model holds none)."""
     return [draw_panels(output_file(out, f"{report.stem}_{panels.figure}_panels.png"), panels)
             for panels in report.panels]
 

@@ -30,12 +30,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .cells import CELLS_CSV_HEADER, FIELD_METRIC_KEYS, CellResult, cell_results
-from .comparison import CSV_HEADER, Comparison, ComparisonTable
+from .cells import FIELD_METRIC_KEYS, CellResult, cell_results
+from .comparison import Comparison, ComparisonTable
 from .paper_layout import comparison_tables, table4_comparison
 from .paper_layout import fig11_gains as fig11_gains  # a public helper of the figures, importable from here as before
 from .presets import ARITHMETIC
-from .report_csv import write_spec_csv, write_table4_csv
+from .report_csv import CELLS_CSV_HEADER, CSV_HEADER, write_spec_csv, write_table4_csv
 from .report_markdown import write_index, write_spec_markdown, write_table4_markdown
 from .report_model import read_report
 from .report_paths import file_stems, image_labels, output_file, paper_image
