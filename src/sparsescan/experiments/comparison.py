@@ -68,5 +68,11 @@ class ComparisonTable:
                 return c
         return None
 
+    def laid_out(self) -> list[tuple[str, str, tuple[Comparison | None, ...]]]:
+        """The table as its renderers lay it out: per row (in :meth:`rows` order) its image, its
+        method and its cell in each of :attr:`columns` (None where it has none)."""
+        return [(image, method, tuple(self.cell(image, method, column) for column in self.columns))
+                for image, method in self.rows()]
+
 
 __all__ = ["Comparison", "ComparisonTable"]

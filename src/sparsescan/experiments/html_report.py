@@ -102,11 +102,10 @@ def comparison_table_html(table: ComparisonTable) -> str:
              '<div class="scroll"><table>', "<thead><tr><th class=\"label\">image</th><th class=\"label\">method</th>"
              + "".join(f"<th>{_e(c)}</th>" for c in table.columns) + "</tr></thead><tbody>"]
     flagged = False
-    for image, method in table.rows():
+    for image, method, row in table.laid_out():
         average = image.startswith("Average") or image in ("summary", "six-image mean", "mean over images")
         cells = []
-        for column in table.columns:
-            c = table.cell(image, method, column)
+        for c in row:
             if c is None:
                 cells.append("<td></td>")
                 continue

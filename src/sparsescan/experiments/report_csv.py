@@ -45,18 +45,7 @@ def csv_number(value: float | None) -> str:
 
 
 def comparison_csv_rows(table: ComparisonTable) -> list[list[Any]]:
-    """A paper-layout table as CSV rows, in the columns of :data:`CSV_HEADER`, one comparison each.
-
-    Parameters
-    ----------
-    table
-        The comparison table.
-
-    Returns
-    -------
-    list of list
-        One row per comparison.
-    """
+    """The CSV rows of a paper-layout ``table``, one per comparison, in the columns of :data:`CSV_HEADER`."""
     out = []
     for c in table.comparisons:
         out.append([table.table, table.unknown, c.image, c.method, c.column, csv_number(c.ours), csv_number(c.published),

@@ -91,19 +91,9 @@ def index_markdown(report: Report, files: Sequence[str]) -> str:
 
 
 def comparison_markdown(table: ComparisonTable) -> str:
-    """A paper-layout table as Markdown: ``ours / paper (difference)`` per cell where the paper
-    gives values, ours alone where it gives none; its notes below.
-
-    Parameters
-    ----------
-    table
-        The comparison table.
-
-    Returns
-    -------
-    str
-        The Markdown text (a "###" heading, a legend, the table, its notes).
-    """
+    """The Markdown of a paper-layout ``table``: a "###" heading, a legend, the table (each cell
+    ``ours / paper (difference)`` where the paper gives values, ours alone where it gives none),
+    then its notes."""
     fmt = f"{{:.{table.digits}f}}"
 
     def show(value):
@@ -116,10 +106,9 @@ def comparison_markdown(table: ComparisonTable) -> str:
     lines.append("| image | method | " + " | ".join(table.columns) + " |")
     lines.append("|---|---|" + "---|" * len(table.columns))
     flagged = False
-    for image, method in table.rows():
+    for image, method, row in table.laid_out():
         cells = []
-        for column in table.columns:
-            c = table.cell(image, method, column)
+        for c in row:
             if c is None:
                 cells.append("")
                 continue
