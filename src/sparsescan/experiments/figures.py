@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..extras import import_extra
 from .cells import CellResult
 from .comparison import ComparisonTable
 from .published import column_label, published_lookup
@@ -25,12 +26,8 @@ from .spec_grid import ExperimentSpec
 
 
 def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
+    import_extra("matplotlib", purpose="drawing the report's figures").use("Agg", force=False)
+    return import_extra("matplotlib.pyplot", purpose="drawing the report's figures")
 
 
 def _grid_shape(count: int) -> tuple[int, int]:
