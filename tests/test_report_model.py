@@ -161,3 +161,17 @@ def test_the_renderers_read_the_model_alone(fig8_store, tmp_path):
     stem = report.specs[0].stem
     assert (tmp_path / "out" / f"{stem}.md").read_text() == spec_markdown(report.specs[0])
     assert (tmp_path / "out" / "index.html").read_text() == render_report(report)
+
+
+def test_average_rows_are_flagged_by_the_table_not_told_by_their_name():
+    # an image of its own whose label starts with "Average" is one image, not the mean
+    from sparsescan.experiments.html_report import comparison_table_html
+    from sparsescan.experiments.paper_layout import comparison_tables
+
+    spec = dataclasses.replace(preset_specs("table3", quick=True, unknown="zero")[0],
+                               scenes=("/data/Average/disp1.png", "/data/Other/disp1.png"))
+    (table,) = comparison_tables(spec, [])
+    images = list(dict.fromkeys(image for image, _ in table.rows()))
+    assert images == ["Average/disp1.png", "Other/disp1.png", "Average"]
+    assert [table.is_summary(image) for image in images] == [False, False, True]
+    assert comparison_table_html(table).count('<tr class="average">') == len(spec.samplers)

@@ -16,6 +16,8 @@ class Comparison:
     published: float | None
     trials: int = 0
     note: str = ""
+    #: A mean or summary over the images (the "Average" rows), not one image's value.
+    summary: bool = False
 
     @property
     def difference(self) -> float | None:
@@ -67,6 +69,10 @@ class ComparisonTable:
             if (c.image, c.method, c.column) == (image, method, column):
                 return c
         return None
+
+    def is_summary(self, image: str) -> bool:
+        """Whether the rows of ``image`` summarise the others (an average over the images)."""
+        return any(c.summary for c in self.comparisons if c.image == image)
 
     def laid_out(self) -> list[tuple[str, str, tuple[Comparison | None, ...]]]:
         """The table as its renderers lay it out: per row (in :meth:`rows` order) its image, its

@@ -55,7 +55,7 @@ def psnr_vs_ratio(path: Path, table: ComparisonTable, *, paper_table: str | None
         The path of the PNG written.
     """
     plt = _pyplot()
-    images = [i for i, _ in table.rows() if not i.startswith("Average")]
+    images = [i for i, _ in table.rows() if not table.is_summary(i)]
     images = list(dict.fromkeys(images))
     methods = list(dict.fromkeys(m for _, m in table.rows()))
     rows, cols = _grid_shape(len(images))
@@ -105,7 +105,7 @@ def fig11_bars(path: Path, table: ComparisonTable) -> str:
         The path of the PNG written.
     """
     plt = _pyplot()
-    images = [i for i, m in table.rows() if m == "gain" and not i.startswith("Average")]
+    images = [i for i, m in table.rows() if m == "gain" and not table.is_summary(i)]
     columns = list(table.columns)
     fig, (ax, ax_mean) = plt.subplots(1, 2, figsize=(max(8, 0.45 * len(images) + 4), 3.6),
                                       gridspec_kw={"width_ratios": [max(3, len(images) / 4), 1]})
@@ -119,7 +119,7 @@ def fig11_bars(path: Path, table: ComparisonTable) -> str:
     ax.axhline(0, color="black", lw=0.6)
     ax.legend(fontsize=7, ncol=len(columns))
     ax.set_title(f"4-NN square minus grid, per image (unknown={table.unknown})", fontsize=9)
-    average = next(i for i, m in table.rows() if i.startswith("Average"))
+    average = next(i for i, m in table.rows() if table.is_summary(i))
     ours = [getattr(table.cell(average, "gain", c), "ours", None) for c in columns]
     paper = [getattr(table.cell(average, "gain", c), "published", None) for c in columns]
     xm = np.arange(len(columns))
@@ -260,7 +260,7 @@ def _fit(text: str, width: int) -> str:
 def _fig11_psnr(path: Path, table) -> str:
     """Fig. 11(a)-(b): PSNR per image and ratio for the grid and the proposed sampling."""
     plt = _pyplot()
-    images = [i for i, m in table.rows() if m == "gain" and not i.startswith("Average")]
+    images = [i for i, m in table.rows() if m == "gain" and not table.is_summary(i)]
     fig, axes = plt.subplots(1, 2, figsize=(max(8, 0.5 * len(images) + 2), 3.4), sharey=True)
     x = np.arange(len(images))
     for ax, method, title in ((axes[0], "grid PSNR", "(a) grid"), (axes[1], "4-NN square PSNR", "(b) proposed")):

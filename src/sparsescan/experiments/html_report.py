@@ -103,7 +103,7 @@ def comparison_table_html(table: ComparisonTable) -> str:
              + "".join(f"<th>{_e(c)}</th>" for c in table.columns) + "</tr></thead><tbody>"]
     flagged = False
     for image, method, row in table.laid_out():
-        average = image.startswith("Average") or image in ("summary", "six-image mean", "mean over images")
+        average = table.is_summary(image)
         cells = []
         for c in row:
             if c is None:

@@ -64,7 +64,7 @@ def _psnr_grid_table(spec: ExperimentSpec, rows, stem: str, *, table: str, title
                     ours = mean_of_present(values) if values and all(v is not None for v in values) else None
                     paper, note = _paper_value(lookup, "Average", sampler.label, column)
                     comparisons.append(Comparison("Average", sampler.label, column, ours, paper,
-                                                  sum(1 for v in values if v is not None), note))
+                                                  sum(1 for v in values if v is not None), note, summary=True))
         out.append(ComparisonTable(f"{stem}_{unknown}", f"{title} ({spec.name})", table, unknown, columns,
                                    tuple(comparisons), notes=spec.notes))
     return out
@@ -87,7 +87,7 @@ def _table1(spec, rows, stem):
     for column in columns:
         paper, note = _paper_value(lookup, "Average", "proposed", column)
         comparisons.append(Comparison("Average", "proposed", column, mean_of_present(per_column[column]), paper,
-                                      len(per_column[column]), note))
+                                      len(per_column[column]), note, summary=True))
     engines = sorted({json.loads(r["extra"]).get("sampler_info", {}).get("engine", "?") for r in rows if r.get("extra")})
     notes = spec.notes + ((f"Sampler engine(s) that ran: {', '.join(engines)}.",) if engines else ())
     return [ComparisonTable(stem, f"Table I: running time of the proposed sampler, ms ({spec.name})", "I",
@@ -165,7 +165,7 @@ def _table5(spec, rows, stem):
                 paper, note = _paper_value(lookup, "six-image mean", sampler.label, column)
                 comparisons.append(Comparison("six-image mean", sampler.label, column, ours, paper,
                                               sum(len(groups.get((sampler.label, budget.value, s), []))
-                                                  for s in spec.scenes), note))
+                                                  for s in spec.scenes), note, summary=True))
         out.append(ComparisonTable(f"{stem}_{unknown}", f"Table V: measured sampling ratio, percent ({spec.name})",
                                    "V", unknown, columns, tuple(comparisons), unit="%", digits=4, notes=spec.notes))
     return out
@@ -198,13 +198,14 @@ def _fig8(spec, rows, stem):
                 gain = mean(per_image) if len(per_image) == len(spec.scenes) else None
                 gains[(sampler.label, column)] = gain
                 comparisons.append(Comparison("mean over images", sampler.label, column, gain, None, len(per_image),
-                                              "PSNR gain over the 10% grid, dB; the paper gives Fig. 8 as a plot"))
+                                              "PSNR gain over the 10% grid, dB; the paper gives Fig. 8 as a plot",
+                                              summary=True))
         best = {c: max((gain for s in additive if (gain := gains[(s.label, c)]) is not None), default=None)
                 for c in columns}
         for column in ("+1%", "+10%"):
             paper, note = _paper_value(lookup, "not named", "k-NN gain over grid", column)
             comparisons.append(Comparison("summary", "best pattern's gain", column, best.get(column), paper, 0,
-                                          note + "; ours: the best of the three patterns"))
+                                          note + "; ours: the best of the three patterns", summary=True))
         square = [s for s in additive if s.params.get("neighbourhood") == "square"]
         diamond = [s for s in additive if s.params.get("neighbourhood") == "diamond"]
         if square and diamond:
@@ -213,7 +214,8 @@ def _fig8(spec, rows, stem):
             for name, value in (("mean", mean(gaps) if gaps else None), ("min", min(gaps, default=None)),
                                 ("max", max(gaps, default=None))):
                 paper, note = _paper_value(lookup, "not named", "square minus diamond", name)
-                comparisons.append(Comparison("summary", "square minus diamond", name, value, paper, len(gaps), note))
+                comparisons.append(Comparison("summary", "square minus diamond", name, value, paper, len(gaps), note,
+                                              summary=True))
         out.append(ComparisonTable(f"{stem}_{unknown}", f"Fig. 8: PSNR gain of k-NN added points over the 10% grid ({spec.name})",
                                    "fig8", unknown, columns + ("mean", "min", "max"), tuple(comparisons), notes=spec.notes))
     return out
@@ -264,7 +266,7 @@ def _fig11(spec, rows, stem):
             ours = mean(present) if present and len(present) == len(values) else None
             paper, note = _paper_value(lookup, "Average", "gain 4-NN square - grid", column)
             comparisons.append(Comparison(f"Average ({len(labels)} images)", "gain", column, ours, paper,
-                                          len(values), note))
+                                          len(values), note, summary=True))
         out.append(ComparisonTable(f"{stem}_{unknown}", f"Fig. 11: PSNR of grid and 4-NN square with L1-TV2, and the gain ({spec.name})",
                                    "fig11", unknown, columns, tuple(comparisons), notes=spec.notes))
     return out
