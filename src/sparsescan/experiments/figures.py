@@ -19,6 +19,7 @@ import numpy as np
 from ..extras import import_extra
 from .cells import CellResult
 from .comparison import ComparisonTable
+from .paper_layout import FIG11_GAIN_ROW, FIG11_GRID_ROW, FIG11_PROPOSED_ROW
 from .published import column_label, published_lookup
 from .report_model import PanelFigure, SpecReport
 from .report_paths import output_file
@@ -105,14 +106,14 @@ def fig11_bars(path: Path, table: ComparisonTable) -> str:
         The path of the PNG written.
     """
     plt = _pyplot()
-    images = [i for i, m in table.rows() if m == "gain" and not table.is_summary(i)]
+    images = [i for i, m in table.rows() if m == FIG11_GAIN_ROW and not table.is_summary(i)]
     columns = list(table.columns)
     fig, (ax, ax_mean) = plt.subplots(1, 2, figsize=(max(8, 0.45 * len(images) + 4), 3.6),
                                       gridspec_kw={"width_ratios": [max(3, len(images) / 4), 1]})
     width = 0.8 / len(columns)
     x = np.arange(len(images))
     for k, column in enumerate(columns):
-        gains = [getattr(table.cell(i, "gain", column), "ours", None) for i in images]
+        gains = [getattr(table.cell(i, FIG11_GAIN_ROW, column), "ours", None) for i in images]
         ax.bar(x + k * width, [np.nan if g is None else g for g in gains], width, label=column)
     ax.set_xticks(x + 0.4 - width / 2, images, rotation=60, ha="right", fontsize=7)
     ax.set_ylabel("PSNR gain (dB)")
@@ -120,8 +121,8 @@ def fig11_bars(path: Path, table: ComparisonTable) -> str:
     ax.legend(fontsize=7, ncol=len(columns))
     ax.set_title(f"4-NN square minus grid, per image (unknown={table.unknown})", fontsize=9)
     average = next(i for i, m in table.rows() if table.is_summary(i))
-    ours = [getattr(table.cell(average, "gain", c), "ours", None) for c in columns]
-    paper = [getattr(table.cell(average, "gain", c), "published", None) for c in columns]
+    ours = [getattr(table.cell(average, FIG11_GAIN_ROW, c), "ours", None) for c in columns]
+    paper = [getattr(table.cell(average, FIG11_GAIN_ROW, c), "published", None) for c in columns]
     xm = np.arange(len(columns))
     ax_mean.bar(xm - 0.2, [np.nan if v is None else v for v in ours], 0.4, label="ours")
     ax_mean.bar(xm + 0.2, [np.nan if v is None else v for v in paper], 0.4, label="paper")
@@ -260,10 +261,10 @@ def _fit(text: str, width: int) -> str:
 def _fig11_psnr(path: Path, table) -> str:
     """Fig. 11(a)-(b): PSNR per image and ratio for the grid and the proposed sampling."""
     plt = _pyplot()
-    images = [i for i, m in table.rows() if m == "gain" and not table.is_summary(i)]
+    images = [i for i, m in table.rows() if m == FIG11_GAIN_ROW and not table.is_summary(i)]
     fig, axes = plt.subplots(1, 2, figsize=(max(8, 0.5 * len(images) + 2), 3.4), sharey=True)
     x = np.arange(len(images))
-    for ax, method, title in ((axes[0], "grid PSNR", "(a) grid"), (axes[1], "4-NN square PSNR", "(b) proposed")):
+    for ax, method, title in ((axes[0], FIG11_GRID_ROW, "(a) grid"), (axes[1], FIG11_PROPOSED_ROW, "(b) proposed")):
         for column in table.columns:
             values = [getattr(table.cell(i, method, column), "ours", None) for i in images]
             ax.plot(x, [np.nan if v is None else v for v in values], "o-", ms=3, label=column)

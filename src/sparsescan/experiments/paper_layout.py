@@ -221,6 +221,10 @@ def _fig8(spec, rows, stem):
     return out
 
 
+#: The rows of each image in the Fig. 11 table (its figures read them by these names).
+FIG11_GRID_ROW, FIG11_PROPOSED_ROW, FIG11_GAIN_ROW = "grid PSNR", "4-NN square PSNR", "gain"
+
+
 def fig11_gains(spec: ExperimentSpec, rows: Sequence[Row], unknown: str
                 ) -> dict[tuple[str, str], tuple[float | None, float | None, float | None, int, int]]:
     """``{(image, column): (grid PSNR, 4-NN PSNR, gain, grid trials, 4-NN trials)}`` for one
@@ -257,15 +261,15 @@ def _fig11(spec, rows, stem):
             for column in columns:
                 grid, knn, gain, grid_trials, knn_trials = gains[(image, column)]
                 paper, note = _paper_value(lookup, paper_image(scene), "gain 4-NN square - grid", column)
-                comparisons.append(Comparison(image, "grid PSNR", column, grid, None, grid_trials, ""))
-                comparisons.append(Comparison(image, "4-NN square PSNR", column, knn, None, knn_trials, ""))
-                comparisons.append(Comparison(image, "gain", column, gain, paper, min(grid_trials, knn_trials), note))
+                comparisons.append(Comparison(image, FIG11_GRID_ROW, column, grid, None, grid_trials, ""))
+                comparisons.append(Comparison(image, FIG11_PROPOSED_ROW, column, knn, None, knn_trials, ""))
+                comparisons.append(Comparison(image, FIG11_GAIN_ROW, column, gain, paper, min(grid_trials, knn_trials), note))
         for column in columns:
             values = [gains[(image, column)][2] for image in labels.values()]
             present = [v for v in values if v is not None]
             ours = mean(present) if present and len(present) == len(values) else None
             paper, note = _paper_value(lookup, "Average", "gain 4-NN square - grid", column)
-            comparisons.append(Comparison(f"Average ({len(labels)} images)", "gain", column, ours, paper,
+            comparisons.append(Comparison(f"Average ({len(labels)} images)", FIG11_GAIN_ROW, column, ours, paper,
                                           len(values), note, summary=True))
         out.append(ComparisonTable(f"{stem}_{unknown}", f"Fig. 11: PSNR of grid and 4-NN square with L1-TV2, and the gain ({spec.name})",
                                    "fig11", unknown, columns, tuple(comparisons), notes=spec.notes))
@@ -305,4 +309,5 @@ def comparison_tables(spec: ExperimentSpec, rows: Sequence[Row], *,
     return builder(spec, rows, stem if stem is not None else file_stems([spec.name])[spec.name])
 
 
-__all__ = ["comparison_tables", "fig11_gains", "table4_comparison"]
+__all__ = ["FIG11_GAIN_ROW", "FIG11_GRID_ROW", "FIG11_PROPOSED_ROW", "comparison_tables", "fig11_gains",
+           "table4_comparison"]
