@@ -9,9 +9,11 @@ import re
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from sparsescan.experiments import (Budget, ExperimentSpec, ReconstructorSpec, ResultStore, SamplerSpec,
-                                    SerialExecutor, preset_specs, run_experiment, write_report)
+                                    SerialExecutor, config_hash, preset_specs, run_experiment, write_report)
 from sparsescan.experiments.cells import baseline_sampler, cell_results
 from sparsescan.experiments.figures import draw_panels, panel_figures
 from sparsescan.experiments.html_report import render_report
@@ -90,6 +92,37 @@ def test_a_bad_declaration_is_refused_naming_the_field(bad, match):
 
 
 # ------------------------------------------------------------------------------------ the model
+
+PARTIAL = ExperimentSpec(name="partial", scenes=SCENES, unknown=("mask", "zero"), trials=3,
+                         samplers=(SamplerSpec("grid", "Grid"), SamplerSpec("random", "Random")),
+                         budgets=(Budget("xi", 0.1), Budget("xi", 0.2)), reconstructors=(ReconstructorSpec("linear"),))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(kept=st.lists(st.booleans(), min_size=len(PARTIAL.expand()), max_size=len(PARTIAL.expand())),
+       psnrs=st.lists(st.floats(0.0, 80.0), min_size=len(PARTIAL.expand()), max_size=len(PARTIAL.expand())))
+def test_every_stored_trial_is_counted_once_in_the_model(tmp_path_factory, kept, psnrs):
+    # a store holding any part of a spec's trials: the counts and means of the model are the store's
+    path = tmp_path_factory.mktemp("partial") / "p.sqlite"
+    trials = [t for t, keep in zip(PARTIAL.expand(), kept) if keep]
+    written = {}
+    with ResultStore(path) as store:
+        store.register_spec(PARTIAL)
+        for trial, psnr in zip(trials, psnrs):
+            store.write_trial(PARTIAL.name, trial.config, trial.key, trial.seed,
+                              {"psnr": psnr, "ratio_achieved": trial.config["ratio"], "samples": 1})
+            written.setdefault(trial.key, []).append(psnr)
+    (spec_report,) = read_report(path).specs
+    assert spec_report.stored == len(trials) and spec_report.missing == len(PARTIAL.expand()) - len(trials)
+    assert sum(c.trials for c in spec_report.cells) == len(trials)
+    assert len(spec_report.cells) == len(PARTIAL.cells())  # one reconstructor: a result per cell, in order
+    for cell, result in zip(PARTIAL.cells(), spec_report.cells):
+        assert (result.scene, result.unknown, result.sampler, result.budget_value) == (
+            cell.scene, cell.unknown, cell.sampler.label, cell.budget.value)
+        mine = written.get(config_hash(PARTIAL.config_for(cell)), [])
+        assert result.trials == len(mine)
+        assert (result.psnr is None) == (not mine) and (not mine or result.psnr == pytest.approx(sum(mine) / len(mine)))
+
 
 
 def test_the_model_is_frozen_and_counts_the_store(fig8_store):
