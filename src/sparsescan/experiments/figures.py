@@ -306,6 +306,7 @@ def draw_panels(path: Path, panels: PanelFigure) -> str:
     """
     plt = _pyplot()
     rows, cols = len(panels.tiles), len(panels.tiles[0])
+    # 2.2 in a row and 0.8 in for the title: Fig. 7's two rows in 5.2 in, Fig. 10's three in 7.4 in.
     fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols, 2.2 * rows + 0.8), squeeze=False)
     for row, tiles in enumerate(panels.tiles):
         for column, tile in enumerate(tiles):
