@@ -106,6 +106,18 @@ def check_depth_array(array: ArrayLike, *, name: str, allow_nan: bool = True) ->
     return arr
 
 
+def add_entry(table: dict[str, _T], entry: object, *, kind: type[_T], what: str) -> _T:
+    """Add ``entry`` (a ``kind`` with a ``name``) to a registry ``table``, refusing another type
+    (TypeError) or a name already taken (ValueError); ``what`` names the entry in messages."""
+    if not isinstance(entry, kind):
+        raise TypeError(f"entry must be a {kind.__name__}; got {type(entry).__name__}")
+    name = entry.name  # type: ignore[attr-defined]  # every registry entry is named
+    if name in table:
+        raise ValueError(f"a {what} named {name!r} is already registered")
+    table[name] = entry
+    return entry
+
+
 def make_rng(rng: RngLike) -> np.random.Generator:
     """A numpy Generator from a Generator, an int seed or None (fresh entropy)."""
     if isinstance(rng, np.random.Generator):

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .._validate import add_entry
 from ..options import OptionsRecord, option
 from ..scene import Scene
 from . import kitti, synthetic
@@ -152,31 +153,13 @@ FAMILIES: dict[str, SceneFamily] = {}
 
 
 def register_family(entry: SceneFamily) -> SceneFamily:
-    """Add ``entry`` to the families.
+    """Add ``entry`` to :data:`FAMILIES`, where names, paths and ``stream`` find it from then on.
 
-    Parameters
-    ----------
-    entry : SceneFamily
-        The new family.
-
-    Returns
-    -------
-    SceneFamily
-        ``entry``.
-
-    Raises
-    ------
-    TypeError
-        When ``entry`` is no SceneFamily.
-    ValueError
-        When a family of that name is registered already.
+    A prefixed family is found by its name; a path family is asked, in decreasing
+    ``claim_priority``, whether it claims a path (the generic ``folder`` asks last, at -100).
+    Returns ``entry``; a TypeError for anything but a SceneFamily, a ValueError for a name taken.
     """
-    if not isinstance(entry, SceneFamily):
-        raise TypeError(f"entry must be a SceneFamily; got {type(entry).__name__}")
-    if entry.name in FAMILIES:
-        raise ValueError(f"a scene family named {entry.name!r} is already registered")
-    FAMILIES[entry.name] = entry
-    return entry
+    return add_entry(FAMILIES, entry, kind=SceneFamily, what="scene family")
 
 
 def family(name: str) -> SceneFamily:

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any, SupportsFloat
 
 from ..budget import MEMORY_MODELS, register_memory_model
 from ..acquisition import PATTERN_KINDS
-from .._validate import RngLike
+from .._validate import RngLike, add_entry
 from ..options import DEPRECATED_NAMES, OptionsRecord
 from .grid import GridOptions, measure_grid
 from .kernel.grid import GRID_PHASES
@@ -257,11 +257,7 @@ def register(entry: Sampler) -> Sampler:
     ValueError
         When a sampler of that name is registered already.
     """
-    if not isinstance(entry, Sampler):
-        raise TypeError(f"entry must be a Sampler; got {type(entry).__name__}")
-    if entry.name in SAMPLERS:
-        raise ValueError(f"a sampler named {entry.name!r} is already registered")
-    SAMPLERS[entry.name] = entry
+    add_entry(SAMPLERS, entry, kind=Sampler, what="sampler")
     register_memory_model(entry.name, entry.memory_model)
     return entry
 
