@@ -24,6 +24,7 @@ BENCHMARKS = {
     "reconstruct": ("bench_reconstruct.py", ["--quick"], []),
     "container": ("bench_container.py", ["--fuzz-seconds", "5", "--fuzz-iterations", "3000"], []),
     "realtime": ("bench_realtime.py", ["--quick"], []),
+    "pipeline": ("bench_pipeline.py", ["--quick"], []),
     "kitti": ("bench_kitti.py", ["--quick"], []),
 }
 
