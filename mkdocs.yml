@@ -49,6 +49,8 @@ nav:
   - Guide: index.md
   - Experiments and the result store: experiments.md
   - Adding a sampler: adding-a-sampler.md
+  - Scene sources and families: scene-sources.md
+  - The frame loop from Python: frame-loop.md
   - Limits: limits.md
   - The frame container (.ssf): container.md
   - Limits: limits.md
@@ -66,4 +68,5 @@ nav:
       - sparsescan.container: api/container.md
       - sparsescan.metrics: api/metrics.md
       - sparsescan.data: api/data.md
+      - sparsescan.pipeline: api/pipeline.md
       - sparsescan.experiments: api/experiments.md
