@@ -184,3 +184,27 @@ def test_the_registry_refuses_what_would_break_it():
     with pytest.raises(TypeError, match="must be a MovingPlanesOptions"):
         SceneSource("synthetic/planes-moving", "", PlanesOptions())
     assert MovingPlanesOptions().frames == 60
+
+
+def test_a_frame_keeps_its_pose_and_time_through_resize_and_crop():
+    from sparsescan.data import crop_scene
+    from sparsescan.data.resize import resize_scene
+
+    pose = np.eye(4)
+    pose[:3, 3] = (1.0, 2.0, 3.0)
+    frame = dataclasses.replace(load_scene("synthetic/planes?shape=24x32"), pose=pose, timestamp=4.5)
+    for changed in (resize_scene(frame, ResizeRequest(shape=(12, 16))), crop_scene(frame, (2, 3, 10, 10)),
+                    load_scene(frame, unknown="zero", crop=(0, 0, 8, 8))):
+        np.testing.assert_array_equal(changed.pose, pose)
+        assert changed.timestamp == 4.5
+
+
+def test_a_file_that_is_there_is_read_as_the_file_even_under_a_family_name(tmp_path, monkeypatch):
+    folder = tmp_path / "middlebury" / "2005" / "Art"
+    folder.mkdir(parents=True)
+    np.save(folder / "disp1.npy", piecewise_planar((16, 16), seed=5).depth)
+    monkeypatch.chdir(tmp_path)
+    assert parse_source("middlebury/2005/Art/disp1.npy").family == "file"
+    np.testing.assert_array_equal(load_scene("middlebury/2005/Art/disp1.npy").depth,
+                                  piecewise_planar((16, 16), seed=5).depth)
+    assert parse_source("middlebury/2005/Art").family == "middlebury"  # a folder does not hide the name

@@ -41,8 +41,8 @@ def stream(sequence, data_dir, unknown, request, reconstruction, fps, bits, bar,
     """Stream SEQUENCE frame by frame: sample, pack (.ssf), unpack, reconstruct, score.
 
     SEQUENCE is a folder of depth maps or point clouds (.png, .pfm, .npy, .bin, .ply, .pcd; taken
-    in name order), a moving synthetic scene such as synthetic/planes-moving?frames=60&seed=0
-    (the default), or any sequence family's source. Per frame: each stage's
+    in name order) or any other sequence a scene family reads (a drive folder, the moving
+    synthetic scene ...?frames=N&seed=S); the default is the built-in moving scene, 60 frames. Per frame: each stage's
     latency, the frame total (sample + pack + unpack + reconstruct; loading and scoring the truth
     are not part of it), the fps it allows and the PSNR. A frame whose total exceeds 1/fps is a
     miss. The reconstructor defaults to biharmonic here (the real-time one).

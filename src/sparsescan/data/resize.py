@@ -156,7 +156,8 @@ def resize_scene(scene: Scene, request: ResizeRequest) -> Scene:
         depth=np.where(valid, depth, np.nan), valid=valid, unit=scene.unit,
         name=f"{scene.name}?size={request.size_text}&resample={request.resample}",
         unit_scale=scene.unit_scale, unit_offset=scene.unit_offset, color=color, unknown_policy="mask",
-        metadata=dict(scene.metadata, resize=record, original_valid=valid),
+        metadata=dict(scene.metadata, resize=record, original_valid=valid), pose=scene.pose,
+        timestamp=scene.timestamp,
     )
     return resized.with_unknown_policy(scene.unknown_policy)
 

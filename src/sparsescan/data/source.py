@@ -194,10 +194,10 @@ def parse_source(text: str | os.PathLike[str] | SceneSource) -> SceneSource:
         raise TypeError(f"a scene source must be a str, an os.PathLike or a SceneSource; got {type(text).__name__}")
     written = text.strip()
     base, query = split_name(written)
-    named = _named_family(base)
-    if named is not None:
-        return _build(named[0], named[1], query, written)
     path = Path(base).expanduser()
+    named = _named_family(base)
+    if named is not None and not path.is_file():  # a file that is there is read as the file
+        return _build(named[0], named[1], query, written)
     for entry in path_families():
         assert entry.claims_path is not None  # path_families() holds only claimants
         if entry.claims_path(path):
