@@ -18,6 +18,7 @@ the fields of the family's options record, checked by that record as a sampler's
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -127,23 +128,23 @@ class SceneSource:
         return count
 
     def frames(self, *, data_dir: str | os.PathLike[str] | None = None) -> Iterator[Scene]:
-        """A sequence's frames in order, each loaded when it is reached (resized if asked).
+        """A sequence's frames in order, each loaded when it is reached (resized if asked); at
+        most :meth:`frame_count` of them.
 
         Raises
         ------
         ValueError
-            When the source is not a sequence.
+            When the source is not a sequence (now, before any frame is read).
         """
         count = self.frame_count(data_dir=data_dir)
         entry = self.entry
         folder = _data_dir(data_dir)
         if entry.frames is not None:
-            scenes = entry.frames(self.identifier, self.options, folder)
+            scenes = itertools.islice(entry.frames(self.identifier, self.options, folder), count)
         else:
             scenes = (entry.load(self.identifier, dataclasses.replace(self.options, frame=index), folder)
                       for index in range(count))
-        for scene in scenes:
-            yield scene if self.resize is None else resize_scene(scene, self.resize)
+        return scenes if self.resize is None else (resize_scene(scene, self.resize) for scene in scenes)
 
     def __str__(self) -> str:
         return format_source(self)
