@@ -26,6 +26,7 @@ BENCHMARKS = {
     "realtime": ("bench_realtime.py", ["--quick"], []),
     "pipeline": ("bench_pipeline.py", ["--quick"], []),
     "kitti": ("bench_kitti.py", ["--quick"], []),
+    "import": ("bench_import.py", ["--runs", "5"], []),
 }
 
 

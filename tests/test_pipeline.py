@@ -162,3 +162,20 @@ def test_summary_refuses_what_it_cannot_summarise():
         summarise([{"frame": 0, "total_s": 0.1}], fps=0)
     with pytest.raises(ValueError, match="at least one frame"):
         summarise([], fps=30)
+
+
+def test_the_loop_needs_no_command_line_package():
+    """The library's loop raises library errors and imports none of the CLI's packages."""
+    import subprocess
+    import sys
+
+    blocked = ", ".join(repr(name) for name in ("click", "tqdm", "matplotlib"))
+    code = (f"import sys\nfor name in ({blocked},):\n    sys.modules[name] = None\n"
+            "import sparsescan\nfrom sparsescan.data import parse_sequence\n"
+            f"frames = parse_sequence({SEQUENCE!r}).frames()\n"
+            "results = list(sparsescan.pipeline.stream(frames, 'knn', sampler_options={'ratio': 0.2}, rng=0))\n"
+            "assert [r.index for r in results] == [0, 1, 2]\n"
+            "try:\n    sparsescan.pipeline.run_frame(results[0].scene, 'knn', sampler_options={'ratio': 2})\n"
+            "except ValueError as exc:\n    print(type(exc).__name__, exc)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "ratio must be in (0, 1)" in out

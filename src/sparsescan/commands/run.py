@@ -35,7 +35,7 @@ _POINTS_HELP = ("Also write the reconstruction as a PLY point cloud in the senso
 _FIELD_PIXELS_HELDOUT = "held-out returns only (never given to the reconstructor)"
 
 
-@click.command(short_help="Sample SCENE, reconstruct it and score it against the truth.")
+@click.command
 @scene_options
 @sampler_options
 @reconstructor_options
@@ -178,7 +178,7 @@ def points_line(record: dict) -> str:
             f"{record['points_measured']} measured)")
 
 
-@click.command("reconstruct", short_help="Reconstruct dense depth from a samples file (.npz).")
+@click.command("reconstruct")
 @click.argument("samples", type=click.Path(dir_okay=False, exists=True))
 @reconstructor_options
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,

@@ -20,7 +20,7 @@ from .common import (FIGURE_SUFFIXES, check_output_path, echo_json, library_erro
                      reconstructor_options, sampler_options, sampler_request_options, write_points_or_fail)
 
 
-@click.command(short_help="Run a sequence frame by frame: sample, pack, unpack, reconstruct, score.", context_settings={"default_map": {"reconstructor_method": "biharmonic"}})
+@click.command(context_settings={"default_map": {"reconstructor_method": "biharmonic"}})
 @click.argument("sequence", required=False)
 @click.option("--data-dir", type=click.Path(file_okay=False), default=None,
               help="Data directory (default: $SPARSESCAN_DATA).")
