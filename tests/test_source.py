@@ -208,3 +208,13 @@ def test_a_file_that_is_there_is_read_as_the_file_even_under_a_family_name(tmp_p
     np.testing.assert_array_equal(load_scene("middlebury/2005/Art/disp1.npy").depth,
                                   piecewise_planar((16, 16), seed=5).depth)
     assert parse_source("middlebury/2005/Art").family == "middlebury"  # a folder does not hide the name
+
+
+def test_a_folder_over_the_frame_limit_is_refused_before_it_is_listed_whole(tmp_path, monkeypatch):
+    import sparsescan.data.family as family_module
+
+    for k in range(4):
+        np.save(tmp_path / f"{k}.npy", np.zeros((4, 4)))
+    monkeypatch.setattr(family_module, "MAX_FRAMES", 3)
+    with pytest.raises(ValueError, match="holds more than 3 frames"):
+        parse_sequence(str(tmp_path)).frame_count()

@@ -16,6 +16,7 @@ read scenes through it. Adding a family is one loader (with its options record) 
 
 from __future__ import annotations
 
+import itertools
 import re
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -317,12 +318,13 @@ def folder_frame_files(folder: str | Path) -> tuple[Path, ...]:
         When the folder holds no frame, or more than :data:`MAX_FRAMES`.
     """
     folder = Path(folder).expanduser()
-    files = sorted(path for path in folder.iterdir() if path.is_file() and path.suffix.lower() in FRAME_SUFFIXES)
+    frames = (path for path in folder.iterdir() if path.suffix.lower() in FRAME_SUFFIXES and path.is_file())
+    files = list(itertools.islice(frames, MAX_FRAMES + 1))  # a huge folder is refused, not listed whole
     if not files:
         raise SceneNotFoundError(f"folder {str(folder)!r} holds no depth map ({', '.join(FRAME_SUFFIXES)})")
     if len(files) > MAX_FRAMES:
-        raise SceneNotFoundError(f"folder {str(folder)!r} holds {len(files)} frames; at most {MAX_FRAMES}")
-    return tuple(files)
+        raise SceneNotFoundError(f"folder {str(folder)!r} holds more than {MAX_FRAMES} frames")
+    return tuple(sorted(files))
 
 
 def _folder_count(identifier: str, record: FolderOptions, data_dir: Path | None) -> int:
