@@ -115,7 +115,8 @@ def test_bad_options_are_refused_before_any_frame_is_read():
                             ({"sampler_options": {"ratio": 0.2, "k": 4}}, "does not take k"),
                             ({"reconstructor_options": {"max_iterations": 3}}, "max_iterations"),
                             ({"bits": 17}, r"bits must be an integer in \[1, 16\]"),
-                            ({"field_metrics": "yes"}, "field_metrics")]:
+                            ({"field_metrics": "yes"}, "field_metrics"),
+                            ({"scored": 1}, "scored must be True or False")]:
         options = {"sampler_options": {"ratio": 0.2}, **kwargs}
         with pytest.raises((ValueError, TypeError), match=message):
             stream(frames(), "grid", "nearest", **options)
@@ -128,6 +129,13 @@ def test_bad_options_are_refused_before_any_frame_is_read():
         next(stream(["not a scene"], "grid", sampler_options={"ratio": 0.2}))
     with pytest.raises(TypeError, match="scene must be a sparsescan.Scene"):
         run_frame(np.zeros((4, 4)), "grid", sampler_options={"ratio": 0.2})
+    scene = load_scene("synthetic/planes?shape=16x16")
+    with pytest.raises(ValueError, match="index must be an integer >= 0"):
+        run_frame(scene, "grid", sampler_options={"ratio": 0.2}, index=-1)
+    with pytest.raises(TypeError, match="previous must be a PreviousFrame"):
+        run_frame(scene, "grid", sampler_options={"ratio": 0.2}, previous=scene)
+    with pytest.raises(TypeError, match="sampler_options must be a mapping"):
+        run_frame(scene, "grid", sampler_options=[("ratio", 0.2)])
 
 
 def test_a_failing_stage_is_a_frame_error_naming_the_stage_and_frame(scene):

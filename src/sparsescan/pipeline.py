@@ -160,9 +160,9 @@ class FrameResult:
 
 @dataclass(frozen=True)
 class _Method:
-    """A sampler or reconstructor with its checked options."""
+    """A sampler's entry with its checked options record."""
 
-    entry: Any
+    entry: Sampler
     record: OptionsRecord
 
 
@@ -193,6 +193,12 @@ def _check_bits(bits: int | None) -> int | None:
     if isinstance(bits, bool) or not isinstance(bits, (int, np.integer)) or not 1 <= bits <= 16:
         raise ValueError(f"bits must be an integer in [1, 16] or None (no container); got {bits!r}")
     return int(bits)
+
+
+def _check_flag(value: bool, *, name: str) -> bool:
+    if not isinstance(value, bool):
+        raise TypeError(f"{name} must be True or False; got {value!r}")
+    return value
 
 
 def _check_field(field_metrics: bool | None) -> bool | None:
@@ -254,10 +260,15 @@ def run_frame(scene: Scene, sampler: str | Sampler, reconstructor: str = "biharm
         raise TypeError(f"scene must be a sparsescan.Scene; got {type(scene).__name__}")
     if previous is not None and not isinstance(previous, PreviousFrame):
         raise TypeError(f"previous must be a PreviousFrame or None; got {type(previous).__name__}")
+    if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0:
+        raise ValueError(f"index must be an integer >= 0; got {index!r}")
+    if callback is not None and not callable(callback):
+        raise TypeError(f"callback must be callable or None; got {type(callback).__name__}")
     chosen = _sampler(sampler, sampler_options)
     method, given = _reconstructor(reconstructor, reconstructor_options)
-    return _run(scene, chosen, method, given, rng=rng, bits=_check_bits(bits), previous=previous, index=index,
-                scored=scored, field_metrics=_check_field(field_metrics), callback=callback)
+    return _run(scene, chosen, method, given, rng=rng, bits=_check_bits(bits), previous=previous, index=int(index),
+                scored=_check_flag(scored, name="scored"), field_metrics=_check_field(field_metrics),
+                callback=callback)
 
 
 def _run(scene: Scene, chosen: _Method, method: str, given: dict[str, Any], *, rng: RngLike, bits: int | None,
@@ -366,6 +377,7 @@ def stream(frames: Iterable[Scene], sampler: str | Sampler, reconstructor: str =
     method, given = _reconstructor(reconstructor, reconstructor_options)
     bits = _check_bits(bits)
     field_metrics = _check_field(field_metrics)
+    scored = _check_flag(scored, name="scored")
     if isinstance(frames, (Scene, str, bytes)) or not isinstance(frames, Iterable):
         raise TypeError(f"frames must be an iterable of Scene (e.g. SceneSource.frames()); got {type(frames).__name__}")
     return _stream(frames, chosen, method, given, rng=rng, bits=bits, scored=scored, field_metrics=field_metrics)

@@ -139,6 +139,7 @@ class SceneSource:
         count = self.frame_count(data_dir=data_dir)
         entry = self.entry
         folder = _data_dir(data_dir)
+        scenes: Iterator[Scene]
         if entry.frames is not None:
             scenes = itertools.islice(entry.frames(self.identifier, self.options, folder), count)
         else:
