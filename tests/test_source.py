@@ -218,3 +218,19 @@ def test_a_folder_over_the_frame_limit_is_refused_before_it_is_listed_whole(tmp_
     monkeypatch.setattr(family_module, "MAX_FRAMES", 3)
     with pytest.raises(ValueError, match="holds more than 3 frames"):
         parse_sequence(str(tmp_path)).frame_count()
+
+
+_NAME_PARTS = st.sampled_from(["synthetic/planes", "synthetic/planes-moving", "kitti/000000/range", "kitti/x/camera",
+                               "middlebury/2006/Aloe", "Aloe", "nowhere", "a.npy", "?", "&", "=", "seed", "1", "x",
+                               "fov", "-1,2", "size", "64x64", "resample", "nearest", "frame", "shape", "", "/", "%"])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(_NAME_PARTS, max_size=8).map("".join))
+def test_any_name_parses_or_is_refused_as_a_value_error(text):
+    try:
+        source = parse_source(text)
+    except ValueError as exc:  # SceneNotFoundError is one too
+        assert str(exc) and "Traceback" not in str(exc)
+    else:
+        assert parse_source(format_source(source)) == source
