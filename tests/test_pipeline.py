@@ -29,7 +29,8 @@ def scene():
 def test_run_frame_is_the_library_steps_in_order_each_timed(scene):
     result = run_frame(scene, "grid", "biharmonic", sampler_options={"ratio": 0.2})
     assert isinstance(result, FrameResult) and result.stages == STAGES
-    assert result.total_s == pytest.approx(sum(result.latency.values())) and result.fps == pytest.approx(1 / result.total_s)
+    assert result.total_s == pytest.approx(sum(result.latency.values()))
+    assert result.fps == pytest.approx(1 / result.total_s)
     by_hand = sample(scene, sampler="grid", ratio=0.2)
     packed = pack_frame(by_hand, bits=8)
     decoded = unpack_frame(packed).to_acquisition()
@@ -41,7 +42,8 @@ def test_run_frame_is_the_library_steps_in_order_each_timed(scene):
     assert result.scores == score(depth, scene) and result.field == {}  # a normalised scene: no field metrics
     np.testing.assert_array_equal(result.measured, decoded.mask & np.isfinite(decoded.sparse_image()))
     record = result.record()
-    assert record["frame"] == 0 and record["samples"] == by_hand.samples and record["psnr_db"] == result.scores["psnr_db"]
+    assert record["frame"] == 0 and record["samples"] == by_hand.samples
+    assert record["psnr_db"] == result.scores["psnr_db"]
 
 
 def test_without_the_container_the_reconstruction_is_from_the_acquisition_as_measured(scene):

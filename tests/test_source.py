@@ -167,7 +167,8 @@ def test_a_registered_family_claims_its_folder_layout_and_streams_with_poses(dri
     assert result.exit_code == 0, result.output
     assert json.loads(result.output.splitlines()[-1])["frames"] == 4
     bad = CliRunner().invoke(main, ["stream", f"{tmp_path}?stride=2", "--ratio", "0.2", "--no-bar"])
-    assert bad.exit_code != 0 and "stride is not an option of scene family 'test-drive'; it takes frame, step" in bad.output
+    assert bad.exit_code != 0
+    assert "stride is not an option of scene family 'test-drive'; it takes frame, step" in bad.output
 
 
 def test_the_registry_refuses_what_would_break_it():

@@ -57,7 +57,8 @@ def write_depth_map(path: str | os.PathLike[str], depth: ArrayLike, *, png_bits:
     import imageio.v3 as iio
 
     peak = 2**png_bits - 1
-    scaled = np.rint(np.clip(np.nan_to_num(depth, nan=0.0), 0.0, 1.0) * peak).astype(np.uint8 if png_bits == 8 else np.uint16)
+    scaled = np.rint(np.clip(np.nan_to_num(depth, nan=0.0), 0.0, 1.0) * peak)
+    scaled = scaled.astype(np.uint8 if png_bits == 8 else np.uint16)
     iio.imwrite(Path(path), scaled)
     return f"png {png_bits}-bit (value / {peak} = normalised depth)"
 

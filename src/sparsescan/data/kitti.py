@@ -175,7 +175,8 @@ def load_kitti_object(frame: str, view: str, record: KittiRangeOptions | KittiCa
     scan = root / "velodyne" / f"{frame}.bin"
     name = f"kitti/{frame}/{view}"
     if not scan.is_file():
-        present = sorted(path.stem for path in (root / "velodyne").glob("*.bin")) if (root / "velodyne").is_dir() else []
+        scans = root / "velodyne"
+        present = sorted(path.stem for path in scans.glob("*.bin")) if scans.is_dir() else []
         raise SceneNotFoundError(
             f"scene {name} is not in the data directory {resolve_data_dir(data_dir)} (looked for {scan}; frames "
             f"there: {', '.join(present[:20]) or 'none'}); KITTI frames are not downloaded: put the object "

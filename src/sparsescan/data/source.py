@@ -302,7 +302,10 @@ def readable_name(name: str) -> str:
     readable = None
     if named is not None:
         entry, identifier = named
-        readable = entry.title(identifier) if entry.title is not None else " ".join([*entry.name.split("/"), identifier]).strip()
+        if entry.title is not None:
+            readable = entry.title(identifier)
+        else:
+            readable = " ".join([*entry.name.split("/"), identifier]).strip()
     if readable is None:
         readable = PurePath(base).stem or base
     return f"{readable} ({options})" if options else readable
@@ -326,7 +329,8 @@ def _build(entry: SceneFamily, identifier: str, query: str, written: str) -> Sce
         raise SceneNotFoundError(f"unknown scene {written!r}: {entry.name} takes no identifier after its name; "
                                  f"families: {', '.join(_family_forms())}")
     if entry.prefixed and entry.identifiers and not identifier:
-        raise SceneNotFoundError(f"scene {written!r} names no {entry.name} scene: write {entry.name}/{entry.identifiers}")
+        raise SceneNotFoundError(f"scene {written!r} names no {entry.name} scene: write "
+                                 f"{entry.name}/{entry.identifiers}")
     if entry.canonical is not None:
         identifier = entry.canonical(identifier)
     record_type = entry.record_type(identifier)

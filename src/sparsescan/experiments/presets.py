@@ -336,7 +336,8 @@ def preset_specs(name: str, *, quick: bool = False, unknown=None, size: str | No
         request = f"{resize.size_text}-{resize.resample}"
         spec = dataclasses.replace(
             spec, name=f"{spec.name}-{request}",
-            scenes=tuple(format_source(dataclasses.replace(parse_source(scene), resize=resize)) for scene in spec.scenes),
+            scenes=tuple(format_source(dataclasses.replace(parse_source(scene), resize=resize))
+                         for scene in spec.scenes),
             notes=spec.notes + (f"Ground truth resized to {request} before sampling (data/resize.py).",),
             metadata={**spec.metadata, "size": resize.size_text, "resample": resize.resample})
     if grid_phase not in (None, "centred"):
