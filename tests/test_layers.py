@@ -27,6 +27,7 @@ LAYERS = (
     ("reconstruct",),
     ("sampling",),
     ("timing", "container", "completion", "samples_file"),
+    ("pipeline",),
     ("experiments",),
     ("commands", "cli"),
 )

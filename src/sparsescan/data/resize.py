@@ -87,36 +87,19 @@ def parse_size(text: str, *, resample: str = "bicubic") -> ResizeRequest:
     raise ValueError(f"size must be HxW (e.g. 512x512) or the longer side N (e.g. 512); got {text!r}")
 
 
-def resize_query(size: str | None, resample: str | None) -> str:
-    """The query suffix (``?size=...&resample=...``) naming a resize, or "" for none; checked."""
+def resize_request(size: str | None, resample: str | None) -> ResizeRequest | None:
+    """The resize ``size`` and ``resample`` ask for (None for none); checked."""
     if size is None:
         if resample is not None:
             raise ValueError("resample needs a size: give size too (e.g. size=512x512)")
-        return ""
-    request = parse_size(size, resample=resample or RESAMPLE_KERNELS[0])
-    return f"?size={request.size_text}&resample={request.resample}"
+        return None
+    return parse_size(size, resample=resample or RESAMPLE_KERNELS[0])
 
 
-def split_resize_query(source: str) -> tuple[str, ResizeRequest | None]:
-    """Split ``size=``/``resample=`` off a source's query; the rest of the query stays on it."""
-    base, question, query = source.partition("?")
-    if not question:
-        return source, None
-    kept, found = [], {}
-    for part in query.split("&"):
-        key, equals, value = part.partition("=")
-        if key in ("size", "resample"):
-            if not equals or key in found:
-                raise ValueError(f"source {source!r}: {key} must be given once, as {key}=VALUE")
-            found[key] = value
-        elif part:
-            kept.append(part)
-    rest = base + ("?" + "&".join(kept) if kept else "")
-    if not found:
-        return rest, None
-    if "size" not in found:
-        raise ValueError(f"source {source!r}: resample needs a size (e.g. size=512x512)")
-    return rest, parse_size(found["size"], resample=found.get("resample", RESAMPLE_KERNELS[0]))
+def resize_query(size: str | None, resample: str | None) -> str:
+    """The query suffix (``?size=...&resample=...``) naming a resize, or "" for none; checked."""
+    request = resize_request(size, resample)
+    return "" if request is None else f"?size={request.size_text}&resample={request.resample}"
 
 
 def _pillow_filter(resample: str):
@@ -173,9 +156,10 @@ def resize_scene(scene: Scene, request: ResizeRequest) -> Scene:
         depth=np.where(valid, depth, np.nan), valid=valid, unit=scene.unit,
         name=f"{scene.name}?size={request.size_text}&resample={request.resample}",
         unit_scale=scene.unit_scale, unit_offset=scene.unit_offset, color=color, unknown_policy="mask",
-        metadata=dict(scene.metadata, resize=record, original_valid=valid),
+        metadata=dict(scene.metadata, resize=record, original_valid=valid), pose=scene.pose,
+        timestamp=scene.timestamp,
     )
     return resized.with_unknown_policy(scene.unknown_policy)
 
 
-__all__ = ["RESAMPLE_KERNELS", "ResizeRequest", "parse_size", "resize_query", "resize_scene", "split_resize_query"]
+__all__ = ["RESAMPLE_KERNELS", "ResizeRequest", "parse_size", "resize_query", "resize_request", "resize_scene"]
