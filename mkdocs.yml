@@ -53,8 +53,6 @@ nav:
   - The frame loop from Python: frame-loop.md
   - Limits: limits.md
   - The frame container (.ssf): container.md
-  - Limits: limits.md
-  - Adding a sampler: adding-a-sampler.md
   - The native kernel: kernel.md
   - The Rust workspace: native.md
   - API reference:
