@@ -1,5 +1,6 @@
 # The public face of ``sparsescan``, loaded lazily (``__init__.py``): each name is imported from its
 # module the first time it is used.
+from . import pipeline as pipeline
 from . import reconstruct as reconstruct
 from ._version import __version__ as __version__
 from .acquisition import Acquisition as Acquisition
@@ -11,4 +12,4 @@ from .scene import Scene as Scene, scene_from_array as scene_from_array
 from .sensor import SimulatedLidar as SimulatedLidar, Stage as Stage
 
 __all__ = ["Acquisition", "SAMPLERS", "Scene", "SimulatedLidar", "Stage", "__version__", "budget", "load_scene",
-           "mse", "psnr", "reconstruct", "rmse", "sample", "scene_from_array"]
+           "mse", "pipeline", "psnr", "reconstruct", "rmse", "sample", "scene_from_array"]

@@ -8,8 +8,9 @@ from collections import defaultdict
 from collections.abc import Sequence
 from statistics import mean
 
-from .cells import Row, group_rows, mean_of_present
+from .cells import Row, baseline_sampler, group_rows, mean_of_present
 from .comparison import Comparison, ComparisonTable
+from .presets import declared_report
 from .published import column_label, published_lookup
 from .report_paths import file_stems, image_labels, paper_image
 from .spec import ExperimentSpec
@@ -18,6 +19,16 @@ from .spec import ExperimentSpec
 def _paper_value(lookup, image, method, column):
     entry = lookup.get((image, method, column))
     return (entry.value, entry.note) if entry is not None else (None, "")
+
+
+def _baseline(spec: ExperimentSpec):
+    """The sampler a paper table's differences are taken against; a spec without one does not fit
+    the layout (the report then shows its plain results)."""
+    baseline = baseline_sampler(spec)
+    if baseline is None:
+        raise LookupError(f"the spec has no baseline sampler (its preset's is "
+                          f"{getattr(declared_report(spec), 'baseline', None)!r})")
+    return baseline
 
 
 def _psnr_grid_table(spec: ExperimentSpec, rows, stem: str, *, table: str, title: str) -> list[ComparisonTable]:
@@ -53,7 +64,7 @@ def _psnr_grid_table(spec: ExperimentSpec, rows, stem: str, *, table: str, title
                     ours = mean_of_present(values) if values and all(v is not None for v in values) else None
                     paper, note = _paper_value(lookup, "Average", sampler.label, column)
                     comparisons.append(Comparison("Average", sampler.label, column, ours, paper,
-                                                  sum(1 for v in values if v is not None), note))
+                                                  sum(1 for v in values if v is not None), note, summary=True))
         out.append(ComparisonTable(f"{stem}_{unknown}", f"{title} ({spec.name})", table, unknown, columns,
                                    tuple(comparisons), notes=spec.notes))
     return out
@@ -76,7 +87,7 @@ def _table1(spec, rows, stem):
     for column in columns:
         paper, note = _paper_value(lookup, "Average", "proposed", column)
         comparisons.append(Comparison("Average", "proposed", column, mean_of_present(per_column[column]), paper,
-                                      len(per_column[column]), note))
+                                      len(per_column[column]), note, summary=True))
     engines = sorted({json.loads(r["extra"]).get("sampler_info", {}).get("engine", "?") for r in rows if r.get("extra")})
     notes = spec.notes + ((f"Sampler engine(s) that ran: {', '.join(engines)}.",) if engines else ())
     return [ComparisonTable(stem, f"Table I: running time of the proposed sampler, ms ({spec.name})", "I",
@@ -87,15 +98,16 @@ def _table2(spec, rows, stem):
     lookup = published_lookup("II")
     columns = ("actual sampling ratio", "average PSNR (dB)", "PSNR difference (dB)")
     out = []
+    baseline = _baseline(spec)
     for unknown in spec.unknown:
         groups = group_rows([r for r in rows if r["unknown"] == unknown], "sampler_label")
-        grid = mean_of_present(r["psnr"] for r in groups.get(("Uniform grid",), []))
+        grid = mean_of_present(r["psnr"] for r in groups.get((baseline.label,), []))
         comparisons = []
         for sampler in spec.samplers:
             found = groups.get((sampler.label,), [])
             ratio, psnr = mean_of_present(r["ratio_achieved"] for r in found), mean_of_present(r["psnr"] for r in found)
             values = {"actual sampling ratio": ratio, "average PSNR (dB)": psnr,
-                      "PSNR difference (dB)": None if sampler.label == "Uniform grid" or psnr is None or grid is None
+                      "PSNR difference (dB)": None if sampler == baseline or psnr is None or grid is None
                       else psnr - grid}
             for column in columns:
                 paper, note = _paper_value(lookup, "Fig. 9 image", sampler.label, column)
@@ -153,7 +165,7 @@ def _table5(spec, rows, stem):
                 paper, note = _paper_value(lookup, "six-image mean", sampler.label, column)
                 comparisons.append(Comparison("six-image mean", sampler.label, column, ours, paper,
                                               sum(len(groups.get((sampler.label, budget.value, s), []))
-                                                  for s in spec.scenes), note))
+                                                  for s in spec.scenes), note, summary=True))
         out.append(ComparisonTable(f"{stem}_{unknown}", f"Table V: measured sampling ratio, percent ({spec.name})",
                                    "V", unknown, columns, tuple(comparisons), unit="%", digits=4, notes=spec.notes))
     return out
@@ -162,8 +174,9 @@ def _table5(spec, rows, stem):
 def _fig8(spec, rows, stem):
     lookup = published_lookup("fig8")
     pilot = float(spec.metadata.get("pilot_ratio", 0.1))
-    additive = [s for s in spec.samplers if s.name == "knn-additive"]
-    grid_label = next(s.label for s in spec.samplers if s.name == "grid")
+    baseline = _baseline(spec)
+    additive = [s for s in spec.samplers if s != baseline]
+    grid_label = baseline.label
     columns = tuple("+" + column_label(b.value - pilot) for b in spec.budgets)
     out = []
     for unknown in spec.unknown:
@@ -185,13 +198,14 @@ def _fig8(spec, rows, stem):
                 gain = mean(per_image) if len(per_image) == len(spec.scenes) else None
                 gains[(sampler.label, column)] = gain
                 comparisons.append(Comparison("mean over images", sampler.label, column, gain, None, len(per_image),
-                                              "PSNR gain over the 10% grid, dB; the paper gives Fig. 8 as a plot"))
+                                              "PSNR gain over the 10% grid, dB; the paper gives Fig. 8 as a plot",
+                                              summary=True))
         best = {c: max((gain for s in additive if (gain := gains[(s.label, c)]) is not None), default=None)
                 for c in columns}
         for column in ("+1%", "+10%"):
             paper, note = _paper_value(lookup, "not named", "k-NN gain over grid", column)
             comparisons.append(Comparison("summary", "best pattern's gain", column, best.get(column), paper, 0,
-                                          note + "; ours: the best of the three patterns"))
+                                          note + "; ours: the best of the three patterns", summary=True))
         square = [s for s in additive if s.params.get("neighbourhood") == "square"]
         diamond = [s for s in additive if s.params.get("neighbourhood") == "diamond"]
         if square and diamond:
@@ -200,17 +214,27 @@ def _fig8(spec, rows, stem):
             for name, value in (("mean", mean(gaps) if gaps else None), ("min", min(gaps, default=None)),
                                 ("max", max(gaps, default=None))):
                 paper, note = _paper_value(lookup, "not named", "square minus diamond", name)
-                comparisons.append(Comparison("summary", "square minus diamond", name, value, paper, len(gaps), note))
+                comparisons.append(Comparison("summary", "square minus diamond", name, value, paper, len(gaps), note,
+                                              summary=True))
         out.append(ComparisonTable(f"{stem}_{unknown}", f"Fig. 8: PSNR gain of k-NN added points over the 10% grid ({spec.name})",
                                    "fig8", unknown, columns + ("mean", "min", "max"), tuple(comparisons), notes=spec.notes))
     return out
 
 
+#: The rows of each image in the Fig. 11 table (its figures read them by these names).
+FIG11_GRID_ROW, FIG11_PROPOSED_ROW, FIG11_GAIN_ROW = "grid PSNR", "4-NN square PSNR", "gain"
+
+
 def fig11_gains(spec: ExperimentSpec, rows: Sequence[Row], unknown: str
                 ) -> dict[tuple[str, str], tuple[float | None, float | None, float | None, int, int]]:
     """``{(image, column): (grid PSNR, 4-NN PSNR, gain, grid trials, 4-NN trials)}`` for one
-    unknown-pixel convention."""
-    grid_label, knn_label = spec.samplers[0].label, spec.samplers[1].label
+    unknown-pixel convention: the baseline (the grid) against the spec's first other sampler."""
+    baseline = _baseline(spec)
+    grid_label = baseline.label
+    others = [s.label for s in spec.samplers if s != baseline]
+    if not others:
+        raise LookupError(f"the spec has no sampler to compare with its baseline {grid_label!r}")
+    knn_label = others[0]
     mine = group_rows([r for r in rows if r["unknown"] == unknown], "scene", "sampler_label", "budget_value")
     labels = image_labels(spec.scenes)
     out = {}
@@ -237,16 +261,16 @@ def _fig11(spec, rows, stem):
             for column in columns:
                 grid, knn, gain, grid_trials, knn_trials = gains[(image, column)]
                 paper, note = _paper_value(lookup, paper_image(scene), "gain 4-NN square - grid", column)
-                comparisons.append(Comparison(image, "grid PSNR", column, grid, None, grid_trials, ""))
-                comparisons.append(Comparison(image, "4-NN square PSNR", column, knn, None, knn_trials, ""))
-                comparisons.append(Comparison(image, "gain", column, gain, paper, min(grid_trials, knn_trials), note))
+                comparisons.append(Comparison(image, FIG11_GRID_ROW, column, grid, None, grid_trials, ""))
+                comparisons.append(Comparison(image, FIG11_PROPOSED_ROW, column, knn, None, knn_trials, ""))
+                comparisons.append(Comparison(image, FIG11_GAIN_ROW, column, gain, paper, min(grid_trials, knn_trials), note))
         for column in columns:
             values = [gains[(image, column)][2] for image in labels.values()]
             present = [v for v in values if v is not None]
             ours = mean(present) if present and len(present) == len(values) else None
             paper, note = _paper_value(lookup, "Average", "gain 4-NN square - grid", column)
-            comparisons.append(Comparison(f"Average ({len(labels)} images)", "gain", column, ours, paper,
-                                          len(values), note))
+            comparisons.append(Comparison(f"Average ({len(labels)} images)", FIG11_GAIN_ROW, column, ours, paper,
+                                          len(values), note, summary=True))
         out.append(ComparisonTable(f"{stem}_{unknown}", f"Fig. 11: PSNR of grid and 4-NN square with L1-TV2, and the gain ({spec.name})",
                                    "fig11", unknown, columns, tuple(comparisons), notes=spec.notes))
     return out
@@ -285,4 +309,5 @@ def comparison_tables(spec: ExperimentSpec, rows: Sequence[Row], *,
     return builder(spec, rows, stem if stem is not None else file_stems([spec.name])[spec.name])
 
 
-__all__ = ["comparison_tables", "fig11_gains", "table4_comparison"]
+__all__ = ["FIG11_GAIN_ROW", "FIG11_GRID_ROW", "FIG11_PROPOSED_ROW", "comparison_tables", "fig11_gains",
+           "table4_comparison"]

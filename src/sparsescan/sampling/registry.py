@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import Field
 from typing import Any
 
+from .._validate import add_entry
 from ..budget import register_memory_model
 from .grid import GridOptions, grid_sampler
 from .jittered import JitteredOptions, jittered_sampler
@@ -50,11 +51,7 @@ def register(entry: Sampler) -> Sampler:
     ValueError
         When a sampler of that name is registered already.
     """
-    if not isinstance(entry, Sampler):
-        raise TypeError(f"entry must be a Sampler; got {type(entry).__name__}")
-    if entry.name in SAMPLERS:
-        raise ValueError(f"a sampler named {entry.name!r} is already registered")
-    SAMPLERS[entry.name] = entry
+    add_entry(SAMPLERS, entry, kind=Sampler, what="sampler")
     register_memory_model(entry.name, entry.memory_model)
     return entry
 
