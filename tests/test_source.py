@@ -167,7 +167,8 @@ def test_a_registered_family_claims_its_folder_layout_and_streams_with_poses(dri
     assert result.exit_code == 0, result.output
     assert json.loads(result.output.splitlines()[-1])["frames"] == 4
     bad = CliRunner().invoke(main, ["stream", f"{tmp_path}?stride=2", "--ratio", "0.2", "--no-bar"])
-    assert bad.exit_code != 0 and "stride is not an option of scene family 'test-drive'; it takes frame, step" in bad.output
+    assert bad.exit_code != 0
+    assert "stride is not an option of scene family 'test-drive'; it takes frame, step" in bad.output
 
 
 def test_the_registry_refuses_what_would_break_it():
@@ -184,3 +185,53 @@ def test_the_registry_refuses_what_would_break_it():
     with pytest.raises(TypeError, match="must be a MovingPlanesOptions"):
         SceneSource("synthetic/planes-moving", "", PlanesOptions())
     assert MovingPlanesOptions().frames == 60
+
+
+def test_a_frame_keeps_its_pose_and_time_through_resize_and_crop():
+    from sparsescan.data import crop_scene
+    from sparsescan.data.resize import resize_scene
+
+    pose = np.eye(4)
+    pose[:3, 3] = (1.0, 2.0, 3.0)
+    frame = dataclasses.replace(load_scene("synthetic/planes?shape=24x32"), pose=pose, timestamp=4.5)
+    for changed in (resize_scene(frame, ResizeRequest(shape=(12, 16))), crop_scene(frame, (2, 3, 10, 10)),
+                    load_scene(frame, unknown="zero", crop=(0, 0, 8, 8))):
+        np.testing.assert_array_equal(changed.pose, pose)
+        assert changed.timestamp == 4.5
+
+
+def test_a_file_that_is_there_is_read_as_the_file_even_under_a_family_name(tmp_path, monkeypatch):
+    folder = tmp_path / "middlebury" / "2005" / "Art"
+    folder.mkdir(parents=True)
+    np.save(folder / "disp1.npy", piecewise_planar((16, 16), seed=5).depth)
+    monkeypatch.chdir(tmp_path)
+    assert parse_source("middlebury/2005/Art/disp1.npy").family == "file"
+    np.testing.assert_array_equal(load_scene("middlebury/2005/Art/disp1.npy").depth,
+                                  piecewise_planar((16, 16), seed=5).depth)
+    assert parse_source("middlebury/2005/Art").family == "middlebury"  # a folder does not hide the name
+
+
+def test_a_folder_over_the_frame_limit_is_refused_before_it_is_listed_whole(tmp_path, monkeypatch):
+    import sparsescan.data.family as family_module
+
+    for k in range(4):
+        np.save(tmp_path / f"{k}.npy", np.zeros((4, 4)))
+    monkeypatch.setattr(family_module, "MAX_FRAMES", 3)
+    with pytest.raises(ValueError, match="holds more than 3 frames"):
+        parse_sequence(str(tmp_path)).frame_count()
+
+
+_NAME_PARTS = st.sampled_from(["synthetic/planes", "synthetic/planes-moving", "kitti/000000/range", "kitti/x/camera",
+                               "middlebury/2006/Aloe", "Aloe", "nowhere", "a.npy", "?", "&", "=", "seed", "1", "x",
+                               "fov", "-1,2", "size", "64x64", "resample", "nearest", "frame", "shape", "", "/", "%"])
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(_NAME_PARTS, max_size=8).map("".join))
+def test_any_name_parses_or_is_refused_as_a_value_error(text):
+    try:
+        source = parse_source(text)
+    except ValueError as exc:  # SceneNotFoundError is one too
+        assert str(exc) and "Traceback" not in str(exc)
+    else:
+        assert parse_source(format_source(source)) == source

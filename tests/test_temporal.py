@@ -76,8 +76,10 @@ def test_nothing_to_bring_forward_falls_back_to_knn(frames, previous, name):
     }
     for reason, (frame, before) in cases.items():
         acquisition = temporal(frame, before, name=name)
-        assert acquisition.sampler == "knn" and acquisition.info["fallback"] == reason
-        assert acquisition.info["fallback_of"] == name
+        # The k-NN sampler's frame, its S_eta stored: the receiver rebuilds it without a prediction.
+        assert acquisition.sampler == name and acquisition.info["fallback"] == reason
+        assert acquisition.params["fallback"] == reason and acquisition.pattern_code is not None
+        assert [stage.name for stage in acquisition.stages] == ["pilot", "refinement"]
     jumped = scene.pose.copy()
     jumped[0, 3] += 30.0
     assert temporal(dataclasses.replace(scene, pose=jumped), previous, name=name).info["fallback"] == "scene cut"
@@ -156,10 +158,11 @@ def test_a_receiver_unpacks_the_sequence_with_only_its_previous_frame_and_the_po
         # The receiver: the bytes, its own previous frame, the layout, this frame's pose and time.
         frame = unpack_frame(data, previous=receiver_previous, pose=scene.pose, timestamp=scene.timestamp)
         assert np.array_equal(np.sort(frame.indices), np.sort(sent.indices))
+        assert frame.pattern_kind == "predicted"
         if i == 0:
-            assert frame.pattern_kind == "representatives"  # the first frame is k-NN's, S_eta and all
+            assert frame.pattern_bits > 0  # the first frame is k-NN's, its S_eta stored
         else:
-            assert frame.pattern_kind == "predicted" and frame.pattern_bits == 0
+            assert frame.pattern_bits == 0
             metadata = len(data) - HEADER_BYTES - CRC_BYTES - (frame.samples * 8 + 7) // 8
             assert 0 < metadata < 200  # the small header: sampler, ratio, options, the previous frame's CRC
         decoded = frame.to_acquisition()

@@ -12,7 +12,7 @@ import os
 import sys
 import warnings
 from collections.abc import Iterable
-from typing import TypeVar, overload
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -106,6 +106,18 @@ def check_depth_array(array: ArrayLike, *, name: str, allow_nan: bool = True) ->
     return arr
 
 
+def add_entry(table: dict[str, _T], entry: object, *, kind: type[_T], what: str) -> _T:
+    """Add ``entry`` (a ``kind`` with a ``name``) to a registry ``table``, refusing another type
+    (TypeError) or a name already taken (ValueError); ``what`` names the entry in messages."""
+    if not isinstance(entry, kind):
+        raise TypeError(f"entry must be a {kind.__name__}; got {type(entry).__name__}")
+    name = entry.name  # type: ignore[attr-defined]  # every registry entry is named
+    if name in table:
+        raise ValueError(f"a {what} named {name!r} is already registered")
+    table[name] = entry
+    return entry
+
+
 def make_rng(rng: RngLike) -> np.random.Generator:
     """A numpy Generator from a Generator, an int seed or None (fresh entropy)."""
     if isinstance(rng, np.random.Generator):
@@ -145,29 +157,3 @@ def check_flat_indices(indices: ArrayLike, *, size: int, name: str = "indices") 
         bad = idx[(idx < 0) | (idx >= size)][0]
         raise ValueError(f"{name} must be in [0, {size}); got {bad}")
     return idx
-
-
-@overload
-def renamed_keyword(value: _T | None, old_value: _T | None, *, name: str, old_name: str, default: _T) -> _T: ...
-
-
-@overload
-def renamed_keyword(value: _T | None, old_value: _T | None, *, name: str, old_name: str,
-                    default: None = None) -> _T | None: ...
-
-
-def renamed_keyword(value: _T | None, old_value: _T | None, *, name: str, old_name: str,
-                    default: _T | None = None) -> _T | None:
-    """The value of keyword ``name``, also given under its deprecated old name ``old_name``.
-
-    The old name still works for one release, with a DeprecationWarning; giving both with
-    different values is refused.
-    """
-    if old_value is None:
-        return default if value is None else value
-    warn_at_caller(f"{old_name}= is deprecated and will be removed in the next release; use {name}=",
-                   DeprecationWarning)
-    if value is not None and value != old_value:
-        raise ValueError(f"{name}={value!r} and its deprecated alias {old_name}={old_value!r} disagree; "
-                         f"pass {name}= only")
-    return old_value

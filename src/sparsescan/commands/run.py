@@ -35,7 +35,7 @@ _POINTS_HELP = ("Also write the reconstruction as a PLY point cloud in the senso
 _FIELD_PIXELS_HELDOUT = "held-out returns only (never given to the reconstructor)"
 
 
-@click.command(short_help="Sample SCENE, reconstruct it and score it against the truth.")
+@click.command
 @scene_options
 @sampler_options
 @reconstructor_options
@@ -112,7 +112,7 @@ def refuse_sampling_options_with_heldout(request: SamplerRequest, reconstruction
              if context.get_parameter_source(param) is not click.core.ParameterSource.DEFAULT]
     if request.ratio is not None:
         given.append("--ratio")
-    if any(name != "rng" for name in request.given):
+    if request.given:
         given.append("sampler options")
     if reconstruction.progress:
         given.append("--progress")
@@ -178,7 +178,7 @@ def points_line(record: dict) -> str:
             f"{record['points_measured']} measured)")
 
 
-@click.command("reconstruct", short_help="Reconstruct dense depth from a samples file (.npz).")
+@click.command("reconstruct")
 @click.argument("samples", type=click.Path(dir_okay=False, exists=True))
 @reconstructor_options
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,

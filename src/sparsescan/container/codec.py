@@ -164,7 +164,7 @@ def unpack_frame(data: bytes | bytearray | memoryview, *, previous: PreviousFram
     if used % 8 and payload[-1] & ((1 << (8 - used % 8)) - 1):
         raise FrameFormatError("the payload's padding bits are not zero")
     pattern = None
-    if kind not in ("none", "predicted"):
+    if kind != "none" and header.pattern_bits:
         pattern = np.unpackbits(payload[:(header.pattern_bits + 7) // 8], count=header.pattern_bits).view(bool)
 
     try:

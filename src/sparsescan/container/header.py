@@ -158,15 +158,16 @@ def check_header(header: FrameHeader, length: int) -> str:
     if header.sample_count > MAX_SAMPLES:
         raise FrameFormatError(f"{header.sample_count} samples is more than a frame holds ({MAX_SAMPLES} at "
                                "most, sparsescan.limits)")
-    expected_pattern = {"none": 0, "full": size, "predicted": 0}.get(kind)
+    expected_pattern = {"none": 0, "full": size}.get(kind)
     if expected_pattern is not None and header.pattern_bits != expected_pattern:
         raise FrameFormatError(f"pattern '{kind}' has {expected_pattern} pattern bits; the header says {header.pattern_bits}")
+    # A "predicted" frame stores no pattern, or (a frame with nothing to predict from) k-NN's S_eta.
     if kind == "representatives" and not 1 <= header.pattern_bits <= size:
         raise FrameFormatError(f"an S_eta bitmap must have 1..{size} bits; the header says {header.pattern_bits}")
     if header.frame_bytes != length:
         what = "truncated payload" if header.frame_bytes > length else "trailing bytes after the payload"
         raise FrameFormatError(f"{what}: the header implies {header.frame_bytes} bytes, the frame has {length}")
-    if kind == "representatives" and header.pattern_bits > header.sample_count:
+    if kind in ("representatives", "predicted") and header.pattern_bits > header.sample_count:
         raise FrameFormatError(f"an S_eta bitmap of {header.pattern_bits} bits has as many pilot samples, more "
                                f"than the header's {header.sample_count} samples")
     return kind

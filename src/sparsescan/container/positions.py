@@ -20,6 +20,11 @@ if TYPE_CHECKING:  # the registry imports the samplers; the codec reads it lazil
 from .header import FrameFormatError, FrameHeader
 
 
+#: Whose S_eta a "predicted" frame with pattern bits stores: a temporal sampler's frame on a first
+#: frame, a lost pose or a scene cut is the k-NN sampler's (sparsescan.sampling.temporal).
+FALLBACK_SAMPLER = "knn"
+
+
 def pattern_layout(sampler: str, kind: str, params: dict[str, Any]) -> PatternLayout:
     """The registry's layout of ``sampler``'s pattern for ``params``.
 
@@ -92,11 +97,10 @@ def _expander():
     """The k-NN expansion to run band by band: the Rust kernel when built (linear, about 20x the
     numpy reference's speed, which sorts to drop repeats), else the numpy reference. Both emit
     the same positions in the same order (docs/kernel.md §6)."""
-    from ..sampling.engine import native_available
+    from ..engine import native_function
 
-    if native_available():
-        from .._native import expand_representatives as native
-
+    native = native_function("expand_representatives")
+    if native is not None:
         return lambda mask, rows, cols, neighbourhood, shape: native(mask, rows, cols, neighbourhood, shape)
     from ..sampling.kernel.expand import expand_representatives
 
@@ -164,9 +168,12 @@ def _canonical(acquisition: Acquisition) -> tuple[np.ndarray, np.ndarray | None,
     if kind == "full":
         bitmap = acquisition.mask.ravel()
         return np.flatnonzero(bitmap).astype(np.int64), bitmap, 0
-    if kind == "predicted":  # the receiver rebuilds the plan: nothing is stored
-        return np.sort(acquisition.indices).astype(np.int64, copy=False), None, 0
-    layout = pattern_layout(acquisition.sampler, kind, acquisition.params)
+    sampler = acquisition.sampler
+    if kind == "predicted":
+        if acquisition.pattern_code is None:  # the receiver rebuilds the plan: nothing is stored
+            return np.sort(acquisition.indices).astype(np.int64, copy=False), None, 0
+        sampler, kind = FALLBACK_SAMPLER, "representatives"  # a frame with nothing to predict from
+    layout = pattern_layout(sampler, kind, acquisition.params)
     rows, cols = _grid(shape, layout.grid_ratio, minimum=layout.minimum, phase=layout.phase, limit=acquisition.size)
     if kind == "none":
         from ..sampling.kernel.grid import grid_indices
@@ -211,7 +218,7 @@ def _decode_positions(kind: str, shape: tuple[int, int], sampler: str, params: d
     pilot = 0
     if kind == "full":
         indices = np.flatnonzero(pattern).astype(np.int64, copy=False)
-    elif kind == "predicted":
+    elif kind == "predicted" and header.pattern_bits == 0:
         indices = _replanned(shape, sampler, params, receiver or {})
     elif kind == "none":
         from ..sampling.kernel.grid import grid_indices
@@ -222,6 +229,8 @@ def _decode_positions(kind: str, shape: tuple[int, int], sampler: str, params: d
         indices = grid_indices(rows, cols, width).astype(np.int64, copy=False)
         pilot = int(indices.size)
     else:
+        if kind == "predicted":  # a temporal sampler's frame with nothing to predict from: k-NN's S_eta
+            sampler, kind = FALLBACK_SAMPLER, "representatives"
         layout = pattern_layout(sampler, kind, params)
         rows, cols = _grid(shape, layout.grid_ratio, minimum=layout.minimum, phase=layout.phase,
                            limit=header.pattern_bits)

@@ -16,12 +16,14 @@ read scenes through it. Adding a family is one loader (with its options record) 
 
 from __future__ import annotations
 
+import itertools
 import re
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .._validate import add_entry
 from ..options import OptionsRecord, option
 from ..scene import Scene
 from . import kitti, ouster, synthetic
@@ -155,31 +157,13 @@ FAMILIES: dict[str, SceneFamily] = {}
 
 
 def register_family(entry: SceneFamily) -> SceneFamily:
-    """Add ``entry`` to the families.
+    """Add ``entry`` to :data:`FAMILIES`, where names, paths and ``stream`` find it from then on.
 
-    Parameters
-    ----------
-    entry : SceneFamily
-        The new family.
-
-    Returns
-    -------
-    SceneFamily
-        ``entry``.
-
-    Raises
-    ------
-    TypeError
-        When ``entry`` is no SceneFamily.
-    ValueError
-        When a family of that name is registered already.
+    A prefixed family is found by its name; a path family is asked, in decreasing
+    ``claim_priority``, whether it claims a path (the generic ``folder`` asks last, at -100).
+    Returns ``entry``; a TypeError for anything but a SceneFamily, a ValueError for a name taken.
     """
-    if not isinstance(entry, SceneFamily):
-        raise TypeError(f"entry must be a SceneFamily; got {type(entry).__name__}")
-    if entry.name in FAMILIES:
-        raise ValueError(f"a scene family named {entry.name!r} is already registered")
-    FAMILIES[entry.name] = entry
-    return entry
+    return add_entry(FAMILIES, entry, kind=SceneFamily, what="scene family")
 
 
 def family(name: str) -> SceneFamily:
@@ -337,12 +321,13 @@ def folder_frame_files(folder: str | Path) -> tuple[Path, ...]:
         When the folder holds no frame, or more than :data:`MAX_FRAMES`.
     """
     folder = Path(folder).expanduser()
-    files = sorted(path for path in folder.iterdir() if path.is_file() and path.suffix.lower() in FRAME_SUFFIXES)
+    frames = (path for path in folder.iterdir() if path.suffix.lower() in FRAME_SUFFIXES and path.is_file())
+    files = list(itertools.islice(frames, MAX_FRAMES + 1))  # a huge folder is refused, not listed whole
     if not files:
         raise SceneNotFoundError(f"folder {str(folder)!r} holds no depth map ({', '.join(FRAME_SUFFIXES)})")
     if len(files) > MAX_FRAMES:
-        raise SceneNotFoundError(f"folder {str(folder)!r} holds {len(files)} frames; at most {MAX_FRAMES}")
-    return tuple(files)
+        raise SceneNotFoundError(f"folder {str(folder)!r} holds more than {MAX_FRAMES} frames")
+    return tuple(sorted(files))
 
 
 def _folder_count(identifier: str, record: FolderOptions, data_dir: Path | None) -> int:

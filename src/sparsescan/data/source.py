@@ -18,6 +18,7 @@ the fields of the family's options record, checked by that record as a sampler's
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -127,23 +128,24 @@ class SceneSource:
         return count
 
     def frames(self, *, data_dir: str | os.PathLike[str] | None = None) -> Iterator[Scene]:
-        """A sequence's frames in order, each loaded when it is reached (resized if asked).
+        """A sequence's frames in order, each loaded when it is reached (resized if asked); at
+        most :meth:`frame_count` of them.
 
         Raises
         ------
         ValueError
-            When the source is not a sequence.
+            When the source is not a sequence (now, before any frame is read).
         """
         count = self.frame_count(data_dir=data_dir)
         entry = self.entry
         folder = _data_dir(data_dir)
+        scenes: Iterator[Scene]
         if entry.frames is not None:
-            scenes = entry.frames(self.identifier, self.options, folder)
+            scenes = itertools.islice(entry.frames(self.identifier, self.options, folder), count)
         else:
             scenes = (entry.load(self.identifier, dataclasses.replace(self.options, frame=index), folder)
                       for index in range(count))
-        for scene in scenes:
-            yield scene if self.resize is None else resize_scene(scene, self.resize)
+        return scenes if self.resize is None else (resize_scene(scene, self.resize) for scene in scenes)
 
     def __str__(self) -> str:
         return format_source(self)
@@ -194,10 +196,10 @@ def parse_source(text: str | os.PathLike[str] | SceneSource) -> SceneSource:
         raise TypeError(f"a scene source must be a str, an os.PathLike or a SceneSource; got {type(text).__name__}")
     written = text.strip()
     base, query = split_name(written)
-    named = _named_family(base)
-    if named is not None:
-        return _build(named[0], named[1], query, written)
     path = Path(base).expanduser()
+    named = _named_family(base)
+    if named is not None and not path.is_file():  # a file that is there is read as the file
+        return _build(named[0], named[1], query, written)
     for entry in path_families():
         assert entry.claims_path is not None  # path_families() holds only claimants
         if entry.claims_path(path):
@@ -300,7 +302,10 @@ def readable_name(name: str) -> str:
     readable = None
     if named is not None:
         entry, identifier = named
-        readable = entry.title(identifier) if entry.title is not None else " ".join([*entry.name.split("/"), identifier]).strip()
+        if entry.title is not None:
+            readable = entry.title(identifier)
+        else:
+            readable = " ".join([*entry.name.split("/"), identifier]).strip()
     if readable is None:
         readable = PurePath(base).stem or base
     return f"{readable} ({options})" if options else readable
@@ -324,7 +329,8 @@ def _build(entry: SceneFamily, identifier: str, query: str, written: str) -> Sce
         raise SceneNotFoundError(f"unknown scene {written!r}: {entry.name} takes no identifier after its name; "
                                  f"families: {', '.join(_family_forms())}")
     if entry.prefixed and entry.identifiers and not identifier:
-        raise SceneNotFoundError(f"scene {written!r} names no {entry.name} scene: write {entry.name}/{entry.identifiers}")
+        raise SceneNotFoundError(f"scene {written!r} names no {entry.name} scene: write "
+                                 f"{entry.name}/{entry.identifiers}")
     if entry.canonical is not None:
         identifier = entry.canonical(identifier)
     record_type = entry.record_type(identifier)

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -51,10 +51,11 @@ from ..options import OptionsRecord, option
 from ..reconstruct.biharmonic import biharmonic
 from ..sensor import SimulatedLidar
 from .bring_forward import Prediction, fill_from_nearest, predict_from_previous
-from .declarations import RATIO, check_record
+from .declarations import RATIO
 from .kernel.grid import grid_pattern
-from .knn import KnnOptions, measure_knn
+from .knn import KnnOptions, knn_sampler
 from .previous import PreviousFrame
+from .sampler import SamplerResult, declares
 
 #: The most rounds a plan may take (each one reconstruction of the frame).
 MAX_ROUNDS = 8
@@ -172,45 +173,6 @@ def _largest(key: NDArray[np.float64], wanted: int) -> NDArray[np.int64]:
     return np.concatenate([above, tied]).astype(np.int64, copy=False)
 
 
-def measure_temporal(lidar: SimulatedLidar, options: TemporalOptions, rng: RngLike = None,
-                     previous: PreviousFrame | None = None) -> Acquisition:
-    """The temporal planner (module docstring) with a checked options record: one sweep.
-
-    Parameters
-    ----------
-    lidar : SimulatedLidar
-        The sensor over the current frame; read only at the planned cells. Its ``pose`` and
-        ``timestamp`` (the IMU's and the clock's) give the ego-motion.
-    options : TemporalOptions
-        The checked options.
-    rng : numpy.random.Generator, int or None
-        The k-NN fallback's randomness; the plan itself draws nothing.
-    previous : PreviousFrame or None
-        The frame loop's previous frame.
-
-    Returns
-    -------
-    Acquisition
-        One stage "sweep" of exactly ``floor(xi N + 1/2)`` samples, or the k-NN sampler's frame
-        with ``info["fallback"]`` naming the reason.
-    """
-    options = check_record(options, TemporalOptions)
-    prediction, fallback = predict_or_fall_back(lidar, previous, options.ratio, rng, sampler="temporal")
-    if prediction is None or previous is None:
-        assert fallback is not None
-        return fallback
-    cells, grid_count = plan_cells(prediction, lidar.shape, options.ratio, floor_share=options.floor_share,
-                                   hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds)
-    lidar.measure(cells, stage="sweep")
-    return Acquisition.measured_by(
-        lidar, sampler="temporal", ratio_target=options.ratio, pattern_kind="predicted",
-        params={"ratio": options.ratio, "floor_share": options.floor_share, "hardness": options.hardness,
-                "rounds": options.rounds, "previous_crc": previous.checksum()},
-        info={"fallback": None, "grid_samples": grid_count, "planned_samples": int(cells.size - grid_count),
-              "predicted_returns": float(prediction.returns.mean())},
-    )
-
-
 def predict_for_receiver(shape: tuple[int, int], params: Mapping[str, Any], *, previous: PreviousFrame,
                          pose: ArrayLike | None, timestamp: float | None) -> Prediction:
     """The sender's prediction, made again by a receiver from its previous decoded frame and the
@@ -237,7 +199,7 @@ def replan_temporal(shape: tuple[int, int], params: Mapping[str, Any], *, previo
     shape
         The frame's (H, W).
     params
-        The frame's stored params (ratio, floor_share, hardness, previous_crc).
+        The frame's stored params (ratio, floor_share, hardness, rounds, previous_crc).
     previous
         The receiver's previous decoded frame.
     pose, timestamp
@@ -261,20 +223,46 @@ def replan_temporal(shape: tuple[int, int], params: Mapping[str, Any], *, previo
     return cells
 
 
-def predict_or_fall_back(lidar: SimulatedLidar, previous: PreviousFrame | None, ratio: float, rng: RngLike, *,
-                         sampler: str) -> tuple[Prediction | None, Acquisition | None]:
+def predict_or_fall_back(lidar: SimulatedLidar, previous: PreviousFrame | None, ratio: float,
+                         rng: RngLike) -> tuple[Prediction | None, SamplerResult | None]:
     """What every temporal sampler starts with: ``(prediction, None)`` from the previous frame,
-    or, with nothing to bring forward, ``(None, frame)`` with the k-NN sampler's frame at
-    ``ratio`` (its defaults otherwise), marked as ``sampler``'s fallback (``info["fallback"]``
-    names the reason). The sensor's clock starts here: the plan is the sweep's t_pos."""
+    or, with nothing to bring forward, ``(None, result)``: the k-NN sampler's frame at ``ratio``
+    (its defaults otherwise), its S_eta as the pattern code and its options in ``params`` (a
+    receiver rebuilds it as a k-NN frame), ``params["fallback"]`` and ``info["fallback"]`` naming
+    the reason. The sensor's clock starts here: the plan is the sweep's t_pos."""
     lidar.reset_clock()
     prediction, reason = predict_from_previous(previous, shape=lidar.shape, pose_now=lidar.pose,
                                                timestamp_now=lidar.timestamp)
     if prediction is not None:
         return prediction, None
-    acquisition = measure_knn(lidar, KnnOptions.from_options({"ratio": ratio}, owner=sampler), rng)
-    return None, replace(acquisition, info={**acquisition.info, "fallback": reason, "fallback_of": sampler})
+    record = KnnOptions.from_options({"ratio": ratio}, owner="a temporal sampler's k-NN fallback")
+    result = knn_sampler.function(lidar, record, rng)
+    return None, SamplerResult(result.ratio_target, pattern_code=result.pattern_code,
+                               params={**record.stored(), **result.params, "fallback": reason},
+                               info={**result.info, "fallback": reason})
 
 
-__all__ = ["HARDNESS", "TemporalOptions", "bilinear_from_grid", "budget_count", "hardness_map", "predict_or_fall_back",
-           "measure_temporal", "plan_cells", "predict_for_receiver", "replan_temporal"]
+@declares("temporal", TemporalOptions, pattern_kind="predicted", memory_model="temporal", randomised=True,
+          uses_previous=True, replan=replan_temporal, label="Temporal planner",
+          help="One sweep: a floor grid plus the cells the previous frame, brought forward, marks hardest.")
+def temporal_sampler(lidar: SimulatedLidar, options: TemporalOptions, rng: RngLike,
+                     previous: PreviousFrame | None = None) -> SamplerResult:
+    """The temporal planner (module docstring): one sweep of exactly ``floor(xi N + 1/2)``
+    samples, or the k-NN sampler's frame where there is nothing to bring forward
+    (``info["fallback"]`` names the reason). ``lidar``'s ``pose`` and ``timestamp`` (the IMU's and
+    the clock's) give the ego-motion; ``rng`` is the fallback's randomness (the plan draws nothing)."""
+    prediction, fallback = predict_or_fall_back(lidar, previous, options.ratio, rng)
+    if prediction is None or previous is None:
+        assert fallback is not None
+        return fallback
+    cells, grid_count = plan_cells(prediction, lidar.shape, options.ratio, floor_share=options.floor_share,
+                                   hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds)
+    lidar.measure(cells, stage="sweep")
+    return SamplerResult(options.ratio, params={"previous_crc": previous.checksum()},
+                         info={"fallback": None, "grid_samples": grid_count,
+                               "planned_samples": int(cells.size - grid_count),
+                               "predicted_returns": float(prediction.returns.mean())})
+
+
+__all__ = ["HARDNESS", "MAX_ROUNDS", "TemporalOptions", "bilinear_from_grid", "budget_count", "hardness_map",
+           "plan_cells", "predict_for_receiver", "predict_or_fall_back", "replan_temporal", "temporal_sampler"]

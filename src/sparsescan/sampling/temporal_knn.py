@@ -21,14 +21,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import RngLike, seed_from_rng
-from ..acquisition import Acquisition
 from ..options import OptionsRecord, option
 from ..sensor import SimulatedLidar
 from .bring_forward import Prediction, fill_from_nearest
-from .declarations import ALPHA, DRAW, K, NEIGHBOURHOOD, RATIO, NeighbourhoodChecks, check_record
+from ..budget import eta_for
+from .declarations import DRAW, K, KNN_ALPHA, NEIGHBOURHOOD, RATIO, NeighbourhoodChecks
 from .kernel.grid import grid_pattern
-from .kernel.pipeline import eta_for, refine_knn
+from .kernel.pipeline import refine_knn
 from .previous import PreviousFrame
+from .sampler import SamplerResult, declares
 from .temporal import predict_for_receiver, predict_or_fall_back
 
 
@@ -39,46 +40,8 @@ class TemporalKnnOptions(NeighbourhoodChecks, OptionsRecord):
     ratio: float = option(**RATIO)
     k: int = option(4, **K)
     neighbourhood: str | None = option(None, **NEIGHBOURHOOD)
-    alpha: float = option(0.5, **ALPHA)
+    alpha: float = option(0.5, **KNN_ALPHA)
     draw: str = option("random", **DRAW)
-
-
-def measure_temporal_knn(lidar: SimulatedLidar, options: TemporalKnnOptions, rng: RngLike = None,
-                         previous: PreviousFrame | None = None) -> Acquisition:
-    """Alg. 1's pilot, draw and expansion on the predicted frame, measured in one sweep.
-
-    Parameters
-    ----------
-    lidar : SimulatedLidar
-        The sensor over the current frame; read only at the cells chosen.
-    options : TemporalKnnOptions
-        The checked options.
-    rng : numpy.random.Generator, int or None
-        The draw's randomness (its seed is recorded in ``params``, so a receiver redraws it).
-    previous : PreviousFrame or None
-        The frame loop's previous frame.
-
-    Returns
-    -------
-    Acquisition
-        One stage "sweep" (pilot and expansion), or the k-NN sampler's frame with
-        ``info["fallback"]`` naming the reason.
-    """
-    options = check_record(options, TemporalKnnOptions)
-    prediction, fallback = predict_or_fall_back(lidar, previous, options.ratio, rng, sampler="temporal-knn")
-    if prediction is None or previous is None:
-        assert fallback is not None
-        return fallback
-    seed = seed_from_rng(rng)
-    cells, selected, tau, count = _plan(prediction, lidar.shape, options, seed)
-    lidar.measure(cells, stage="sweep")
-    return Acquisition.measured_by(
-        lidar, sampler="temporal-knn", ratio_target=options.ratio, pattern_kind="predicted",
-        params={"ratio": options.ratio, "k": options.k, "neighbourhood": options.neighbourhood,
-                "alpha": options.alpha, "draw": options.draw, "seed": seed, "previous_crc": previous.checksum()},
-        info={"fallback": None, "tau": float(tau), "representatives_target": count,
-              "representatives_selected": int(np.count_nonzero(selected))},
-    )
 
 
 def _plan(prediction: Prediction, shape: tuple[int, int], options: TemporalKnnOptions,
@@ -113,4 +76,24 @@ def replan_temporal_knn(shape: tuple[int, int], params: Mapping[str, Any], *, pr
     return _plan(prediction, shape, options, seed)[0]
 
 
-__all__ = ["TemporalKnnOptions", "measure_temporal_knn", "replan_temporal_knn"]
+@declares("temporal-knn", TemporalKnnOptions, pattern_kind="predicted", memory_model="temporal", randomised=True,
+          uses_previous=True, replan=replan_temporal_knn, label="k-NN on the prediction",
+          help="One sweep: Alg. 1's pilot and expansion drawn on the previous frame brought forward.")
+def temporal_knn_sampler(lidar: SimulatedLidar, options: TemporalKnnOptions, rng: RngLike,
+                         previous: PreviousFrame | None = None) -> SamplerResult:
+    """Alg. 1's pilot, draw and expansion on the predicted frame, measured in one sweep (the
+    draw's seed is stored, so a receiver redraws it), or the k-NN sampler's frame where there is
+    nothing to bring forward (``info["fallback"]`` names the reason)."""
+    prediction, fallback = predict_or_fall_back(lidar, previous, options.ratio, rng)
+    if prediction is None or previous is None:
+        assert fallback is not None
+        return fallback
+    seed = seed_from_rng(rng)
+    cells, selected, tau, count = _plan(prediction, lidar.shape, options, seed)
+    lidar.measure(cells, stage="sweep")
+    return SamplerResult(options.ratio, params={"seed": seed, "previous_crc": previous.checksum()},
+                         info={"fallback": None, "tau": float(tau), "representatives_target": count,
+                               "representatives_selected": int(np.count_nonzero(selected))})
+
+
+__all__ = ["TemporalKnnOptions", "replan_temporal_knn", "temporal_knn_sampler"]
