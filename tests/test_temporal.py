@@ -181,3 +181,18 @@ def test_a_receiver_unpacks_the_sequence_with_only_its_previous_frame_and_the_po
     stale = dataclasses.replace(receiver_previous, depth=receiver_previous.depth * 0.5)
     with pytest.raises(FrameFormatError, match="not the one the sender planned from"):
         unpack_frame(data, previous=stale, pose=scene.pose, timestamp=scene.timestamp)
+
+
+def test_the_temporal_memory_model_is_the_grids(frames, previous):
+    """G = n xi N: the plan costs no bits (a fallback frame costs k-NN's S_eta on top)."""
+    from sparsescan.budget import budget, memory_bits, memory_model_of
+    from sparsescan.container import pack_frame, unpack_frame
+
+    assert memory_model_of("temporal") == memory_model_of("temporal-knn") == "temporal"
+    assert budget("temporal", chi=0.1).ratio == budget("grid", chi=0.1).ratio == pytest.approx(0.1)
+    size = frames[1].depth.size
+    assert memory_bits("temporal", 0.1, bits=8, size=size) == 8 * 0.1 * size
+    planned = temporal(frames[1], previous)
+    frame = unpack_frame(pack_frame(planned, bits=8), previous=previous, pose=frames[1].pose,
+                         timestamp=frames[1].timestamp)
+    assert frame.payload_bits == 8 * planned.samples == planned.memory_bits(8)
