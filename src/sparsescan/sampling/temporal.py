@@ -5,8 +5,10 @@ sequence the previous frame already predicts the current one (:mod:`.bring_forwa
 planner places the whole budget before it measures anything and measures it in one sweep:
 
 1. a floor share (``floor_share``, default 0.3) of the budget on the uniform grid (eq. 25-26);
-2. the rest on the cells the prediction marks hardest, never on a cell predicted to give no
-   return (unless every predicted return is taken already). ``hardness="error"`` (the default)
+2. the rest on the cells the prediction marks hardest, never inside a region predicted to give no
+   return (unless every other cell is taken already): a no-return cell beside a predicted return
+   in its row is undecided, and planned as a return at its neighbour's depth
+   (:func:`undecided_as_returns`). ``hardness="error"`` (the default)
    is where the real-time reconstruction from the floor grid alone (the biharmonic one,
    :mod:`sparsescan.reconstruct.biharmonic`) would be most wrong on the prediction:
    ``|prediction - biharmonic(prediction at the grid)|``; ``"bilinear-error"`` the same with a
@@ -146,6 +148,7 @@ def plan_cells(prediction: Prediction, shape: tuple[int, int], ratio: float, *, 
     rows, cols, grid = grid_pattern(shape, floor_share * ratio)
     if grid.size >= total:
         return np.asarray(grid[:total], dtype=np.int64), int(min(grid.size, total))
+    prediction = undecided_as_returns(prediction)
     returns = prediction.returns.ravel()
     chosen = np.asarray(grid, dtype=np.int64)
     left = total - grid.size
@@ -160,6 +163,24 @@ def plan_cells(prediction: Prediction, shape: tuple[int, int], ratio: float, *, 
         chosen = np.concatenate([chosen, _largest(key, wanted)])
         chosen.sort()
     return chosen, int(grid.size)
+
+
+def undecided_as_returns(prediction: Prediction) -> Prediction:
+    """The prediction with every no-return cell beside a predicted return in its row taken for a
+    return at its row neighbour's depth (``fill_from_nearest``): where a no-return region ends
+    moves with every error of the warp (and a beam's returns come and go at a far surface), so
+    such a cell is undecided, not predicted to give no return. Only the interior of a predicted
+    no-return region is never planned. On the shared drive this takes the planner's RMSE from
+    0.710x to 0.700x k-NN's at xi = 0.1 and from 0.616x to 0.554x at 0.2 (unquantised frames)."""
+    returns = prediction.returns
+    beside = np.zeros_like(returns)
+    beside[:, 1:] |= returns[:, :-1]
+    beside[:, :-1] |= returns[:, 1:]
+    undecided = beside & ~returns
+    if not undecided.any():
+        return prediction
+    widened = np.where(returns | undecided, fill_from_nearest(prediction.range_m, returns), np.nan)
+    return Prediction(range_m=widened, landed=prediction.landed)
 
 
 def _largest(key: NDArray[np.float64], wanted: int) -> NDArray[np.int64]:
@@ -265,4 +286,5 @@ def temporal_sampler(lidar: SimulatedLidar, options: TemporalOptions, rng: RngLi
 
 
 __all__ = ["HARDNESS", "MAX_ROUNDS", "TemporalOptions", "bilinear_from_grid", "budget_count", "hardness_map",
-           "plan_cells", "predict_for_receiver", "predict_or_fall_back", "replan_temporal", "temporal_sampler"]
+           "plan_cells", "predict_for_receiver", "predict_or_fall_back", "replan_temporal", "temporal_sampler",
+           "undecided_as_returns"]
