@@ -223,8 +223,8 @@ def bring_forward(range_m: ArrayLike, no_return: ArrayLike, layout: RangeImageGe
     predicted = np.where(best < 0.5 * FAR_M, best, np.nan)
     # A hole is mostly a disocclusion (a near surface moved off what lay behind it) or the gap a
     # near surface opens as it comes closer: the farther of its row neighbours is the better guess
-    # (on the shared drive the planner's RMSE at xi = 0.2 is 0.606x k-NN's with it, 0.658x with
-    # the nearer neighbour).
+    # (on the shared drive the planner's RMSE at xi = 0.2 was 0.606x k-NN's with it, 0.658x with
+    # the nearer neighbour, before undecided no-returns were planned).
     filled = fill_from_nearest(predicted.reshape(shape), landed.reshape(shape), prefer="farther")
     return Prediction(range_m=filled, landed=landed.reshape(shape))
 
