@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 export SPARSESCAN_NATIVE ?= auto
 export CARGO_BUILD_JOBS ?= 2
 
-.PHONY: demo test bench clean native-test wheel smoke sdist-without-rust docs typecheck clippy lint
+.PHONY: test-ouster demo test bench clean native-test wheel smoke sdist-without-rust docs typecheck clippy lint
 
 # The Rust sources are inputs too: an editable install does not rebuild the extension itself.
 NATIVE_SOURCES := $(shell find native -name '*.rs' -not -path '*/target/*' -not -path 'native/fuzz/*' 2>/dev/null) $(wildcard native/*/Cargo.toml)
@@ -29,6 +29,24 @@ demo: $(STAMP)
 # take seconds instead of milliseconds.
 test: $(STAMP) native-test
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 SPARSESCAN_DATA=$${SPARSESCAN_DATA:-../shared/data} $(BIN)/python -m pytest -q
+	$(MAKE) test-ouster
+
+# The Ouster reader against the vendor's ouster-sdk, in an environment of its own: the SDK pins
+# click < 8.1.8, which the command line's tests (click >= 8.2's CliRunner) cannot share. The
+# package runs from src/ with the kernel the main environment built (an abi3 module).
+OUSTER_VENV := .venv-ouster
+OUSTER_STAMP := $(OUSTER_VENV)/.installed
+$(OUSTER_STAMP): pyproject.toml
+	test -x $(OUSTER_VENV)/bin/python || $(PYTHON) -m venv $(OUSTER_VENV)
+	$(OUSTER_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(OUSTER_VENV)/bin/python -m pip install --quiet "ouster-sdk>=0.13" numpy scipy PyWavelets imageio pillow \
+	  lazy_loader pytest hypothesis pytest-timeout
+	touch $(OUSTER_STAMP)
+
+test-ouster: $(STAMP) $(OUSTER_STAMP)
+	OMP_NUM_THREADS=1 SPARSESCAN_DATA=$${SPARSESCAN_DATA:-../shared/data} PYTHONPATH=src \
+	  $(OUSTER_VENV)/bin/python -m pytest -q -p no:cacheprovider tests/test_sequence_sources.py -k ouster \
+	  -p no:asyncio
 
 # The Rust kernel and its C ABI: cargo tests (with the shared vectors and the header check), clippy
 # on the whole workspace (the fuzz crate is outside it), then a C program linked against the static
@@ -80,4 +98,4 @@ bench: $(STAMP)
 	SPARSESCAN_DATA=$${SPARSESCAN_DATA:-../shared/data} $(BIN)/python benchmarks/run.py $(BENCH_ARGS)
 
 clean:
-	rm -rf $(VENV) build dist site *.egg-info src/*.egg-info src/sparsescan/_native*.so
+	rm -rf $(VENV) $(OUSTER_VENV) build dist site *.egg-info src/*.egg-info src/sparsescan/_native*.so
