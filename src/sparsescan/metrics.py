@@ -310,3 +310,39 @@ def field_score(estimate: ArrayLike, scene: Scene, *, mask: ArrayLike | None = N
     record.update(field_metrics(scene.to_original(estimate), scene.to_original(np.nan_to_num(scene.depth)),
                                 mask=keep))
     return record
+
+
+#: Which pixels the field metrics count by default: the scan's returns.
+FIELD_PIXELS = "pixels with a return (known truth)"
+
+
+def field_scores(estimate: ArrayLike, scene: Scene, *, mask: ArrayLike | None = None,
+                 scored_on: str = FIELD_PIXELS) -> dict[str, Any]:
+    """The field metrics of :func:`field_score` as the flat keys a frame's or a trial's record
+    stores (its PSNR left out: the record carries its own).
+
+    Parameters
+    ----------
+    estimate : array_like
+        The reconstruction, normalised like ``scene.depth``.
+    scene : Scene
+        The truth, in metres.
+    mask : array_like of bool, optional
+        The pixels counted (default: the scene's known ones).
+    scored_on : str
+        Which pixels those are, in words (the record's ``field_scored_on``).
+
+    Returns
+    -------
+    dict
+        ``rmse_mm``, ``mae_mm``, ``irmse_per_km``, ``imae_per_km``, ``delta1..3``,
+        ``floored_pixels``, ``field_pixels_scored``, ``field_scored_on``.
+
+    Raises
+    ------
+    ValueError
+        As :func:`field_score`.
+    """
+    result = field_score(estimate, scene, mask=mask)
+    record: dict[str, Any] = {key: value for key, value in result.items() if key not in ("psnr_db", "pixels_scored")}
+    return {**record, "field_pixels_scored": result["pixels_scored"], "field_scored_on": scored_on}

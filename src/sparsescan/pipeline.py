@@ -34,7 +34,7 @@ import statistics
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,9 +42,9 @@ from numpy.typing import NDArray
 from ._validate import RngLike
 from .acquisition import Acquisition
 from .container import pack_frame, unpack_frame
-from .metrics import field_score, score
+from .metrics import FIELD_PIXELS, field_scores, score
 from .options import OptionsRecord
-from .reconstruct import reconstruct
+from .reconstruct.reconstructor import Reconstructor
 from .reconstruct.registry import reconstructor as reconstructor_entry
 from .reconstruct.result import ReconstructionInfo
 from .sampling.previous import PreviousFrame
@@ -56,8 +56,6 @@ from .sensor import SimulatedLidar
 STAGES = ("sample", "pack", "unpack", "reconstruct")
 #: The stages when the container is skipped (``bits=None``).
 STAGES_WITHOUT_CONTAINER = ("sample", "reconstruct")
-#: Which pixels the field metrics of a frame count.
-FIELD_PIXELS = "pixels with a return (known truth)"
 
 
 class FrameError(ValueError):
@@ -158,15 +156,19 @@ class FrameResult:
         return record
 
 
-@dataclass(frozen=True)
-class _Method:
-    """A sampler's entry with its checked options record."""
+EntryT = TypeVar("EntryT", Sampler, Reconstructor)
 
-    entry: Sampler
+
+@dataclass(frozen=True)
+class _Method(Generic[EntryT]):
+    """A sampler's or a reconstructor's entry with its checked options record (checked once per
+    stream, run per frame)."""
+
+    entry: EntryT
     record: OptionsRecord
 
 
-def _sampler(sampler: str | Sampler, options: Mapping[str, Any] | OptionsRecord | None) -> _Method:
+def _sampler(sampler: str | Sampler, options: Mapping[str, Any] | OptionsRecord | None) -> _Method[Sampler]:
     entry = sampler if isinstance(sampler, Sampler) else sampler_entry(sampler)
     if isinstance(options, OptionsRecord):
         if not isinstance(options, entry.options):
@@ -178,13 +180,11 @@ def _sampler(sampler: str | Sampler, options: Mapping[str, Any] | OptionsRecord 
     return _Method(entry, entry.options_from(dict(options or {})))
 
 
-def _reconstructor(method: str, options: Mapping[str, Any] | None) -> tuple[str, dict[str, Any]]:
-    entry = reconstructor_entry(method)
+def _reconstructor(method: str | Reconstructor, options: Mapping[str, Any] | None) -> _Method[Reconstructor]:
+    entry = method if isinstance(method, Reconstructor) else reconstructor_entry(method)
     if options is not None and not isinstance(options, Mapping):
         raise TypeError(f"reconstructor_options must be a mapping of keyword options; got {type(options).__name__}")
-    given = dict(options or {})
-    entry.options_from(given)  # checked now, before any frame
-    return entry.name, given
+    return _Method(entry, entry.options_from(dict(options or {})))
 
 
 def _check_bits(bits: int | None) -> int | None:
@@ -207,7 +207,7 @@ def _check_field(field_metrics: bool | None) -> bool | None:
     return field_metrics
 
 
-def run_frame(scene: Scene, sampler: str | Sampler, reconstructor: str = "biharmonic", *,
+def run_frame(scene: Scene, sampler: str | Sampler, reconstructor: str | Reconstructor = "biharmonic", *,
               sampler_options: Mapping[str, Any] | OptionsRecord | None = None,
               reconstructor_options: Mapping[str, Any] | None = None, rng: RngLike = None, bits: int | None = 8,
               previous: PreviousFrame | None = None, index: int = 0, scored: bool = True,
@@ -221,8 +221,8 @@ def run_frame(scene: Scene, sampler: str | Sampler, reconstructor: str = "biharm
         The frame's ground truth (the simulated LiDAR measures it).
     sampler : str or Sampler
         A registered sampler (``sparsescan.SAMPLERS``) or its entry.
-    reconstructor : str
-        A registered reconstructor (default ``biharmonic``, the real-time one).
+    reconstructor : str or Reconstructor
+        A registered reconstructor (default ``biharmonic``, the real-time one) or its entry.
     sampler_options : mapping or OptionsRecord, optional
         The sampler's options (``ratio``, ``k``, ...) or its checked record.
     reconstructor_options : mapping, optional
@@ -265,13 +265,13 @@ def run_frame(scene: Scene, sampler: str | Sampler, reconstructor: str = "biharm
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable or None; got {type(callback).__name__}")
     chosen = _sampler(sampler, sampler_options)
-    method, given = _reconstructor(reconstructor, reconstructor_options)
-    return _run(scene, chosen, method, given, rng=rng, bits=_check_bits(bits), previous=previous, index=int(index),
+    solver = _reconstructor(reconstructor, reconstructor_options)
+    return _run(scene, chosen, solver, rng=rng, bits=_check_bits(bits), previous=previous, index=int(index),
                 scored=_check_flag(scored, name="scored"), field_metrics=_check_field(field_metrics),
                 callback=callback)
 
 
-def _run(scene: Scene, chosen: _Method, method: str, given: dict[str, Any], *, rng: RngLike, bits: int | None,
+def _run(scene: Scene, chosen: _Method[Sampler], solver: _Method[Reconstructor], *, rng: RngLike, bits: int | None,
          previous: PreviousFrame | None, index: int, scored: bool, field_metrics: bool | None,
          callback: Any) -> FrameResult:
     latency: dict[str, float] = {}
@@ -301,9 +301,9 @@ def _run(scene: Scene, chosen: _Method, method: str, given: dict[str, Any], *, r
         frame_bytes = len(packed)
     start = time.perf_counter()
     try:
-        depth, info = reconstruct(decoded, method=method, callback=callback, **given)
+        depth, info = solver.entry.run(decoded, solver.record, callback)
     except (ValueError, TypeError) as exc:
-        raise failed("reconstruct", method, exc) from exc
+        raise failed("reconstruct", solver.entry.name, exc) from exc
     latency["reconstruct"] = time.perf_counter() - start
     scores: dict[str, Any] = {}
     field_record: dict[str, Any] = {}
@@ -311,39 +311,13 @@ def _run(scene: Scene, chosen: _Method, method: str, given: dict[str, Any], *, r
     if scored:
         scores = score(depth, scene)
         if field_metrics or (field_metrics is None and scene.unit == "m"):
-            field_record = field_scores(depth, scene.with_unknown_policy("mask"), None, FIELD_PIXELS)
+            field_record = field_scores(depth, scene.with_unknown_policy("mask"), scored_on=FIELD_PIXELS)
     score_s = time.perf_counter() - start
     return FrameResult(index=index, scene=scene, acquisition=acquisition, decoded=decoded, depth=depth, info=info,
                        latency=latency, frame_bytes=frame_bytes, scores=scores, field=field_record, score_s=score_s)
 
 
-def field_scores(depth: NDArray[np.float64], scene: Scene, mask: NDArray[np.bool_] | None,
-                 scored_on: str) -> dict[str, Any]:
-    """The field metrics (:func:`sparsescan.metrics.field_score`) of ``depth`` as flat record keys.
-
-    Parameters
-    ----------
-    depth : numpy.ndarray
-        The reconstruction, normalised like ``scene.depth``.
-    scene : Scene
-        The truth, in metres.
-    mask : numpy.ndarray of bool, optional
-        The pixels counted (default: the scene's known ones).
-    scored_on : str
-        Which pixels those are, in words (the record's ``field_scored_on``).
-
-    Returns
-    -------
-    dict
-        ``rmse_mm``, ``mae_mm``, ``irmse_per_km``, ``imae_per_km``, ``delta1..3``,
-        ``floored_pixels``, ``field_pixels_scored``, ``field_scored_on``.
-    """
-    result = field_score(depth, scene, mask=mask)
-    record = {key: value for key, value in result.items() if key not in ("psnr_db", "pixels_scored")}
-    return {**record, "field_pixels_scored": result["pixels_scored"], "field_scored_on": scored_on}
-
-
-def stream(frames: Iterable[Scene], sampler: str | Sampler, reconstructor: str = "biharmonic", *,
+def stream(frames: Iterable[Scene], sampler: str | Sampler, reconstructor: str | Reconstructor = "biharmonic", *,
            sampler_options: Mapping[str, Any] | OptionsRecord | None = None,
            reconstructor_options: Mapping[str, Any] | None = None, rng: RngLike = None, bits: int | None = 8,
            scored: bool = True, field_metrics: bool | None = False) -> Iterator[FrameResult]:
@@ -374,22 +348,22 @@ def stream(frames: Iterable[Scene], sampler: str | Sampler, reconstructor: str =
         that is no Scene.
     """
     chosen = _sampler(sampler, sampler_options)
-    method, given = _reconstructor(reconstructor, reconstructor_options)
+    solver = _reconstructor(reconstructor, reconstructor_options)
     bits = _check_bits(bits)
     field_metrics = _check_field(field_metrics)
     scored = _check_flag(scored, name="scored")
     if isinstance(frames, (Scene, str, bytes)) or not isinstance(frames, Iterable):
         raise TypeError(f"frames must be an iterable of Scene (e.g. SceneSource.frames()); got {type(frames).__name__}")
-    return _stream(frames, chosen, method, given, rng=rng, bits=bits, scored=scored, field_metrics=field_metrics)
+    return _stream(frames, chosen, solver, rng=rng, bits=bits, scored=scored, field_metrics=field_metrics)
 
 
-def _stream(frames: Iterable[Scene], chosen: _Method, method: str, given: dict[str, Any], *, rng: RngLike,
+def _stream(frames: Iterable[Scene], chosen: _Method[Sampler], solver: _Method[Reconstructor], *, rng: RngLike,
             bits: int | None, scored: bool, field_metrics: bool | None) -> Iterator[FrameResult]:
     previous = None
     for index, scene in enumerate(frames):
         if not isinstance(scene, Scene):
             raise TypeError(f"frame {index} must be a sparsescan.Scene; got {type(scene).__name__}")
-        result = _run(scene, chosen, method, given, rng=rng, bits=bits, previous=previous, index=index,
+        result = _run(scene, chosen, solver, rng=rng, bits=bits, previous=previous, index=index,
                       scored=scored, field_metrics=field_metrics, callback=None)
         previous = result.previous()
         yield result
@@ -431,5 +405,4 @@ def summarise(records: Sequence[Mapping[str, Any]], *, fps: float) -> dict[str, 
             "mean_psnr_db": statistics.fmean(record["psnr_db"] for record in records) if scored else None}
 
 
-__all__ = ["FIELD_PIXELS", "FrameError", "FrameResult", "STAGES", "STAGES_WITHOUT_CONTAINER", "field_scores",
-           "run_frame", "stream", "summarise"]
+__all__ = ["FrameError", "FrameResult", "STAGES", "STAGES_WITHOUT_CONTAINER", "run_frame", "stream", "summarise"]

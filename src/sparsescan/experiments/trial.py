@@ -158,11 +158,9 @@ def run_trial(config: dict[str, Any], seed: int) -> dict[str, Any]:
             rmse=float(rmse(depth, truth, mask=mask)),
         )
         if scene.unit == "m":  # a real scan: KITTI's field metrics over its returns (kept in the store's extra)
-            from ..metrics import field_score
+            from ..metrics import field_scores
 
-            field = field_score(depth, scene.with_unknown_policy("mask"))
-            record.update({key: value for key, value in field.items() if key not in ("psnr_db", "pixels_scored")},
-                          field_pixels_scored=field["pixels_scored"])
+            record.update(field_scores(depth, scene.with_unknown_policy("mask")))
     return record
 
 

@@ -14,9 +14,6 @@ nothing else lists samplers. Adding a sampler is one file plus one line in the l
 
 from __future__ import annotations
 
-from dataclasses import Field
-from typing import Any
-
 from .._validate import add_entry
 from ..budget import register_memory_model
 from .grid import GridOptions, grid_sampler
@@ -85,24 +82,6 @@ def sampler(name: str) -> Sampler:
         raise ValueError(f"sampler must be one of {', '.join(SAMPLERS)}; got {name!r}") from None
 
 
-def all_option_fields() -> dict[str, tuple[tuple[str, Field[Any]], ...]]:
-    """Each option name any sampler takes, with the dataclass fields that declare it (first wins
-    for help text); the CLI builds one option per name.
-
-    Returns
-    -------
-    dict
-        Option name -> ((sampler name, dataclass field), ...).
-    """
-    import dataclasses
-
-    out: dict[str, list[tuple[str, Field[Any]]]] = {}
-    for entry in SAMPLERS.values():
-        for item in dataclasses.fields(entry.options):
-            out.setdefault(item.name, []).append((entry.name, item))
-    return {name: tuple(items) for name, items in out.items()}
-
-
 __all__ = ["GridOptions", "JitteredOptions", "KnnAdditiveOptions", "KnnOptions", "KnnStreamingOptions",
            "OracleOptions", "PatternLayout", "RandomOptions", "SAMPLERS", "Sampler", "TwoStageOptions",
-           "all_option_fields", "register", "sampler"]
+           "register", "sampler"]
