@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from sparsescan.experiments import (Budget, ExperimentSpec, ReconstructorSpec, ResultStore, SamplerSpec,
-                                    SerialExecutor, config_hash, preset_specs, run_experiment, write_report)
+                                    SerialExecutor, SpecError, config_hash, preset_specs, run_experiment, write_report)
 from sparsescan.experiments.cells import baseline_sampler, cell_results
 from sparsescan.experiments.figures import draw_panels, panel_figures
 from sparsescan.experiments.html_report import render_report
@@ -76,6 +76,27 @@ def test_the_baseline_is_the_declared_label_not_the_first_grid():
     gains = {c.sampler: c.gain for c in cell_results(table3, rows)}
     assert gains == {"Coarse grid": -5.0, "Grid": None, "k=4 square": 2.5}
     assert {c.sampler: c.gain for c in cell_results(plain, rows)}["k=4 square"] == 7.5
+
+
+def test_a_spec_declares_its_baseline_which_leaves_its_fingerprint_and_round_trips():
+    samplers = (SamplerSpec("knn", "k=4 square"), SamplerSpec("grid", "Grid"), SamplerSpec("random", "Random"))
+    plain = ExperimentSpec(name="plain", scenes=SCENES[:1], samplers=samplers, budgets=(Budget("xi", 0.1),),
+                           reconstructors=(ReconstructorSpec("linear"),))
+    assert plain.baseline == "Grid"  # by default its first uniform grid, wherever it is listed
+    declared = dataclasses.replace(plain, baseline="Random")
+    assert baseline_sampler(declared).label == "Random" and declared.fingerprint == plain.fingerprint
+    assert ExperimentSpec.from_dict(declared.to_dict()).baseline == "Random"
+    old = {key: value for key, value in declared.to_dict().items() if key != "baseline"}  # a store from before
+    assert ExperimentSpec.from_dict(old).baseline == "Grid"
+    rows = [{"scene": SCENES[0], "unknown": "mask", "sampler_label": label, "budget_kind": "xi", "budget_value": 0.1,
+             "reconstructor_label": "linear", "psnr": psnr} for label, psnr in
+            (("k=4 square", 27.5), ("Grid", 25.0), ("Random", 21.0))]
+    assert {c.sampler: c.gain for c in cell_results(declared, rows)} == {"k=4 square": 6.5, "Grid": 4.0, "Random": None}
+    no_grid = ExperimentSpec(name="n", scenes=SCENES[:1], samplers=samplers[::2], budgets=(Budget("xi", 0.1),),
+                             reconstructors=(ReconstructorSpec("linear"),))
+    assert no_grid.baseline is None and baseline_sampler(no_grid) is None
+    with pytest.raises(SpecError, match="baseline must be the label of one of the spec's samplers"):
+        dataclasses.replace(plain, baseline="grid")
 
 
 @pytest.mark.parametrize("bad, match", [

@@ -152,8 +152,8 @@ def baseline_sampler(spec: ExperimentSpec) -> SamplerSpec | None:
     """The sampler every gain of ``spec`` is measured against.
 
     A preset's is the one its declaration names (:data:`sparsescan.experiments.presets.PRESET_REPORTS`);
-    any other spec's is its first uniform grid (sampler ``"grid"``), the reference pattern of the
-    paper's every comparison.
+    any other spec's is the one it declares (:attr:`ExperimentSpec.baseline`, by default its first
+    uniform grid, the reference pattern of the paper's every comparison).
 
     Parameters
     ----------
@@ -168,7 +168,7 @@ def baseline_sampler(spec: ExperimentSpec) -> SamplerSpec | None:
     declared = declared_report(spec)
     if declared is not None:
         return next((s for s in spec.samplers if s.label == declared.baseline), None)
-    return next((s for s in spec.samplers if s.name == "grid"), None)
+    return next((s for s in spec.samplers if s.label == spec.baseline), None)
 
 
 def cell_results(spec: ExperimentSpec, rows: Sequence[Row]) -> list[CellResult]:

@@ -68,6 +68,9 @@ class ExperimentSpec:
     bits: depth resolution n of the memory model (8 for Middlebury).
     trial: the trial function, "module:function", importable on every worker.
     description, notes: free text carried into the report.
+    baseline: the label of the sampler the report measures every gain against; default the first
+        sampler named ``"grid"`` (the paper's reference pattern), None when the spec has none.
+        What the report shows, not what the grid computes: it leaves the fingerprint as it is.
     """
 
     name: str
@@ -84,6 +87,7 @@ class ExperimentSpec:
     description: str = ""
     notes: tuple = ()
     metadata: dict = field(default_factory=dict)
+    baseline: str | None = None
 
     def __post_init__(self) -> None:
         _check_spec_name(self.name)
@@ -148,12 +152,22 @@ class ExperimentSpec:
         object.__setattr__(self, "notes", tuple(notes))
         _require(self.metadata, dict, name="metadata")
         object.__setattr__(self, "metadata", _plain(dict(self.metadata), where="metadata"))
+        object.__setattr__(self, "baseline", self._baseline_label())
         self._check_size()
         if self.trial == DEFAULT_TRIAL:
             self._check_names()
         for sampler in self.samplers:  # a budget the memory model cannot read fails here, not mid-run
             for budget in sampler.budgets or self.budgets:
                 ratio_for(budget, sampler, bits=self.bits)
+
+    def _baseline_label(self) -> str | None:
+        labels = [s.label for s in self.samplers]
+        if self.baseline is None:
+            return next((s.label for s in self.samplers if s.name == "grid"), None)
+        if not isinstance(self.baseline, str) or self.baseline not in labels:
+            raise SpecError(f"baseline must be the label of one of the spec's samplers ({', '.join(labels)}); "
+                            f"got {_short(self.baseline)}")
+        return self.baseline
 
     def _check_size(self) -> None:
         """Refuse a grid beyond the limits by arithmetic, before a single cell is built."""
@@ -285,6 +299,7 @@ class ExperimentSpec:
             "trial": self.trial,
             "notes": list(self.notes),
             "metadata": self.metadata,
+            "baseline": self.baseline,
         }
 
     @property
@@ -292,7 +307,7 @@ class ExperimentSpec:
         """sha256 of what the spec computes (its grid), not of its prose: editing the description or
         notes keeps the fingerprint, changing any axis or the trial count changes it."""
         payload = self.to_dict()
-        for prose in ("description", "notes", "metadata"):
+        for prose in ("description", "notes", "metadata", "baseline"):
             payload.pop(prose)
         payload["config_version"] = CONFIG_VERSION
         return hashlib.sha256(canonical_json(payload).encode("ascii")).hexdigest()
@@ -332,7 +347,7 @@ class ExperimentSpec:
     @classmethod
     def _from_dict(cls, data: dict, *, source: str) -> "ExperimentSpec":
         allowed = {"name", "description", "scenes", "samplers", "budgets", "reconstructors", "trials", "seed",
-                   "unknown", "crop", "bits", "trial", "notes", "metadata"}
+                   "unknown", "crop", "bits", "trial", "notes", "metadata", "baseline"}
         extra = sorted(set(data) - allowed, key=repr)
         if extra:
             raise SpecError(f"{source}: unknown field(s) {extra}; allowed: {sorted(allowed)}")
@@ -363,7 +378,8 @@ class ExperimentSpec:
         samplers = build(SamplerSpec, "samplers", ("name", "label", "params", "memory_model", "budgets"))
         reconstructors = build(ReconstructorSpec, "reconstructors", ("method", "label", "options"))
         budgets = _budgets_from(data["budgets"], where=f"{source}: budgets")
-        kwargs = {k: data[k] for k in ("trials", "seed", "bits", "trial", "description", "metadata") if k in data}
+        kwargs = {k: data[k] for k in ("trials", "seed", "bits", "trial", "description", "metadata", "baseline")
+                  if k in data}
         if "unknown" in data:
             kwargs["unknown"] = data["unknown"]
         if "crop" in data:
