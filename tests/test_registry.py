@@ -290,6 +290,20 @@ def test_a_loop_over_samplers_with_one_seed_does_not_fail_on_the_grid():
     assert result.exit_code == 2 and "--k is not an option of sampler 'grid'; it takes --ratio, --seed" in result.output
 
 
+@pytest.mark.parametrize("name", sorted(SAMPLERS))
+@pytest.mark.parametrize("rng", ["7", -1, 1.5, True])
+def test_every_sampler_refuses_a_bad_rng_even_one_it_would_not_use(name, rng):
+    entry = SAMPLERS[name]
+    record = entry.options_from(small_options(name, extra_ratio=0.1))
+    with pytest.raises(TypeError, match="rng must be a numpy Generator, a non-negative int seed or None"):
+        entry.run(SimulatedLidar(small_scene()), record, rng)
+
+
+def test_the_cli_refuses_a_negative_seed_naming_it():
+    result = CliRunner().invoke(main, ["sample", "--sampler", "grid", "--ratio", "0.2", "--seed", "-1"])
+    assert result.exit_code == 2 and "Invalid value for '--seed'" in result.output
+
+
 def test_the_method_keyword_is_method_and_sampler_is_its_deprecated_name():
     scene = small_scene()
     by_position = ss.sample(scene, "grid", ratio=0.2)

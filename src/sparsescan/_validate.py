@@ -118,15 +118,22 @@ def add_entry(table: dict[str, _T], entry: object, *, kind: type[_T], what: str)
     return entry
 
 
-def make_rng(rng: RngLike) -> np.random.Generator:
-    """A numpy Generator from a Generator, an int seed or None (fresh entropy)."""
-    if isinstance(rng, np.random.Generator):
+def check_rng(rng: RngLike) -> RngLike:
+    """``rng`` itself when it is a numpy Generator, a non-negative int seed or None; else a TypeError
+    (also where it would go unused: a deterministic sampler refuses a bad one as a random one does)."""
+    if rng is None or isinstance(rng, np.random.Generator):
         return rng
-    if rng is None:
-        return np.random.default_rng()
     if isinstance(rng, bool) or not isinstance(rng, numbers.Integral) or rng < 0:
         raise TypeError(f"rng must be a numpy Generator, a non-negative int seed or None; got {rng!r}")
-    return np.random.default_rng(int(rng))
+    return rng
+
+
+def make_rng(rng: RngLike) -> np.random.Generator:
+    """A numpy Generator from a Generator, an int seed or None (fresh entropy)."""
+    rng = check_rng(rng)
+    if isinstance(rng, np.random.Generator):
+        return rng
+    return np.random.default_rng() if rng is None else np.random.default_rng(int(rng))
 
 
 def seed_from_rng(rng: RngLike) -> int:

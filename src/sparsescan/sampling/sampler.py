@@ -23,7 +23,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from .._validate import RngLike
+from .._validate import RngLike, check_rng
 from ..acquisition import PATTERN_KINDS, Acquisition
 from ..budget import MEMORY_MODELS
 from ..options import OptionsRecord
@@ -182,6 +182,7 @@ class Sampler:
             When the function returns anything but a :class:`SamplerResult`.
         """
         self.options.require(record, owner=f"sampler {self.name!r}")
+        check_rng(rng)  # refused even where unused: one seed serves every sampler, a bad one none
         rng = rng if self.randomised else None
         if self.uses_previous:
             result = self.function(lidar, record, rng, previous)
