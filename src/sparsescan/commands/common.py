@@ -202,7 +202,7 @@ def sampler_options(func: Command | None = None, *, multiple: bool = False,
                       + ("" if ratio_default is None else f" [default: {ratio_default}]"))
         common = [choose,
                   click.option("--ratio", "sampler_ratio", type=float, default=ratio_default, help=ratio_help),
-                  click.option("--seed", "sampler_seed", type=int, default=None,
+                  click.option("--seed", "sampler_seed", type=click.IntRange(min=0), default=None,
                                help="Seed of the samplers that draw at random (every sampler takes it; "
                                     "the grid draws nothing) [default: 0].")]
         for option in reversed(common + generated + deprecated):
@@ -348,6 +348,16 @@ def library_errors(prefix: str = "") -> Iterator[None]:
 
 # --- input and output files ----------------------------------------------------------------------
 
+@contextlib.contextmanager
+def writing(path: str) -> Iterator[None]:
+    """Writing ``path``: an OSError (a full disk, a folder gone) as the one-line click error
+    ``cannot write PATH: why``; any other error passes."""
+    try:
+        yield
+    except OSError as exc:
+        raise click.ClickException(f"cannot write {path}: {exc}") from None
+
+
 #: The figure formats a ``-o`` figure may have (matplotlib writes each).
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -428,11 +438,10 @@ def write_points_or_fail(path: str, scene: Scene, depth: npt.NDArray[np.float64]
     from ..data.points_out import write_scene_points
 
     try:
-        return write_scene_points(path, scene, depth, measured=measured)
+        with writing(path):
+            return write_scene_points(path, scene, depth, measured=measured)
     except (ValueError, TypeError) as exc:
         raise click.ClickException(f"--points: {exc}") from None
-    except OSError as exc:
-        raise click.ClickException(f"cannot write {path}: {exc}") from None
 
 
 def points_record(written: WrittenPoints) -> dict[str, Any]:

@@ -21,7 +21,7 @@ import click
 from .common import (FIGURE_SUFFIXES, ReconstructorRequest, SamplerRequest, check_output_path, check_points_target,
                      echo_json, library_errors, load_samples, load_scene_or_fail, points_record,
                      reconstruction_progress, reconstructor_options, run_reconstruction, sampler_options,
-                     sampler_request_options, scene_options, write_points_or_fail)
+                     sampler_request_options, scene_options, write_points_or_fail, writing)
 from .figures import save_heldout_figure, save_run_figure
 
 if TYPE_CHECKING:
@@ -80,10 +80,8 @@ def run(scene: str | None, data_dir: str | None, unknown: str, request: SamplerR
         record["constraint_violation"] = info.options["constraint_violation"]
     record.update(result.field)
     if output:
-        try:
+        with writing(output):
             save_run_figure(loaded, acq, depth, record, output)
-        except OSError as exc:
-            raise click.ClickException(f"cannot write {output}: {exc}") from None
         record["figure"] = output
     if points:
         record.update(points_record(write_points_or_fail(points, loaded, depth, result.measured)))
@@ -140,10 +138,8 @@ def run_heldout(scene: Scene, seed: int, reconstruction: ReconstructorRequest, h
               "field_pixels_scored": result["pixels_scored"], "field_scored_on": _FIELD_PIXELS_HELDOUT}
     returned_scene = scene.with_unknown_policy("mask")
     if output:
-        try:
+        with writing(output):
             save_heldout_figure(returned_scene, heldout, depth, record, output)
-        except OSError as exc:
-            raise click.ClickException(f"cannot write {output}: {exc}") from None
         record["figure"] = output
     if points:
         record.update(points_record(write_points_or_fail(points, scene, depth, returned_scene.valid & ~heldout)))

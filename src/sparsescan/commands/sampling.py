@@ -7,7 +7,7 @@ import click
 from ..sampling.registry import SAMPLERS
 
 from .common import (FIGURE_SUFFIXES, SamplerRequest, check_output_path, echo_json, load_scene_or_fail,
-                     sample_from_request, sampler_options, scene_options)
+                     sample_from_request, sampler_options, scene_options, writing)
 from .figures import save_pattern_figure
 
 
@@ -32,10 +32,8 @@ def sample(scene: str | None, data_dir: str | None, unknown: str, request: Sampl
     acq = sample_from_request(loaded, request)
     record = {"scene": loaded.name, "unknown_policy": loaded.unknown_policy, **acq.summary(bits)}
     if output:
-        try:
+        with writing(output):
             save_pattern_figure(loaded, acq, output)
-        except OSError as exc:
-            raise click.ClickException(f"cannot write {output}: {exc}") from None
         record["figure"] = output
     if as_json:
         echo_json(record)

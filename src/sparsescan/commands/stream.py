@@ -17,7 +17,7 @@ import math
 import click
 
 from .common import (FIGURE_SUFFIXES, check_output_path, echo_json, library_errors, open_sequence,
-                     reconstructor_options, sampler_options, sampler_request_options, write_points_or_fail)
+                     reconstructor_options, sampler_options, sampler_request_options, write_points_or_fail, writing)
 
 
 @click.command(context_settings={"default_map": {"reconstructor_method": "biharmonic"}})
@@ -88,11 +88,9 @@ def stream(sequence, data_dir, unknown, request, reconstruction, fps, bits, bar,
         summary["points"] = write_points_or_fail(points, last.scene, last.depth, last.measured).points
         summary["points_file"] = points
     if output:
-        try:
+        with writing(output):
             save_stream_plot(records, budget, output, title=f"{request.sampler} xi={request.ratio:g}, "
                                                            f"{reconstruction.method}")
-        except OSError as exc:
-            raise click.ClickException(f"cannot write {output}: {exc}") from None
         summary["figure"] = output
     if as_json:
         echo_json(summary)

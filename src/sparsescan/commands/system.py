@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .common import (SamplerRequest, check_output_path, echo_json, load_scene_or_fail, refuse_options_no_sampler_takes,
-                     sample_from_request, sampler_options, scene_options)
+                     sample_from_request, sampler_options, scene_options, writing)
 
 ORDER_CHOICES = ("stage-serpentine", "stage-raster", "as-measured", "streaming")
 
@@ -44,11 +44,9 @@ def pack(scene: str | None, data_dir: str | None, unknown: str, request: Sampler
         data = pack_frame(acq, bits=bits)
     except ValueError as exc:
         raise click.ClickException(str(exc)) from None
-    try:
+    with writing(output):
         with open(output, "wb") as handle:
             handle.write(data)
-    except OSError as exc:
-        raise click.ClickException(f"cannot write {output}: {exc}") from None
     g = acq.memory_bits(bits)
     record = {"scene": loaded.name, "sampler": acq.sampler, "samples": acq.samples, "bits": bits,
               "pattern_kind": acq.pattern_kind, "pattern_bits": acq.pattern_bits, "memory_bits": g,
@@ -86,12 +84,10 @@ def unpack(frame: str, output: str | None, as_json: bool) -> None:
                   "params_json": np.str_(json.dumps(decoded.params, sort_keys=True))}
         if decoded.pattern_code is not None:
             arrays["pattern_code"] = decoded.pattern_code
-        try:
+        with writing(output):
             with open(output, "wb") as handle:
                 # mypy also matches **arrays against savez's allow_pickle: bool; every key is an array's name
                 np.savez(handle, **arrays)  # type: ignore[arg-type]
-        except OSError as exc:
-            raise click.ClickException(f"cannot write {output}: {exc}") from None
     record = {"frame": frame, "height": decoded.shape[0], "width": decoded.shape[1],
               "sampler": decoded.sampler, "ratio_target": decoded.ratio_target,
               "params": decoded.params, "pattern_kind": decoded.pattern_kind,
