@@ -198,28 +198,29 @@ def _truth_panel(fig, ax, scene, title_width, screen_per_pixel):
                           f"{_enlarged_words(radius)})", title_width), fontsize=TITLE_FONT_SIZE)
 
 
-def pattern_figure(scene: Scene, acquisition: Acquisition) -> Figure:
-    """The figure of `sample -o`: truth | pattern (a matplotlib Figure, Agg)."""
-    rows, columns, size, panel_width = _layout(scene.shape, 2)
+def _truth_and_pattern(scene: Scene, acquisition: Acquisition, panels: int) -> tuple[Figure, Any, float, float]:
+    """A figure of ``panels`` panels whose first two are the truth and the pattern: the figure, its
+    axes, a panel's width (inches) and its drawn width (pixels)."""
+    rows, columns, size, panel_width = _layout(scene.shape, panels)
     fig = _new_figure(size)
     axes = fig.subplots(rows, columns, squeeze=False).ravel()
     panel_width_px = 0.9 * panel_width * DPI
     _truth_panel(fig, axes[0], scene, panel_width, panel_width_px / scene.shape[1])
     drawn = pattern_panel(axes[1], scene, acquisition, panel_width_px=panel_width_px)
     axes[1].set_title(_wrapped(_pattern_title(acquisition, drawn), panel_width), fontsize=TITLE_FONT_SIZE)
+    return fig, axes, panel_width, panel_width_px
+
+
+def pattern_figure(scene: Scene, acquisition: Acquisition) -> Figure:
+    """The figure of `sample -o`: truth | pattern (a matplotlib Figure, Agg)."""
+    fig, axes, _, _ = _truth_and_pattern(scene, acquisition, 2)
     _blank_axes(axes)
     return _settled(fig)
 
 
 def run_figure(scene: Scene, acquisition: Acquisition, depth: np.ndarray, record: Mapping[str, Any]) -> Figure:
     """The figure of `run -o`: truth | pattern | reconstruction | error (a matplotlib Figure)."""
-    rows, columns, size, panel_width = _layout(scene.shape, 4)
-    fig = _new_figure(size)
-    axes = fig.subplots(rows, columns, squeeze=False).ravel()
-    panel_width_px = 0.9 * panel_width * DPI
-    _truth_panel(fig, axes[0], scene, panel_width, panel_width_px / scene.shape[1])
-    drawn = pattern_panel(axes[1], scene, acquisition, panel_width_px=panel_width_px)
-    axes[1].set_title(_wrapped(_pattern_title(acquisition, drawn), panel_width), fontsize=TITLE_FONT_SIZE)
+    fig, axes, panel_width, panel_width_px = _truth_and_pattern(scene, acquisition, 4)
     unit_range = scene.to_original(np.array([0.0, 1.0]))
     image = axes[2].imshow(scene.to_original(depth), cmap="viridis", vmin=float(unit_range.min()),
                            vmax=float(unit_range.max()), interpolation="nearest")
