@@ -152,6 +152,23 @@ def test_bad_options_are_refused_before_any_frame_is_read():
         run_frame(scene, "grid", sampler_options=[("ratio", 0.2)])
 
 
+def test_each_method_is_checked_once_per_stream_and_its_entry_run_per_frame(monkeypatch):
+    from sparsescan.reconstruct.reconstructor import Reconstructor
+    from sparsescan.reconstruct.registry import RECONSTRUCTORS
+
+    checked, runs = [], []
+    checked_options, run_entry = Reconstructor.options_from, Reconstructor.run
+    monkeypatch.setattr(Reconstructor, "options_from", lambda self, options: checked.append(self.name)
+                        or checked_options(self, options))
+    monkeypatch.setattr(Reconstructor, "run", lambda self, *args: runs.append(self.name) or run_entry(self, *args))
+    frames = parse_source("synthetic/planes-moving?frames=3&shape=24x32")
+    by_name = [r.depth for r in stream(frames.frames(), "grid", "linear", sampler_options={"ratio": 0.2})]
+    assert checked == ["linear"] and runs == ["linear"] * 3
+    by_entry = [r.depth for r in stream(frames.frames(), SAMPLERS["grid"], RECONSTRUCTORS["linear"],
+                                        sampler_options={"ratio": 0.2})]
+    assert all(np.array_equal(a, b) for a, b in zip(by_name, by_entry, strict=True))
+
+
 def test_a_failing_stage_is_a_frame_error_naming_the_stage_and_frame(scene):
     def broken(lidar, record, rng, previous):
         if previous is not None:
