@@ -1,8 +1,8 @@
 """Every reconstructor the library has, listed once: the registry of the entries their solvers'
 files declare (:class:`~sparsescan.reconstruct.reconstructor.Reconstructor`).
 
-Adding a reconstructor is its own file (the solver, its options record and its entry) plus one
-name in the list below; ``reconstruct()``, the CLI's ``--reconstructor`` choices and options,
+Adding a reconstructor is its own file (the solver, its options record and its entry) plus its
+import and its name in the list below; ``reconstruct()``, the CLI's ``--reconstructor`` choices and options,
 experiment specs and the two-stage sampler's intermediate step all read this table.
 """
 

@@ -8,8 +8,8 @@ pattern code (``layout``), how an experiment budget enters its options, and its 
 
 ``sparsescan.sample``, the CLI (its ``--sampler`` choices and every sampler option), experiment
 specs and trials, ``budget``, ``timing``, the frame container and the reports read this table;
-nothing else lists samplers. Adding a sampler is one file plus one line in the list below
-(docs/adding-a-sampler.md).
+nothing else lists samplers. Adding a sampler is one file plus three lines here: its import, its
+name in the list below, its record in ``__all__`` (docs/adding-a-sampler.md).
 """
 
 from __future__ import annotations
