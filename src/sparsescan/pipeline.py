@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from ._validate import RngLike
 from .acquisition import Acquisition
 from .container import pack_frame, unpack_frame
-from .metrics import FIELD_PIXELS, field_scores, score
+from .metrics import field_scores, score
 from .options import OptionsRecord
 from .reconstruct.reconstructor import Reconstructor
 from .reconstruct.registry import reconstructor as reconstructor_entry
@@ -92,7 +92,7 @@ class FrameResult:
     scores:
         :func:`sparsescan.metrics.score` of the reconstruction ({} when not scored).
     field:
-        The field metrics (:func:`sparsescan.metrics.field_score`, flat keys as ``sparsescan run``
+        The field metrics (:func:`sparsescan.metrics.field_scores`, flat keys as ``sparsescan run``
         prints them) for a scene in metres, else {}.
     score_s:
         Seconds the scoring took (not part of the total).
@@ -311,7 +311,7 @@ def _run(scene: Scene, chosen: _Method[Sampler], solver: _Method[Reconstructor],
     if scored:
         scores = score(depth, scene)
         if field_metrics or (field_metrics is None and scene.unit == "m"):
-            field_record = field_scores(depth, scene.with_unknown_policy("mask"), scored_on=FIELD_PIXELS)
+            field_record = field_scores(depth, scene.with_unknown_policy("mask"))
     score_s = time.perf_counter() - start
     return FrameResult(index=index, scene=scene, acquisition=acquisition, decoded=decoded, depth=depth, info=info,
                        latency=latency, frame_bytes=frame_bytes, scores=scores, field=field_record, score_s=score_s)
