@@ -20,6 +20,7 @@ import click
 
 from ._version import __version__
 from .commands.common import CommandGroup
+from .commands.complete import complete
 from .commands.data import data
 from .commands.experiments import experiment, report, reproduce
 from .commands.run import reconstruct_command, run
@@ -90,6 +91,6 @@ def main(context: click.Context, verbose: int, quiet: int) -> None:
     context.call_on_close(configure_logging(log_level(verbose, quiet)))
 
 
-for command in (sample, budget, run, reconstruct_command, pack, unpack, timing, stream, data, reproduce, report,
+for command in (sample, budget, run, reconstruct_command, complete, pack, unpack, timing, stream, data, reproduce, report,
                 experiment):
     main.add_command(command)

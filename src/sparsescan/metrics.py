@@ -310,3 +310,107 @@ def field_score(estimate: ArrayLike, scene: Scene, *, mask: ArrayLike | None = N
     record.update(field_metrics(scene.to_original(estimate), scene.to_original(np.nan_to_num(scene.depth)),
                                 mask=keep))
     return record
+
+
+# --------------------------------------------------------------------------------------------
+# scoring as KITTI's depth-completion devkit does
+
+
+def devkit_fill(estimate_m: ArrayLike) -> NDArray[np.float64]:
+    """The devkit's hole filling of a prediction (its ``interpolateBackground``), depth in metres.
+
+    A pixel is empty where the estimate is NaN or <= 0 (a PNG value of 0). Each row: a run of
+    empty pixels with a value on both sides takes the farther of the two (the background: the
+    devkit fills holes with background, never with a foreground it might invent); a run at the
+    row's start or end takes the row's first or last value. Then each column: rows left wholly
+    empty above the first or below the last row with values take that row's value (the
+    devkit's extrapolation to the top and bottom); an empty row between two rows with values
+    -- which the devkit leaves empty -- takes the row above, so every pixel has a value.
+
+    Parameters
+    ----------
+    estimate_m : array_like
+        (H, W) estimated depth in metres; NaN or <= 0 = no value.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64 (H, W), every pixel filled (NaN everywhere only when no pixel has a value).
+
+    Raises
+    ------
+    ValueError
+        When ``estimate_m`` is not a non-empty 2-D array.
+    """
+    depth = np.array(estimate_m, dtype=np.float64)
+    if depth.ndim != 2 or depth.size == 0:
+        raise ValueError(f"estimate_m must be a non-empty 2-D array (H, W); got shape {depth.shape}")
+    with np.errstate(invalid="ignore"):
+        known = np.isfinite(depth) & (depth > 0)
+    depth[~known] = np.nan
+    height, width = depth.shape
+    columns = np.arange(width)
+    left = np.maximum.accumulate(np.where(known, columns, -1), axis=1)
+    right = np.minimum.accumulate(np.where(known, columns, width)[:, ::-1], axis=1)[:, ::-1]
+    rows = np.arange(height)[:, None]
+    left_value = np.where(left >= 0, depth[rows, np.clip(left, 0, width - 1)], np.nan)
+    right_value = np.where(right < width, depth[rows, np.clip(right, 0, width - 1)], np.nan)
+    filled = np.where(known, depth, np.fmax(left_value, right_value))
+    row_known = known.any(axis=1)
+    if row_known.any():
+        index = np.arange(height)
+        above = np.maximum.accumulate(np.where(row_known, index, -1))
+        below = np.minimum.accumulate(np.where(row_known, index, height)[::-1])[::-1]
+        source = np.where(above >= 0, above, below)
+        filled = filled[source]
+    return filled
+
+
+def devkit_score(estimate_m: ArrayLike, truth_m: ArrayLike, *, floor_m: float = ESTIMATE_FLOOR_M) -> dict[str, Any]:
+    """One image scored as KITTI's depth-completion devkit scores it, beside the unfilled variant.
+
+    The devkit counts every pixel of the ground truth (finite, > 0) and fills the prediction's
+    holes first (:func:`devkit_fill`), so a method that leaves pixels empty is scored on the
+    devkit's fill there; the unfilled variant counts only the ground-truth pixels the estimate
+    has a value at. Both are :func:`field_metrics` records.
+
+    Parameters
+    ----------
+    estimate_m : array_like
+        (H, W) estimated depth in metres; NaN or <= 0 = no value.
+    truth_m : array_like
+        (H, W) ground truth in metres; NaN or <= 0 = no ground truth.
+    floor_m : float
+        As :func:`field_metrics`.
+
+    Returns
+    -------
+    dict
+        The filled metrics (``rmse_mm``, ``mae_mm``, ``irmse_per_km``, ``imae_per_km``,
+        ``delta1``..``delta3``, ``pixels_scored``, ``floored_pixels``), ``density`` (the share
+        of pixels the estimate has a value at) and ``unfilled`` (the same metrics over the
+        ground-truth pixels with a value; None when there is none).
+
+    Raises
+    ------
+    ValueError
+        When the shapes differ, the ground truth has no pixel, or the estimate has no value.
+    """
+    estimate = np.asarray(estimate_m, dtype=np.float64)
+    truth = np.asarray(truth_m, dtype=np.float64)
+    if estimate.shape != truth.shape or estimate.ndim != 2:
+        raise ValueError(f"estimate_m {estimate.shape} and truth_m {truth.shape} must be 2-D of one shape")
+    with np.errstate(invalid="ignore"):
+        scored = np.isfinite(truth) & (truth > 0)
+        has_value = np.isfinite(estimate) & (estimate > 0)
+    if not scored.any():
+        raise ValueError("truth_m has no pixel with ground truth (finite, > 0)")
+    if not has_value.any():
+        raise ValueError("estimate_m has no pixel with a value (finite, > 0): nothing to fill the holes from")
+    record: dict[str, Any] = dict(field_metrics(devkit_fill(estimate), np.where(scored, truth, 1.0), mask=scored,
+                                                floor_m=floor_m))
+    record["density"] = float(has_value.mean())
+    both = scored & has_value
+    record["unfilled"] = (field_metrics(estimate, np.where(scored, truth, 1.0), mask=both, floor_m=floor_m)
+                          if both.any() else None)
+    return record
