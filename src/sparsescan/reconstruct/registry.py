@@ -87,6 +87,22 @@ class BiharmonicOptions(OptionsRecord):
                                     "is filled harmonically; off: always biharmonic (default auto).")
 
 
+@dataclass(frozen=True)
+class MorphologicalOptions(OptionsRecord):
+    """Ku et al.'s pipeline; the defaults are the paper's setting (``reconstruct.morphological``)."""
+
+    extrapolate: bool | None = option(None, check="flag", optional=True,
+                                      help="Extend each column's topmost value to the top of the image (default on).")
+    blur: str | None = option(None, check="choice", choices=("gaussian", "none"), optional=True,
+                              help="gaussian: the 5x5 median and Gaussian blurs (default); none: no blur.")
+
+
+def _morphological(acquisition, *, callback=None, **options):
+    from .morphological import morphological
+
+    return morphological(acquisition, callback=callback, **options)
+
+
 def _biharmonic(acquisition, *, callback=None, **options):
     from .biharmonic import biharmonic
 
@@ -167,6 +183,9 @@ RECONSTRUCTORS: dict[str, Reconstructor] = {entry.name: entry for entry in (
                   "Clough-Tocher cubic on the Delaunay triangulation of the samples."),
     Reconstructor("biharmonic", _biharmonic, BiharmonicOptions,
                   "Real-time: smoothest (biharmonic) surface through the samples, coarse-to-fine CG."),
+    Reconstructor("morphological", _morphological, MorphologicalOptions,
+                  "Ku et al. (CRV 2018): inverted depth, diamond dilation, hole closing and fills, "
+                  "extension to the top, median + Gaussian blur."),
     Reconstructor("l1-tv2", _l1_tv2("L1"), L1TV2Options,
                   "L1 of second differences [24] under the sample constraints (primal-dual).",
                   iterative=True, total_iterations=True, fixed={"variant": "L1"}),
@@ -189,5 +208,6 @@ def reconstructor(name: str) -> Reconstructor:
     return RECONSTRUCTORS[name]
 
 
-__all__ = ["AdmmWTCTOptions", "AdmmWTOptions", "BiharmonicOptions", "L1TV2Options", "METHODS", "NoOptions", "RECONSTRUCTORS",
+__all__ = ["AdmmWTCTOptions", "AdmmWTOptions", "BiharmonicOptions", "L1TV2Options", "METHODS", "MorphologicalOptions",
+           "NoOptions", "RECONSTRUCTORS",
            "Reconstructor", "reconstructor"]

@@ -1,0 +1,218 @@
+"""Depth completion on the KITTI protocol: every camera-plane method beside Ku et al.'s baseline.
+
+    python benchmarks/bench_completion.py [--quick] [--data-dir DIR] [--frames 5,6,...] [--methods a,b]
+                                          [--repeats N] [--l1-iterations N] [--json OUT]
+
+1. **The shared raw drive** (kitti/raw 2011_09_26_drive_0009, frames 5-14: those with five sweeps
+   on each side): the sparse input is the frame's own sweep projected into image_02, the
+   ground truth the semi-dense map of :mod:`sparsescan.data.semi_dense_truth` (11 sweeps,
+   occluded and unsupported points removed); both cropped to the benchmark's 1216 x 352. Each
+   method completes the input (``sparsescan.completion.complete_depth``), the result is
+   written and read back as a KITTI depth PNG, and scored as the devkit scores it
+   (``metrics.devkit_score``; mean per image): RMSE, MAE (mm), iRMSE, iMAE (1/km), delta1,
+   and the time per frame (median over frames of the median of ``--repeats`` runs).
+2. **The same table in regions** (ground-truth pixels of each image, pooled over the frames):
+   ``top`` (above each column's topmost input return), ``far`` (truth beyond 40 m), ``edges``
+   (the truth spans more than max(1 m, 10 %) in the pixel's 5 x 5 neighbourhood), ``rest``;
+   with each region's share of the pixels and of each method's squared error.
+3. **The shared object frame** (kitti/000000/camera, 1224 x 370): 20 % of the returns held
+   out (seed 0), scored on them (``completion.complete_heldout``).
+
+One core (thread counts pinned before numpy loads). ``--quick``: frames 8-10, one repeat,
+l1-tv2 capped at 100 iterations. Ratios to the baseline are printed in the same table.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy import ndimage  # noqa: E402
+
+from sparsescan.completion import complete_depth, complete_heldout  # noqa: E402
+from sparsescan.data import load_scene  # noqa: E402
+from sparsescan.data.kitti_depth_png import read_depth_png_m, write_depth_png  # noqa: E402
+from sparsescan.data.kitti_raw import KittiRawDrive  # noqa: E402
+from sparsescan.data.registry import resolve_data_dir  # noqa: E402
+from sparsescan.data.semi_dense_truth import kitti_crop, semi_dense_frame  # noqa: E402
+from sparsescan.metrics import devkit_fill, devkit_score, mean_per_image  # noqa: E402
+from sparsescan.reconstruct.interpolate import clear_pattern_cache  # noqa: E402
+
+BASELINE = "morphological"
+METHODS = ("morphological", "fast-morphological", "biharmonic", "linear", "nearest", "l1-tv2")
+DRIVE = Path("kitti/raw/2011_09_26/2011_09_26_drive_0009_sync")
+FRAMES = tuple(range(5, 15))
+QUICK_FRAMES = (8, 9, 10)
+FAR_M = 40.0
+REGIONS = ("top", "far", "edges", "rest")
+KEYS = ("rmse_mm", "mae_mm", "irmse_per_km", "imae_per_km", "delta1")
+
+
+def _options(method, l1_iterations):
+    return {"max_iterations": l1_iterations} if method == "l1-tv2" else {}
+
+
+def regions(sparse_m, truth_m):
+    """Boolean maps of the regions (module notes) over the ground-truth pixels."""
+    scored = np.isfinite(truth_m)
+    has_input = np.isfinite(sparse_m)
+    top_row = np.where(has_input.any(axis=0), np.argmax(has_input, axis=0), sparse_m.shape[0])
+    top = scored & (np.arange(sparse_m.shape[0])[:, None] < top_row[None, :])
+    far = scored & (truth_m > FAR_M)
+    high = ndimage.maximum_filter(np.where(scored, truth_m, -np.inf), size=5)
+    low = ndimage.minimum_filter(np.where(scored, truth_m, np.inf), size=5)
+    edges = scored & (high - low > np.maximum(1.0, 0.1 * np.where(scored, truth_m, 0.0)))
+    rest = scored & ~(top | far | edges)
+    return {"top": top, "far": far, "edges": edges, "rest": rest}
+
+
+def drive_frames(data_dir, frames):
+    drive = KittiRawDrive(Path(data_dir) / DRIVE)
+    for frame in frames:
+        semi = semi_dense_frame(drive, frame)
+        yield frame, kitti_crop(semi.sparse_m), kitti_crop(semi.truth_m)
+
+
+def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
+    per_image = {method: [] for method in methods}
+    times = {method: [] for method in methods}
+    errors = {method: {region: [] for region in REGIONS} for method in methods}
+    inverse = {method: {region: [] for region in REGIONS} for method in methods}
+    squared = {method: 0.0 for method in methods}
+    counts = {region: 0 for region in REGIONS}
+    total = 0
+    with tempfile.TemporaryDirectory() as folder:
+        for frame, sparse, truth in drive_frames(data_dir, frames):
+            masks = regions(sparse, truth)
+            total += int(np.isfinite(truth).sum())
+            for region in REGIONS:
+                counts[region] += int(masks[region].sum())
+            for method in methods:
+                walls = []
+                for _ in range(repeats):
+                    clear_pattern_cache()
+                    dense, info = complete_depth(sparse, reconstructor=method, **_options(method, l1_iterations))
+                    walls.append(info.wall_s)
+                times[method].append(float(np.median(walls)))
+                path = write_depth_png(Path(folder) / f"{method}-{frame}.png", np.clip(dense, 0.0, None))
+                written = read_depth_png_m(path)
+                score = devkit_score(written, truth)
+                per_image[method].append({key: score[key] for key in (*KEYS, "pixels_scored")})
+                filled = devkit_fill(written)
+                scored = np.isfinite(truth)
+                squared[method] += float(np.sum((filled[scored] - truth[scored]) ** 2))
+                for region in REGIONS:
+                    mask = masks[region]
+                    errors[method][region].append(filled[mask] - truth[mask])
+                    inverse[method][region].append(1000.0 / truth[mask] - 1000.0 / np.maximum(filled[mask], 1e-3))
+    table = []
+    for method in methods:
+        summary = mean_per_image(per_image[method])
+        row = {"method": method, **{key: summary[key] for key in KEYS},
+               "time_ms": 1000.0 * float(np.median(times[method])), "regions": {}}
+        # The regions overlap (a far pixel may be at an edge): shares are of the whole image's error.
+        squared_total = squared[method]
+        for region in REGIONS:
+            error = np.concatenate(errors[method][region])
+            inv = np.concatenate(inverse[method][region])
+            if error.size == 0:
+                continue
+            row["regions"][region] = {
+                "rmse_mm": 1000.0 * float(np.sqrt(np.mean(error ** 2))), "mae_mm": 1000.0 * float(np.mean(np.abs(error))),
+                "irmse_per_km": float(np.sqrt(np.mean(inv ** 2))), "imae_per_km": float(np.mean(np.abs(inv))),
+                "share_of_squared_error": float(np.sum(error ** 2)) / squared_total}
+        table.append(row)
+    return table, {region: counts[region] / total for region in REGIONS}, total
+
+
+def object_rows(data_dir, methods, repeats, l1_iterations):
+    scene = load_scene("kitti/000000/camera", data_dir=data_dir)
+    rows = []
+    for method in methods:
+        walls = []
+        for _ in range(repeats):
+            clear_pattern_cache()
+            record = complete_heldout(scene, reconstructor=method, heldout_share=0.2, rng=0,
+                                      **_options(method, l1_iterations))
+            walls.append(record["reconstruct_s"])
+        rows.append({"method": method, **{key: record[key] for key in KEYS},
+                     "time_ms": 1000.0 * float(np.median(walls))})
+    return rows
+
+
+def _ratio(value, base):
+    return f"{value / base:.2f}x" if base else "-"
+
+
+def print_table(title, rows, baseline_row):
+    print(f"\n{title}")
+    print("| method | RMSE mm | MAE mm | iRMSE 1/km | iMAE 1/km | delta1 % | time ms | RMSE / base | MAE / base | time / base |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for row in rows:
+        print(f"| {row['method']} | {row['rmse_mm']:.0f} | {row['mae_mm']:.0f} | {row['irmse_per_km']:.2f} | "
+              f"{row['imae_per_km']:.2f} | {100 * row['delta1']:.2f} | {row['time_ms']:.1f} | "
+              f"{_ratio(row['rmse_mm'], baseline_row['rmse_mm'])} | {_ratio(row['mae_mm'], baseline_row['mae_mm'])} | "
+              f"{_ratio(row['time_ms'], baseline_row['time_ms'])} |")
+
+
+def print_regions(rows, shares):
+    print("\nBy region (pooled over the frames' ground-truth pixels; share = the region's share of the pixels, "
+          "err = its share of the method's squared error)")
+    header = " | ".join(f"{region} ({100 * shares[region]:.1f} %) RMSE / MAE mm, err" for region in REGIONS)
+    print(f"| method | {header} |")
+    print("| --- |" + " --- |" * len(REGIONS))
+    for row in rows:
+        cells = []
+        for region in REGIONS:
+            cell = row["regions"].get(region)
+            cells.append("-" if cell is None else f"{cell['rmse_mm']:.0f} / {cell['mae_mm']:.0f}, "
+                                                  f"{100 * cell['share_of_squared_error']:.0f} %")
+        print(f"| {row['method']} | " + " | ".join(cells) + " |")
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--data-dir", default=None)
+    parser.add_argument("--frames", default=None, help="Drive frames, comma-separated (default 5-14).")
+    parser.add_argument("--methods", default=None, help=f"Comma-separated (default {','.join(METHODS)}).")
+    parser.add_argument("--repeats", type=int, default=None, help="Runs per frame and method (default 3; quick 1).")
+    parser.add_argument("--l1-iterations", type=int, default=None, help="l1-tv2's cap (default its own; quick 100).")
+    parser.add_argument("--json", default=None, help="Also write the tables as JSON to this file.")
+    args = parser.parse_args(argv)
+    data_dir = resolve_data_dir(args.data_dir)
+    frames = tuple(int(v) for v in args.frames.split(",")) if args.frames else (QUICK_FRAMES if args.quick else FRAMES)
+    methods = tuple(args.methods.split(",")) if args.methods else METHODS
+    if BASELINE not in methods:
+        methods = (BASELINE, *methods)
+    repeats = args.repeats or (1 if args.quick else 3)
+    l1_iterations = args.l1_iterations or (100 if args.quick else None)
+    start = time.perf_counter()
+    drive_table, shares, pixels = drive_rows(data_dir, frames, methods, repeats, l1_iterations)
+    base = next(row for row in drive_table if row["method"] == BASELINE)
+    print_table(f"KITTI raw drive 0009, frames {','.join(map(str, frames))}: 1216 x 352, semi-dense ground truth "
+                f"({pixels} pixels), devkit scoring (mean per image); time per frame, one core", drive_table, base)
+    print_regions(drive_table, shares)
+    object_table = object_rows(data_dir, methods, repeats, l1_iterations)
+    base = next(row for row in object_table if row["method"] == BASELINE)
+    print_table("KITTI object frame 000000 (1224 x 370): 80 % of the returns in, scored on the 20 % held out (seed 0)",
+                object_table, base)
+    print(f"\n{time.perf_counter() - start:.0f} s in all")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"drive": drive_table, "region_shares": shares,
+                                               "object_frame": object_table}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

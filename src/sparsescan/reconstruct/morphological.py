@@ -1,0 +1,159 @@
+"""Ku, Harakeh and Waslander's classical depth completion ("In Defense of Classical Image
+Processing: Fast Depth Completion on the CPU", CRV 2018): the field's reference baseline for a
+projected LiDAR scan, implemented here from the paper's description with scipy.ndimage.
+
+The steps, on the sparse map (empty = 0):
+
+1. **Inversion**: a return z becomes ``D_max - z`` (the paper: 100 m for KITTI's 80 m range;
+   here ``D_max = 1.25 x`` the farthest return, the same ratio on any scale), so that a
+   dilation (a maximum) keeps the *nearer* surface where two meet, and empty stays 0;
+2. **dilation** with a 5 x 5 diamond;
+3. **small hole closure**: a morphological closing with a full 5 x 5 kernel;
+4. **small hole fill**: empty pixels take a full 7 x 7 dilation;
+5. **extension to the top**: above each column's topmost value, the column takes that value
+   (``extrapolate``; the paper's setting);
+6. **large hole fill**: empty pixels take a full 31 x 31 dilation;
+7. **blurs**: a 5 x 5 median blur, then a 5 x 5 Gaussian blur (sigma 1.1, OpenCV's for that
+   size), each written back on the filled pixels only (``blur="gaussian"``; ``"none"`` skips
+   both);
+8. inversion back.
+
+Borders replicate the edge pixel, as OpenCV's median blur does (on a maximum or minimum this is
+no border effect). Pixels still empty after step 6 (more than 15 pixels from any filled pixel:
+in KITTI frames, the bottom corners below the lowest beam) take the nearest filled pixel's
+value, and the result is clipped to the range of the returns, so the map is finite everywhere.
+The samples are not put back: the blurs move them, as in the paper.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy import ndimage
+
+from .._validate import check_choice
+from ..acquisition import Acquisition
+from .interpolate import returned_samples
+from .result import Callback, ReconstructionInfo
+
+#: Blur of step 7: the paper's median + Gaussian, or none.
+BLURS = ("gaussian", "none")
+#: D_max over the farthest return (the paper: 100 m over KITTI's 80 m).
+INVERSION_HEADROOM = 1.25
+#: OpenCV's Gaussian sigma for a 5 x 5 kernel, 0.3 ((5 - 1) / 2 - 1) + 0.8.
+GAUSSIAN_SIGMA = 1.1
+
+_DIAMOND_5 = np.array([[0, 0, 1, 0, 0],
+                       [0, 1, 1, 1, 0],
+                       [1, 1, 1, 1, 1],
+                       [0, 1, 1, 1, 0],
+                       [0, 0, 1, 0, 0]], dtype=bool)
+
+
+def _fill_empty(image: np.ndarray, size: int) -> None:
+    """Empty pixels (0) take a full size x size dilation of ``image`` (in place)."""
+    empty = image <= 0
+    if empty.any():
+        image[empty] = ndimage.maximum_filter(image, size=size, mode="nearest")[empty]
+
+
+def _extend_to_top(image: np.ndarray) -> None:
+    """Above each column's topmost filled pixel, the column takes its value (in place)."""
+    filled = image > 0
+    top = np.argmax(filled, axis=0)
+    columns = np.flatnonzero(filled.any(axis=0))
+    rows = np.arange(image.shape[0])[:, None]
+    above = rows < top[None, columns]
+    image[:, columns] = np.where(above, image[top[columns], columns][None, :], image[:, columns])
+
+
+def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarray, *,
+                       extrapolate: bool = True, blur: str = "gaussian") -> np.ndarray:
+    """Ku et al.'s pipeline on samples at flat ``indices`` with depth ``values`` (all > 0).
+
+    Parameters
+    ----------
+    shape : tuple of int
+        (H, W).
+    indices : numpy.ndarray
+        Flat indices of the samples.
+    values : numpy.ndarray
+        Their depth, > 0.
+    extrapolate : bool
+        Step 5, the extension to the top.
+    blur : str
+        ``"gaussian"`` (median then Gaussian, the paper's) or ``"none"``.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64 (H, W), finite, within [min(values), max(values)].
+    """
+    blur = check_choice(blur, name="blur", choices=BLURS)
+    low, high = float(values.min()), float(values.max())
+    d_max = INVERSION_HEADROOM * high
+    image = np.zeros(shape, dtype=np.float64)
+    image.ravel()[indices] = d_max - values
+    image = ndimage.grey_dilation(image, footprint=_DIAMOND_5, mode="nearest")
+    image = ndimage.grey_closing(image, size=(5, 5), mode="nearest")
+    _fill_empty(image, 7)
+    if extrapolate:
+        _extend_to_top(image)
+    _fill_empty(image, 31)
+    if blur == "gaussian":
+        filled = image > 0
+        image[filled] = ndimage.median_filter(image, size=5, mode="nearest")[filled]
+        filled = image > 0
+        image[filled] = ndimage.gaussian_filter(image, GAUSSIAN_SIGMA, mode="mirror",
+                                                truncate=2.0 / GAUSSIAN_SIGMA)[filled]
+    empty = image <= 0
+    if empty.any():
+        rows, cols = ndimage.distance_transform_edt(empty, return_distances=False, return_indices=True)
+        image = image[rows, cols]
+    return np.clip(d_max - image, low, high)
+
+
+def morphological(acquisition: Acquisition, *, callback: Callback | None = None, extrapolate: bool = True,
+                  blur: str = "gaussian") -> tuple[np.ndarray, ReconstructionInfo]:
+    """Ku et al.'s classical depth completion (CRV 2018) of the acquisition's returned samples.
+
+    Parameters
+    ----------
+    acquisition : Acquisition
+        The samples; no-returns (NaN) are left out. Depth must be > 0 (a camera-plane scan).
+    callback : callable, optional
+        ``callback(1, depth, record)`` once, with the result.
+    extrapolate : bool
+        Extend each column's topmost value to the top of the image (the paper's setting).
+    blur : str
+        ``"gaussian"``: the median and Gaussian blurs (the paper's setting); ``"none"``.
+
+    Returns
+    -------
+    depth : numpy.ndarray
+        float64 (H, W), finite, within the range of the samples.
+    info : ReconstructionInfo
+        One iteration, no objective, the wall time.
+
+    Raises
+    ------
+    ValueError
+        A sample depth <= 0, or ``blur`` not one of :data:`BLURS`.
+    """
+    if callback is not None and not callable(callback):
+        raise TypeError(f"callback must be callable or None; got {type(callback).__name__}")
+    start = time.perf_counter()
+    indices, values = returned_samples(acquisition)
+    if (values <= 0).any():
+        raise ValueError("the morphological pipeline inverts depth: every returned sample must be > 0")
+    depth = morphological_fill(acquisition.shape, indices, values, extrapolate=bool(extrapolate), blur=blur)
+    wall = time.perf_counter() - start
+    if callback is not None:
+        callback(1, depth, {"iteration": 1, "objective": None, "wall_s": wall})
+    return depth, ReconstructionInfo(method="morphological", iterations=1, objective=None, wall_s=wall, converged=True,
+                                     options={"extrapolate": bool(extrapolate), "blur": blur,
+                                              "samples_used": int(indices.size)})
+
+
+__all__ = ["BLURS", "morphological", "morphological_fill"]

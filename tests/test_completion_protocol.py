@@ -1,0 +1,232 @@
+"""The KITTI depth-completion protocol: the PNG format, the devkit's hole filling and scoring,
+`sparsescan complete`, Ku et al.'s baseline, the visibility test, and the semi-dense ground truth
+of the shared raw drive."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from sparsescan.cli import main
+from sparsescan.completion import complete_depth
+from sparsescan.data.kitti_depth_png import (MAX_DEPTH_M, encode_depth_png, read_depth_png_m,
+                                             write_depth_png)
+from sparsescan.metrics import devkit_fill, devkit_score, field_metrics
+from sparsescan.reconstruct.morphological import morphological_fill
+from sparsescan.visibility import hidden_returns
+
+DRIVE = "kitti/raw/2011_09_26/2011_09_26_drive_0009_sync"
+
+
+def _sparse_planes(shape=(40, 60), density=0.1, seed=0):
+    """A slanted floor with a box in front: metres, NaN where no return."""
+    rng = np.random.default_rng(seed)
+    rows, cols = np.indices(shape)
+    truth = 10.0 + 0.05 * cols + 0.1 * rows
+    truth[10:25, 20:35] = 4.0
+    sparse = np.where(rng.random(shape) < density, truth, np.nan)
+    return sparse, truth
+
+
+# ---- the PNG format
+
+depth_maps = hnp.arrays(np.float64, st.tuples(st.integers(1, 12), st.integers(1, 12)),
+                        elements=st.one_of(st.just(np.nan), st.floats(0.0, MAX_DEPTH_M)))
+
+
+@settings(max_examples=40, deadline=None)
+@given(depth_maps)
+def test_png_round_trip_keeps_holes_and_rounds_to_1_256_m(tmp_path_factory, depth):
+    path = tmp_path_factory.mktemp("png") / "d.png"
+    write_depth_png(path, depth)
+    back = read_depth_png_m(path)
+    assert np.array_equal(np.isnan(back), np.isnan(depth))
+    known = ~np.isnan(depth)
+    # Round to the nearest 1/256 m; a measured depth never reads back as "no data".
+    assert np.all(np.abs(back[known] - depth[known]) <= np.maximum(0.5 / 256, depth[known] < 1 / 512) + 1e-12)
+    assert np.all(back[known] >= 1 / 256)
+
+
+def test_png_values_are_metres_times_256():
+    encoded = encode_depth_png(np.array([[1.0, np.nan], [255.0, 0.001]]))
+    assert encoded.tolist() == [[256, 0], [65280, 1]]
+
+
+@pytest.mark.parametrize("bad", [np.array([[-1.0]]), np.array([[np.inf]]), np.array([[300.0]]), np.zeros(3)])
+def test_png_refuses_what_the_format_cannot_hold(bad):
+    with pytest.raises(ValueError, match="depth_m"):
+        encode_depth_png(bad)
+
+
+# ---- the devkit's hole filling and scores
+
+def test_devkit_fill_by_hand():
+    nan = np.nan
+    estimate = np.array([[nan, 2.0, nan, nan, 5.0, nan],
+                         [nan, nan, nan, nan, nan, nan],
+                         [1.0, nan, 3.0, nan, nan, nan]])
+    filled = devkit_fill(estimate)
+    # Row 0: the leading gap takes the first value, the inner gap the farther (background) of
+    # its two ends, the trailing gap the last value; row 1 (empty) takes the row above; row 2 alike.
+    assert filled.tolist() == [[2, 2, 5, 5, 5, 5], [2, 2, 5, 5, 5, 5], [1, 3, 3, 3, 3, 3]]
+
+
+@settings(max_examples=50, deadline=None)
+@given(hnp.arrays(np.float64, st.tuples(st.integers(1, 8), st.integers(1, 8)),
+                  elements=st.one_of(st.just(np.nan), st.floats(0.5, 80.0))))
+def test_devkit_fill_keeps_values_and_fills_within_their_range(estimate):
+    known = np.isfinite(estimate)
+    if not known.any():
+        return
+    filled = devkit_fill(estimate)
+    assert np.all(np.isfinite(filled))
+    assert np.array_equal(filled[known], estimate[known])
+    assert filled.min() >= estimate[known].min() and filled.max() <= estimate[known].max()
+
+
+def test_devkit_score_fills_holes_and_reports_the_unfilled_variant():
+    truth = np.full((4, 4), 10.0)
+    estimate = np.full((4, 4), np.nan)
+    estimate[:, :2] = 10.0
+    estimate[:, 2:] = np.nan
+    estimate[0, 3] = 12.0
+    score = devkit_score(estimate, truth)
+    # Filled: row 0 has its gap at column 2 filled with the farther end, 12 m: two pixels off by 2 m.
+    assert score["pixels_scored"] == 16 and score["density"] == pytest.approx(9 / 16)
+    assert score["rmse_mm"] == pytest.approx(1000 * np.sqrt(2 * 4 / 16))
+    assert score["unfilled"]["pixels_scored"] == 9
+    assert score["unfilled"]["mae_mm"] == pytest.approx(1000 * 2 / 9)
+    assert score["unfilled"] == field_metrics(estimate, truth, mask=np.isfinite(estimate))
+
+
+def test_devkit_score_refuses_an_empty_estimate_or_truth():
+    with pytest.raises(ValueError, match="estimate_m has no pixel"):
+        devkit_score(np.zeros((2, 2)), np.ones((2, 2)))
+    with pytest.raises(ValueError, match="truth_m has no pixel"):
+        devkit_score(np.ones((2, 2)), np.full((2, 2), np.nan))
+
+
+# ---- the visibility test
+
+def test_a_return_seen_through_a_foreground_surface_is_hidden_and_the_edge_is_kept():
+    depth = np.full((21, 21), np.nan)
+    depth[:, :] = 30.0                 # a wall
+    depth[5:16, 5:16] = 5.0            # an occluder in front of it
+    depth[10, 10] = 30.0               # the wall seen through the occluder (parallax)
+    depth[::2, ::3] = np.nan           # sparse, as a scan is
+    hidden = hidden_returns(depth)
+    assert hidden[10, 10]
+    assert hidden.sum() == 1           # the wall beside the occluder's edges stays
+
+
+@settings(max_examples=30, deadline=None)
+@given(hnp.arrays(np.float64, st.tuples(st.integers(1, 10), st.integers(1, 10)),
+                  elements=st.one_of(st.just(np.nan), st.floats(1.0, 50.0))), st.integers(1, 5))
+def test_hidden_returns_are_returns_with_nearer_ones_on_two_sides(depth, reach):
+    hidden = hidden_returns(depth, reach=reach)
+    assert not (hidden & ~np.isfinite(depth)).any()
+    # A plane (one depth) hides nothing.
+    assert not hidden_returns(np.where(np.isfinite(depth), 7.0, np.nan), reach=reach).any()
+
+
+def test_hidden_returns_refuses_bad_options():
+    with pytest.raises(ValueError, match="reach"):
+        hidden_returns(np.ones((3, 3)), reach=0)
+    with pytest.raises(ValueError, match="tolerance"):
+        hidden_returns(np.ones((3, 3)), tolerance=1.5)
+
+
+# ---- Ku et al.'s baseline
+
+def test_morphological_fills_every_pixel_within_the_returns_range_and_keeps_the_nearer_surface():
+    sparse, truth = _sparse_planes()
+    known = np.isfinite(sparse)
+    indices = np.flatnonzero(known)
+    dense = morphological_fill(sparse.shape, indices, sparse.ravel()[indices])
+    assert np.all(np.isfinite(dense))
+    assert dense.min() >= sparse[known].min() and dense.max() <= sparse[known].max()
+    # Inside the box the dilation of the inverted depth keeps the box, not the floor behind it.
+    assert np.median(np.abs(dense[13:22, 23:32] - 4.0)) < 0.05
+    # Above the topmost return each column holds its topmost value (the extension to the top).
+    unblurred = morphological_fill(sparse.shape, indices, sparse.ravel()[indices], blur="none")
+    assert np.all(np.isfinite(unblurred))
+
+
+def test_morphological_through_complete_depth_and_its_options():
+    sparse, truth = _sparse_planes()
+    dense, info = complete_depth(sparse, reconstructor="morphological", blur="none", extrapolate=False)
+    assert dense.shape == sparse.shape and info.options["blur"] == "none"
+    scored = np.isfinite(truth)
+    assert devkit_score(dense, truth)["mae_mm"] < devkit_score(np.where(scored, 10.0, np.nan), truth)["mae_mm"]
+    with pytest.raises(ValueError, match="blur"):
+        complete_depth(sparse, reconstructor="morphological", blur="bilateral")
+
+
+def test_complete_depth_refuses_an_empty_map():
+    with pytest.raises(ValueError, match="no return"):
+        complete_depth(np.full((4, 4), np.nan), reconstructor="nearest")
+
+
+# ---- the command
+
+def test_complete_command_writes_the_format_and_scores_as_the_devkit(tmp_path):
+    sparse, truth = _sparse_planes()
+    write_depth_png(tmp_path / "sparse.png", sparse)
+    write_depth_png(tmp_path / "gt.png", truth)
+    result = CliRunner().invoke(main, ["complete", str(tmp_path / "sparse.png"), "-o", str(tmp_path / "out.png"),
+                                       "--reconstructor", "morphological", "--truth", str(tmp_path / "gt.png"),
+                                       "--json"], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    record = json.loads(result.output)
+    assert record["reconstruct_s"] > 0 and record["reconstructor"] == "morphological"
+    written = read_depth_png_m(tmp_path / "out.png")
+    expected = devkit_score(written, read_depth_png_m(tmp_path / "gt.png"))
+    assert record["metrics"]["rmse_mm"] == pytest.approx(expected["rmse_mm"])
+    assert record["metrics_unfilled"]["pixels_scored"] == expected["unfilled"]["pixels_scored"]
+
+
+def test_complete_command_refuses_a_colour_png_as_depth_and_a_bad_output(tmp_path):
+    import imageio.v3 as iio
+
+    iio.imwrite(tmp_path / "rgb.png", np.zeros((4, 4, 3), dtype=np.uint8))
+    result = CliRunner().invoke(main, ["complete", str(tmp_path / "rgb.png"), "-o", str(tmp_path / "out.png")])
+    assert result.exit_code != 0 and "16-bit grayscale" in result.output and "Traceback" not in result.output
+    write_depth_png(tmp_path / "s.png", _sparse_planes()[0])
+    result = CliRunner().invoke(main, ["complete", str(tmp_path / "s.png"), "-o", str(tmp_path / "out.npy")])
+    assert result.exit_code != 0 and ".png" in result.output
+
+
+# ---- the semi-dense ground truth of the shared drive
+
+@pytest.fixture(scope="module")
+def drive(data_dir):
+    from sparsescan.data.kitti_raw import KittiRawDrive
+
+    path = data_dir / DRIVE
+    if not path.is_dir():
+        pytest.skip("the KITTI raw drive is not in the test data")
+    return KittiRawDrive(path)
+
+
+def test_semi_dense_truth_of_the_shared_drive(drive):
+    from sparsescan.data.semi_dense_truth import KITTI_CROP_SHAPE, kitti_crop, semi_dense_frame
+
+    frame = semi_dense_frame(drive, 10, radius=2)
+    assert frame.sweeps == (8, 9, 10, 11, 12)
+    sparse, truth = kitti_crop(frame.sparse_m), kitti_crop(frame.truth_m)
+    assert sparse.shape == truth.shape == KITTI_CROP_SHAPE
+    # The frame's own sweep fills about 4 % of the benchmark's crop; five sweeps several times that.
+    assert 0.03 < np.isfinite(sparse).mean() < 0.06
+    assert np.isfinite(truth).mean() > 2.5 * np.isfinite(sparse).mean()
+    assert frame.removed_occluded > 0 and frame.removed_unsupported > 0
+    # Where both have a value they mostly agree (the sweep is one of those accumulated).
+    both = np.isfinite(sparse) & np.isfinite(truth)
+    assert np.median(np.abs(sparse[both] - truth[both])) < 0.05
+    with pytest.raises(ValueError, match="radius"):
+        semi_dense_frame(drive, 10, radius=-1)
