@@ -230,3 +230,24 @@ def test_semi_dense_truth_of_the_shared_drive(drive):
     assert np.median(np.abs(sparse[both] - truth[both])) < 0.05
     with pytest.raises(ValueError, match="radius"):
         semi_dense_frame(drive, 10, radius=-1)
+
+
+# ---- l1-tv2 whatever the depth's scale
+
+def test_l1_tv2_converges_alike_at_80_m_and_256_m_scales():
+    from sparsescan.acquisition import Acquisition
+    from sparsescan.reconstruct import reconstruct
+
+    sparse, truth = _sparse_planes(shape=(48, 96), density=0.05, seed=3)
+    known = np.isfinite(sparse)
+    indices = np.flatnonzero(known)
+    results = {}
+    for scale in (80.0, 256.0):
+        acquisition = Acquisition(shape=sparse.shape, indices=indices, values=sparse.ravel()[indices] / scale,
+                                  stages=(), sampler="scan", ratio_target=float(known.mean()))
+        depth, info = reconstruct(acquisition, method="l1-tv2")
+        assert info.converged and info.iterations < 2000
+        assert np.array_equal(depth.ravel()[indices], acquisition.values)   # the samples exactly
+        results[scale] = (depth * scale, info.iterations)
+    assert results[80.0][1] == results[256.0][1]
+    assert np.max(np.abs(results[80.0][0] - results[256.0][0])) < 1e-3 * np.nanmax(sparse)

@@ -303,31 +303,47 @@ def l1_tv2(acquisition: Acquisition, *, variant: str = "L1", epsilon: float = 0.
         raise TypeError(f"callback must be callable or None; got {type(callback).__name__}")
     start = time.perf_counter()
     pattern = sample_pattern(acquisition)
+    # The iteration runs on depth divided by the largest sample, so that its steps, its stopping
+    # test, its iteration count and its biharmonic start (whose edge test is on the depth's
+    # scale) do not depend on the depth's scale (a map normalised by 256 m instead of 80 m took
+    # the 2,000-iteration cap instead of ~700 iterations before).
+    peak = float(np.max(np.abs(pattern.values)))
+    peak = peak if peak > 0 else 1.0
     if initial is None:
-        initial, _ = biharmonic(acquisition)
+        scaled = Acquisition(shape=acquisition.shape, indices=pattern.indices, values=pattern.values / peak,
+                             stages=(), sampler=acquisition.sampler, ratio_target=acquisition.ratio_target)
+        initial = biharmonic(scaled)[0] * peak
     else:
         initial = np.asarray(initial, dtype=np.float64)
         if initial.shape != acquisition.shape:
             raise ValueError(f"initial must have the acquisition's shape {acquisition.shape}; got {initial.shape}")
         if not np.all(np.isfinite(initial)):
             raise ValueError("initial must be finite everywhere")
-    solver = L1TV2Solver(acquisition.shape, pattern.indices, pattern.values, variant=variant,
-                         epsilon=epsilon, initial=initial, sigma=sigma, engine=engine)
+    solver = L1TV2Solver(acquisition.shape, pattern.indices, pattern.values / peak, variant=variant,
+                         epsilon=epsilon / peak, initial=initial / peak, sigma=sigma, engine=engine)
     setup_s = time.perf_counter() - start
-    initial_objective = solver.objective
+    initial_objective = solver.objective * peak
     history = []
     converged = False
     stopped_by_callback = False
     while solver.iteration < max_iterations:
         record = solver.step()
-        history.append({k: record[k] for k in ("iteration", "objective", "relative_change")})
-        if callback is not None and callback(solver.iteration, solver.z, record) is True:
+        history.append({"iteration": record["iteration"], "objective": record["objective"] * peak,
+                        "relative_change": record["relative_change"]})
+        if callback is not None and callback(solver.iteration, solver.z * peak,
+                                             dict(record, objective=record["objective"] * peak)) is True:
             stopped_by_callback = True
             break
         if solver.converged(tol):
             converged = True
             break
-    z = solver.result()
+    z = solver.result() * peak
+    # Back on the samples' own scale, the projection onto the constraints again, in float64: so
+    # that they hold exactly there too (a product with peak is not exact).
+    flat = z.reshape(-1)
+    flat[pattern.indices] = np.clip(flat[pattern.indices], pattern.values - epsilon, pattern.values + epsilon)
+    excess = np.maximum(pattern.values - epsilon - flat[pattern.indices], flat[pattern.indices] - pattern.values - epsilon)
+    violation = float(max(excess.max(), 0.0)) if excess.size else 0.0
     objective = tv2_objective(z, variant=variant)
     wall = time.perf_counter() - start
     method = "l1-tv2" if variant == "L1" else "l1-tv2-diag"
@@ -337,7 +353,7 @@ def l1_tv2(acquisition: Acquisition, *, variant: str = "L1", epsilon: float = 0.
         options={"variant": variant, "epsilon": epsilon, "tol": tol, "max_iterations": max_iterations,
                  "solver": "pdhg", "engine": solver.engine, "sigma": solver.sigma, "tau": solver.tau,
                  "initial_objective": initial_objective,
-                 "constraint_violation": solver.constraint_violation(z),
+                 "constraint_violation": violation, "depth_scale": peak,
                  "samples_used": int(pattern.indices.size), "setup_s": setup_s,
                  "stopped_by_callback": stopped_by_callback},
         history=tuple(history),
