@@ -111,6 +111,20 @@ def _cases():
     add("stream", lambda c, o: ["stream", "synthetic/planes-moving?frames=2", "--ratio", "0.2",
                                 "--points", str(o / "cloud.ply")], "points-without-geometry")
 
+    # complete: every damaged PNG as SPARSE, --truth or --image; no return; bad outputs
+    for name in ("random-png", "empty-png", "huge-png", "long-side-png", "truncated-png", "missing", "folder",
+                 "colour-png", "no-returns-depth"):
+        add("complete", lambda c, o, n=name: ["complete", str(c["scenes"][n]), "-o", str(o / "d.png")], name)
+    for option, names in (("--truth", ("random-png", "truncated-png", "colour-png", "no-returns-depth")),
+                          ("--image", ("random-png", "small-colour-png", "no-returns-depth"))):
+        for name in names:
+            add("complete", lambda c, o, p=option, n=name: ["complete", str(c["valid"]["depth_png"]), "-o",
+                                                             str(o / "d.png"), p, str(c["scenes"][n])],
+                f"{option[2:]}-{name}")
+    for name, target in (("missing-folder", "missing/d.png"), ("extension", "d.npy")):
+        add("complete", lambda c, o, t=target: ["complete", str(c["valid"]["depth_png"]), "-o", str(o / t)],
+            f"output-{name}")
+
     # experiment, reproduce, report: damaged specs and stores
     for name in ("not-toml", "empty", "binary"):
         add("experiment", lambda c, o, n=name: ["experiment", str(c["specs"][n]), "--store", str(o / "s.sqlite")],

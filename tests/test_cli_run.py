@@ -312,7 +312,8 @@ def test_run_heldout_points_mark_the_input_returns_and_the_figure_is_written(kit
                           "--points", str(path), "-o", str(figure), "--json"])
     assert result.exit_code == 0, result.output
     record = json.loads(result.output)
-    assert _ply_vertices(path)["measured"].sum() == record["points_measured"] == record["input_returns"]
+    assert (_ply_vertices(path)["measured"].sum() == record["points_measured"]
+            == record["input_returns"] + record["hidden_returns"])  # hidden returns were measured, then dropped
     assert record["figure"] == str(figure) and iio.imread(figure).shape[1] > 1000
 
 

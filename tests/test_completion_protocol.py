@@ -251,3 +251,44 @@ def test_l1_tv2_converges_alike_at_80_m_and_256_m_scales():
         results[scale] = (depth * scale, info.iterations)
     assert results[80.0][1] == results[256.0][1]
     assert np.max(np.abs(results[80.0][0] - results[256.0][0])) < 1e-3 * np.nanmax(sparse)
+
+
+# ---- what real scans need: visibility, the stated extrapolation above the top, clipping
+
+def _occluded_scan():
+    """A wall at 30 m behind a 5 m occluder, scanned on every third row (beams); three returns of
+    the wall land inside the occluder (parallax), sandwiched between its returns."""
+    truth = np.full((30, 40), 30.0)
+    truth[8:22, 10:30] = 5.0
+    sparse = np.full(truth.shape, np.nan)
+    sparse[2::3] = truth[2::3]
+    for row, col in ((11, 15), (14, 20), (17, 25)):
+        sparse[row, col] = 30.0
+    return sparse, truth
+
+
+def test_visibility_drops_the_returns_seen_through_an_occluder():
+    sparse, truth = _occluded_scan()
+    inside = np.zeros(truth.shape, dtype=bool)
+    inside[10:19, 12:28] = True          # the occluder away from its edges (where interpolation blurs)
+    errors = {}
+    for visibility in (True, False):
+        dense, _ = complete_depth(sparse, reconstructor="linear", visibility=visibility)
+        errors[visibility] = np.abs(dense - truth)[inside].max()
+    assert errors[True] < 0.5 < 20 < errors[False]
+
+
+def test_above_the_topmost_return_the_column_is_extended_and_the_output_is_clipped():
+    sparse, truth = _sparse_planes(shape=(40, 60), density=0.2, seed=1)
+    sparse[:12] = np.nan                                   # nothing measured in the top rows
+    known = np.isfinite(sparse)
+    for method in ("linear", "biharmonic", "l1-tv2"):
+        dense, _ = complete_depth(sparse, reconstructor=method)
+        assert dense.min() >= sparse[known].min() and dense.max() <= sparse[known].max()
+        top = np.argmax(known, axis=0)
+        for col in range(0, 60, 7):
+            assert np.all(dense[:top[col], col] == dense[top[col], col])
+        left, _ = complete_depth(sparse, reconstructor=method, above_top="method")
+        assert np.array_equal(left[12:][known[12:]], dense[12:][known[12:]])
+    with pytest.raises(ValueError, match="above_top"):
+        complete_depth(sparse, reconstructor="linear", above_top="mirror")

@@ -235,7 +235,7 @@ def test_heldout_returns_are_the_scans_returns_under_either_unknown_policy(camer
 def test_completion_scores_only_the_heldout_returns(camera):
     record = complete_heldout(camera, reconstructor="nearest", heldout_share=0.2, rng=0)
     heldout = record["heldout"]
-    assert record["input_returns"] + record["heldout_returns"] == camera.valid.sum()
+    assert record["input_returns"] + record["hidden_returns"] + record["heldout_returns"] == camera.valid.sum()
     truth_m = camera.to_original(np.nan_to_num(camera.depth))
     by_hand = field_metrics(camera.to_original(record["depth"]), truth_m, mask=heldout)
     assert record["rmse_mm"] == pytest.approx(by_hand["rmse_mm"]) and record["pixels_scored"] == heldout.sum()

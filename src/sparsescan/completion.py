@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import logging
 import time
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import RngLike, check_fraction, make_rng
+from ._validate import RngLike, check_choice, check_fraction, make_rng
 from .acquisition import Acquisition
 from .metrics import field_score
 from .scene import Scene
@@ -81,13 +82,103 @@ def split_heldout(scene: Scene, *, heldout_share: float, rng: RngLike = None) ->
     return input_scene, heldout
 
 
-def scan_acquisition(scene: Scene, params: dict[str, Any]) -> Acquisition:
-    """Every known pixel of ``scene`` measured in one stage ("scan"), as the sensor records it."""
+#: What a completion does above each column's topmost return, where a camera sees and the LiDAR
+#: does not: "extend" repeats the reconstruction at that return up to the image's top edge (a
+#: column's topmost return is most often a wall, a trunk or a pole: upright, so of constant depth
+#: up the column); "method" leaves it to the reconstructor's interpolant.
+ABOVE_TOP = ("extend", "method")
+
+
+@dataclass(frozen=True, eq=False)
+class ScanInput:
+    """A scan made ready for a reconstructor: the input scene (hidden returns dropped), its
+    acquisition (every return measured in one stage, "scan"), and how many returns the
+    visibility step dropped."""
+
+    scene: Scene
+    acquisition: Acquisition
+    hidden_returns: int
+
+
+def prepare_scan(scene: Scene, *, visibility: bool | None = None, params: dict[str, Any] | None = None) -> ScanInput:
+    """The scan of ``scene`` (its known pixels) as a reconstructor's input.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scan.
+    visibility : bool or None
+        Drop the returns hidden behind a nearer surface in the camera's view
+        (:func:`sparsescan.visibility.hidden_returns`); None: on for a camera-plane scene, off
+        otherwise (a range image is the LiDAR's own view: nothing in it is hidden).
+    params : dict, optional
+        Recorded in the acquisition's ``params``.
+
+    Returns
+    -------
+    ScanInput
+        The input scene, its acquisition and the count of dropped returns.
+
+    Raises
+    ------
+    ValueError
+        When the visibility step would leave no return.
+    """
+    from .visibility import hidden_returns
+
+    if visibility is None:
+        visibility = scene.metadata.get("format") == "camera-plane"
+    hidden = np.zeros(scene.shape, dtype=bool)
+    if visibility:
+        hidden = hidden_returns(np.where(scene.valid, scene.to_original(scene.depth), np.nan))
+    if hidden.any():
+        if hidden.sum() == scene.valid.sum():
+            raise ValueError("the visibility step hides every return; complete with visibility=False")
+        visible = scene.valid & ~hidden
+        scene = Scene(depth=np.where(visible, scene.depth, np.nan), valid=visible, name=scene.name, unit=scene.unit,
+                      unit_scale=scene.unit_scale, unit_offset=scene.unit_offset, color=scene.color,
+                      geometry=scene.geometry, metadata=dict(scene.metadata, original_valid=visible))
     lidar = SimulatedLidar(scene)
     indices = np.flatnonzero(scene.valid.ravel())
     lidar.measure(indices, stage="scan")
-    return Acquisition.measured_by(lidar, sampler="scan", ratio_target=indices.size / scene.size, pattern_kind="full",
-                                   pattern_code=scene.valid.ravel().copy(), params=params)
+    acquisition = Acquisition.measured_by(lidar, sampler="scan", ratio_target=indices.size / scene.size,
+                                          pattern_kind="full", pattern_code=scene.valid.ravel().copy(),
+                                          params=dict(params or {}, visibility=bool(visibility)))
+    return ScanInput(scene=scene, acquisition=acquisition, hidden_returns=int(hidden.sum()))
+
+
+def finish_scan(depth: NDArray[np.float64], scan: ScanInput, *, above_top: str | None = None) -> NDArray[np.float64]:
+    """A reconstruction of a real scan made what the scan supports: clipped to the range of its
+    returns (no interpolant's overshoot, no negative depth) and, above each column's topmost
+    return, as ``above_top`` states.
+
+    Parameters
+    ----------
+    depth : numpy.ndarray
+        The reconstruction (H, W), normalised like the scene.
+    scan : ScanInput
+        What it was reconstructed from.
+    above_top : str or None
+        One of :data:`ABOVE_TOP`; None: "extend" on a camera plane, "method" otherwise.
+
+    Returns
+    -------
+    numpy.ndarray
+        The finished map (a new array).
+    """
+    scene = scan.scene
+    if above_top is None:
+        above_top = "extend" if scene.metadata.get("format") == "camera-plane" else "method"
+    above_top = check_choice(above_top, name="above_top", choices=ABOVE_TOP)
+    values = scan.acquisition.values[np.isfinite(scan.acquisition.values)]
+    finished = np.clip(np.asarray(depth, dtype=np.float64), values.min(), values.max())
+    if above_top == "extend":
+        known = scene.valid
+        columns = np.flatnonzero(known.any(axis=0))
+        top = np.argmax(known[:, columns], axis=0)
+        above = np.arange(scene.shape[0])[:, None] < top[None, :]
+        finished[:, columns] = np.where(above, finished[top, columns][None, :], finished[:, columns])
+    return finished
 
 
 def sparse_depth_scene(sparse_m: ArrayLike, *, color: ArrayLike | None = None, name: str = "sparse depth") -> Scene:
@@ -136,6 +227,7 @@ def sparse_depth_scene(sparse_m: ArrayLike, *, color: ArrayLike | None = None, n
 
 
 def complete_depth(sparse_m: ArrayLike, *, reconstructor: str, color: ArrayLike | None = None,
+                   visibility: bool = True, above_top: str = "extend",
                    **options: Any) -> tuple[NDArray[np.float64], ReconstructionInfo]:
     """Complete a sparse depth map in metres with ``reconstructor`` (KITTI's depth completion).
 
@@ -147,6 +239,10 @@ def complete_depth(sparse_m: ArrayLike, *, reconstructor: str, color: ArrayLike 
         A reconstruction method (``sparsescan.reconstruct.METHODS``).
     color : array_like, optional
         The colour view, uint8 (H, W, 3), for methods that use one.
+    visibility : bool
+        Drop the returns hidden behind a nearer surface first (:func:`prepare_scan`).
+    above_top : str
+        Above each column's topmost return: one of :data:`ABOVE_TOP` (:func:`finish_scan`).
     **options
         The reconstructor's keyword options.
 
@@ -164,12 +260,14 @@ def complete_depth(sparse_m: ArrayLike, *, reconstructor: str, color: ArrayLike 
     """
     from .reconstruct import reconstruct
 
-    scene = sparse_depth_scene(sparse_m, color=color)
-    depth, info = reconstruct(scan_acquisition(scene, {}), method=reconstructor, **options)
-    return scene.to_original(depth), info
+    above_top = check_choice(above_top, name="above_top", choices=ABOVE_TOP)
+    scan = prepare_scan(sparse_depth_scene(sparse_m, color=color), visibility=bool(visibility))
+    depth, info = reconstruct(scan.acquisition, method=reconstructor, **options)
+    return scan.scene.to_original(finish_scan(depth, scan, above_top=above_top)), info
 
 
 def complete_heldout(scene: Scene, *, reconstructor: str, heldout_share: float = 0.2, rng: RngLike = 0,
+                     visibility: bool | None = None, above_top: str | None = None,
                      **options: Any) -> dict[str, Any]:
     """Complete ``scene``'s scan from (1 - heldout_share) of its returns with ``reconstructor`` (a
     name of :func:`sparsescan.reconstruct.reconstruct`, ``options`` its keyword options) and score
@@ -186,6 +284,10 @@ def complete_heldout(scene: Scene, *, reconstructor: str, heldout_share: float =
         The share of the returns held out for scoring, in (0, 1).
     rng : numpy.random.Generator, int or None
         The randomness of the held-out draw.
+    visibility : bool or None
+        The visibility step of :func:`prepare_scan` (None: on for a camera plane).
+    above_top : str or None
+        As :func:`finish_scan` (None: "extend" on a camera plane).
     **options
         The reconstructor's keyword options.
 
@@ -199,17 +301,19 @@ def complete_heldout(scene: Scene, *, reconstructor: str, heldout_share: float =
     input_scene, heldout = split_heldout(scene, heldout_share=heldout_share, rng=rng)
     logger.info("%s: %d returns as input, %d held out for scoring", scene.name, int(input_scene.valid.sum()),
                 int(heldout.sum()))
-    acquisition = scan_acquisition(input_scene, {"heldout_share": heldout_share})
-    indices = acquisition.indices
+    scan = prepare_scan(input_scene, visibility=visibility, params={"heldout_share": heldout_share})
     start = time.perf_counter()
-    depth, info = reconstruct(acquisition, method=reconstructor, **options)
+    depth, info = reconstruct(scan.acquisition, method=reconstructor, **options)
     wall = time.perf_counter() - start
+    depth = finish_scan(depth, scan, above_top=above_top)
     record = {"scene": scene.name, "reconstructor": reconstructor, "heldout_share": heldout_share,
-              "input_returns": int(indices.size), "heldout_returns": int(heldout.sum()),
+              "input_returns": int(scan.acquisition.indices.size), "hidden_returns": scan.hidden_returns,
+              "heldout_returns": int(heldout.sum()),
               "reconstruct_s": wall, "iterations": info.iterations,
               **field_score(depth, scene.with_unknown_policy("mask"), mask=heldout), "depth": depth,
               "heldout": heldout}
     return record
 
 
-__all__ = ["complete_depth", "complete_heldout", "scan_acquisition", "sparse_depth_scene", "split_heldout"]
+__all__ = ["ABOVE_TOP", "ScanInput", "complete_depth", "complete_heldout", "finish_scan", "prepare_scan",
+           "sparse_depth_scene", "split_heldout"]

@@ -215,5 +215,18 @@ def build_corpus(folder: Path) -> dict[str, dict[str, Path]]:
         path.write_bytes(data)
         stores[name] = path
 
+    # KITTI depth-completion files (`complete`): a good sparse map, one with no return, a colour image.
+    from sparsescan.data.kitti_depth_png import write_depth_png
+
+    good_depth = write_depth_png(folder / "valid-depth.png", np.where(np.arange(48 * 64).reshape(48, 64) % 7 == 0,
+                                                                      12.5, np.nan))
+    put_scene("no-returns-depth", ".png", b"")
+    write_depth_png(scenes["no-returns-depth"], np.full((48, 64), np.nan))
+    import imageio.v3 as iio
+
+    iio.imwrite(folder / "scene-colour.png", np.zeros((48, 64, 3), dtype=np.uint8))
+    scenes["colour-png"] = folder / "scene-colour.png"
+    iio.imwrite(folder / "scene-small-colour.png", np.zeros((8, 8, 3), dtype=np.uint8))
+    scenes["small-colour-png"] = folder / "scene-small-colour.png"
     return {"samples": samples, "frames": frames, "scenes": scenes, "specs": specs, "stores": stores,
-            "valid": {"samples": good_samples, "frame": good_frame}}
+            "valid": {"samples": good_samples, "frame": good_frame, "depth_png": good_depth}}

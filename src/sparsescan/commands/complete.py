@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 
 import click
+import numpy as np
 
 from .common import ReconstructorRequest, check_output_path, echo_json, reconstructor_options
 
@@ -25,9 +26,13 @@ def _metrics_line(record: dict) -> str:
               help="The ground-truth depth PNG: score the result as KITTI's devkit does.")
 @click.option("--image", type=click.Path(dir_okay=False, exists=True), default=None,
               help="The colour view (8-bit RGB PNG of the same size), for methods that use one.")
+@click.option("--visibility/--no-visibility", default=True, show_default=True,
+              help="Drop the returns hidden behind a nearer surface in the camera's view before completing.")
+@click.option("--above-top", type=click.Choice(("extend", "method")), default="extend", show_default=True,
+              help="Above each column's topmost return: extend its depth up to the top edge, or leave it to the method.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 def complete(sparse: str, output: str, reconstruction: ReconstructorRequest, truth: str | None, image: str | None,
-             as_json: bool) -> None:
+             visibility: bool, above_top: str, as_json: bool) -> None:
     """Complete SPARSE (a KITTI depth PNG: uint16, metres = value / 256, 0 = no return) with the
     chosen reconstructor and write the dense map to OUTPUT in the same format.
 
@@ -35,7 +40,7 @@ def complete(sparse: str, output: str, reconstruction: ReconstructorRequest, tru
     filling (a method that leaves pixels empty gets the devkit's background fill there), and,
     beside it, on the ground-truth pixels the result has a value at (unfilled).
     """
-    from ..completion import scan_acquisition, sparse_depth_scene
+    from ..completion import finish_scan, prepare_scan, sparse_depth_scene
     from ..data.errors import DataError
     from ..data.kitti_depth_png import read_color_png, read_depth_png_m, write_depth_png
     from ..metrics import devkit_score
@@ -49,22 +54,27 @@ def complete(sparse: str, output: str, reconstruction: ReconstructorRequest, tru
         color = read_color_png(image, shape=sparse_m.shape) if image else None
     except DataError as exc:
         raise click.ClickException(str(exc)) from None
+    if truth_m is not None and not np.isfinite(truth_m).any():
+        raise click.BadParameter(f"{truth} has no ground-truth pixel (every value is 0): nothing to score on",
+                                 param_hint="--truth")
     if truth_m is not None and truth_m.shape != sparse_m.shape:
         raise click.BadParameter(f"the ground truth is {truth_m.shape[1]}x{truth_m.shape[0]}; SPARSE is "
                                  f"{sparse_m.shape[1]}x{sparse_m.shape[0]}", param_hint="--truth")
     try:
-        scene = sparse_depth_scene(sparse_m, color=color, name=sparse)
+        scan = prepare_scan(sparse_depth_scene(sparse_m, color=color, name=sparse), visibility=visibility)
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="SPARSE") from None
-    depth, info = run_reconstruction(scan_acquisition(scene, {}), reconstruction)
-    dense_m = scene.to_original(depth)
+    scene = scan.scene
+    depth, info = run_reconstruction(scan.acquisition, reconstruction)
+    dense_m = scene.to_original(finish_scan(depth, scan, above_top=above_top))
     try:
         written = write_depth_png(output, dense_m)
     except OSError as exc:
         raise click.ClickException(f"cannot write {output}: {exc}") from None
     record: dict = {"sparse": sparse, "height": scene.shape[0], "width": scene.shape[1],
-                    "returns": int(scene.valid.sum()), "fill_share": float(scene.valid.mean()), **info.summary(),
-                    "output": output}
+                    "returns": int(scene.valid.sum()) + scan.hidden_returns, "hidden_returns": scan.hidden_returns,
+                    "fill_share": float(np.isfinite(sparse_m).mean()), "visibility": visibility,
+                    "above_top": above_top, **info.summary(), "output": output}
     if truth_m is not None:
         try:
             # The devkit scores the file, so the result is scored as written (1/256 m steps).
@@ -78,7 +88,8 @@ def complete(sparse: str, output: str, reconstruction: ReconstructorRequest, tru
         echo_json(record)
         return
     click.echo(f"{sparse}: {record['returns']} returns on {scene.shape[1]}x{scene.shape[0]} "
-               f"({100 * record['fill_share']:.2f} %) -> {info.method} in {info.wall_s:.3f} s; {output}")
+               f"({100 * record['fill_share']:.2f} %), {scan.hidden_returns} hidden -> {info.method} in "
+               f"{info.wall_s:.3f} s; {output}")
     if truth_m is not None:
         metrics = record["metrics"]
         click.echo(f"devkit (holes filled), {metrics['pixels_scored']} ground-truth pixels: {_metrics_line(metrics)}")

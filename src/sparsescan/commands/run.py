@@ -135,7 +135,7 @@ def run_heldout(scene: Scene, seed: int, reconstruction: ReconstructorRequest, h
     except (ValueError, TypeError) as exc:
         raise click.ClickException(f"--heldout {heldout_share:g}: {exc}") from None
     depth, heldout = result.pop("depth"), result.pop("heldout")
-    returns = result["input_returns"] + result["heldout_returns"]
+    returns = result["input_returns"] + result["hidden_returns"] + result["heldout_returns"]
     record = {"seed": seed, **{key: value for key, value in result.items() if key != "pixels_scored"},
               "field_pixels_scored": result["pixels_scored"], "field_scored_on": _FIELD_PIXELS_HELDOUT}
     returned_scene = scene.with_unknown_policy("mask")
@@ -151,7 +151,8 @@ def run_heldout(scene: Scene, seed: int, reconstruction: ReconstructorRequest, h
         echo_json(record)
         return
     click.echo(f"{scene.name}: depth completion from {1 - heldout_share:.0%} of the scan's {returns} returns "
-               f"({result['input_returns']} input, {result['heldout_returns']} held out, seed {seed})")
+               f"({result['input_returns']} input, {result['hidden_returns']} hidden, {result['heldout_returns']} held out, "
+               f"seed {seed})")
     click.echo(f"{reconstruction.method}: {result['reconstruct_s']:.3f} s, {result['iterations']} iterations")
     click.echo(field_line(record))
     if output:
