@@ -49,7 +49,10 @@ from sparsescan.metrics import devkit_fill, devkit_score, mean_per_image  # noqa
 from sparsescan.reconstruct.interpolate import clear_pattern_cache  # noqa: E402
 
 BASELINE = "morphological"
-METHODS = ("morphological", "fast-morphological", "biharmonic", "linear", "nearest", "l1-tv2")
+#: A method is NAME[:OPTION=VALUE[,...]][/raw]; /raw turns the real-scan steps off (no visibility
+#: step, the method's own extrapolation above the top).
+METHODS = ("morphological", "morphological:blur=gaussian", "biharmonic", "linear", "nearest", "l1-tv2",
+           "morphological/raw", "biharmonic/raw", "linear/raw", "l1-tv2/raw")
 DRIVE = Path("kitti/raw/2011_09_26/2011_09_26_drive_0009_sync")
 FRAMES = tuple(range(5, 15))
 QUICK_FRAMES = (8, 9, 10)
@@ -58,8 +61,15 @@ REGIONS = ("top", "far", "edges", "rest")
 KEYS = ("rmse_mm", "mae_mm", "irmse_per_km", "imae_per_km", "delta1")
 
 
-def _options(method, l1_iterations):
-    return {"max_iterations": l1_iterations} if method == "l1-tv2" else {}
+def parse_method(spec, l1_iterations):
+    """(reconstructor, its options, the completion's options) of a method spec (see METHODS)."""
+    spec, raw = (spec[:-4], True) if spec.endswith("/raw") else (spec, False)
+    name, _, text = spec.partition(":")
+    options = dict(item.split("=", 1) for item in filter(None, text.split(",")))
+    if name == "l1-tv2" and l1_iterations:
+        options["max_iterations"] = l1_iterations
+    steps = {"visibility": False, "above_top": "method"} if raw else {}
+    return name, options, steps
 
 
 def regions(sparse_m, truth_m):
@@ -101,10 +111,12 @@ def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
                 walls = []
                 for _ in range(repeats):
                     clear_pattern_cache()
-                    dense, info = complete_depth(sparse, reconstructor=method, **_options(method, l1_iterations))
+                    name, options, steps = parse_method(method, l1_iterations)
+                    dense, info = complete_depth(sparse, reconstructor=name, **options, **steps)
                     walls.append(info.wall_s)
                 times[method].append(float(np.median(walls)))
-                path = write_depth_png(Path(folder) / f"{method}-{frame}.png", np.clip(dense, 0.0, None))
+                path = write_depth_png(Path(folder) / f"method{methods.index(method)}-{frame}.png",
+                                       np.clip(dense, 0.0, None))
                 written = read_depth_png_m(path)
                 score = devkit_score(written, truth)
                 per_image[method].append({key: score[key] for key in (*KEYS, "pixels_scored")})
@@ -142,8 +154,8 @@ def object_rows(data_dir, methods, repeats, l1_iterations):
         walls = []
         for _ in range(repeats):
             clear_pattern_cache()
-            record = complete_heldout(scene, reconstructor=method, heldout_share=0.2, rng=0,
-                                      **_options(method, l1_iterations))
+            name, options, steps = parse_method(method, l1_iterations)
+            record = complete_heldout(scene, reconstructor=name, heldout_share=0.2, rng=0, **options, **steps)
             walls.append(record["reconstruct_s"])
         rows.append({"method": method, **{key: record[key] for key in KEYS},
                      "time_ms": 1000.0 * float(np.median(walls))})

@@ -14,7 +14,9 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from sparsescan.cli import main
-from sparsescan.completion import complete_depth
+from scipy import ndimage
+
+from sparsescan.completion import TOP_REACH, complete_depth
 from sparsescan.data.kitti_depth_png import (MAX_DEPTH_M, encode_depth_png, read_depth_png_m,
                                              write_depth_png)
 from sparsescan.metrics import devkit_fill, devkit_score, field_metrics
@@ -285,9 +287,10 @@ def test_above_the_topmost_return_the_column_is_extended_and_the_output_is_clipp
     for method in ("linear", "biharmonic", "l1-tv2"):
         dense, _ = complete_depth(sparse, reconstructor=method)
         assert dense.min() >= sparse[known].min() and dense.max() <= sparse[known].max()
-        top = np.argmax(known, axis=0)
+        # The extension starts at the highest return within TOP_REACH columns.
+        top = ndimage.minimum_filter1d(np.argmax(known, axis=0), size=2 * TOP_REACH + 1, mode="nearest")
         for col in range(0, 60, 7):
-            assert np.all(dense[:top[col], col] == dense[top[col], col])
+            assert top[col] >= 12 and np.all(dense[:top[col], col] == dense[top[col], col])
         left, _ = complete_depth(sparse, reconstructor=method, above_top="method")
         assert np.array_equal(left[12:][known[12:]], dense[12:][known[12:]])
     with pytest.raises(ValueError, match="above_top"):

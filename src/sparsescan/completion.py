@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage
 
 from ._validate import RngLike, check_choice, check_fraction, make_rng
 from .acquisition import Acquisition
@@ -87,6 +88,12 @@ def split_heldout(scene: Scene, *, heldout_share: float, rng: RngLike = None) ->
 #: column's topmost return is most often a wall, a trunk or a pole: upright, so of constant depth
 #: up the column); "method" leaves it to the reconstructor's interpolant.
 ABOVE_TOP = ("extend", "method")
+#: Columns on each side whose topmost return the extension above the top starts from.
+#: 15, as the half-width of Ku et al.'s 31 x 31 hole fill: on drive 0009's frames 8-10 the RMSE
+#: of linear with the steps on was 3093 / 2690 / 2694 / 2697 mm at 0 / 7 / 15 / 31 columns, 2728
+#: with the steps off (0, the column's own topmost return alone, was worse than no extension for
+#: every method: a far return under a nearer canopy). ``benchmarks/bench_completion.py --quick``.
+TOP_REACH = 15
 
 
 @dataclass(frozen=True, eq=False)
@@ -174,10 +181,14 @@ def finish_scan(depth: NDArray[np.float64], scan: ScanInput, *, above_top: str |
     finished = np.clip(np.asarray(depth, dtype=np.float64), values.min(), values.max())
     if above_top == "extend":
         known = scene.valid
-        columns = np.flatnonzero(known.any(axis=0))
-        top = np.argmax(known[:, columns], axis=0)
-        above = np.arange(scene.shape[0])[:, None] < top[None, :]
-        finished[:, columns] = np.where(above, finished[top, columns][None, :], finished[:, columns])
+        height, width = scene.shape
+        top = np.where(known.any(axis=0), np.argmax(known, axis=0), height)
+        # The highest return within TOP_REACH columns: a column whose own topmost return is far
+        # (the background seen under a canopy) takes the extension from its neighbours' higher one.
+        top = ndimage.minimum_filter1d(top, size=2 * TOP_REACH + 1, mode="nearest")
+        columns = np.flatnonzero(top < height)
+        above = np.arange(height)[:, None] < top[None, columns]
+        finished[:, columns] = np.where(above, finished[top[columns], columns][None, :], finished[:, columns])
     return finished
 
 

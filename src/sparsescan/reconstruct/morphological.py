@@ -14,9 +14,13 @@ The steps, on the sparse map (empty = 0):
    (``extrapolate``; the paper's setting);
 6. **large hole fill**: empty pixels take a full 31 x 31 dilation;
 7. **blurs**: a 5 x 5 median blur, then a 5 x 5 Gaussian blur (sigma 1.1, OpenCV's for that
-   size), each written back on the filled pixels only (``blur="gaussian"``; ``"none"`` skips
-   both);
+   size), each written back on the filled pixels only (``blur="median-gaussian"``, the paper's);
 8. inversion back.
+
+``blur="gaussian"`` skips the median (the dearest step: 45-60 % of the time here) and applies
+the Gaussian once to the result instead; on the shared drive's frames 5-9 (semi-dense ground
+truth, devkit scoring) that scored RMSE 2227 / MAE 522 mm against the paper's setting's 2283 /
+525 mm (``benchmarks/bench_completion.py``). ``"none"`` skips both.
 
 Borders replicate the edge pixel, as OpenCV's median blur does (on a maximum or minimum this is
 no border effect). Pixels still empty after step 6 (more than 15 pixels from any filled pixel:
@@ -37,8 +41,8 @@ from ..acquisition import Acquisition
 from .interpolate import returned_samples
 from .result import Callback, ReconstructionInfo
 
-#: Blur of step 7: the paper's median + Gaussian, or none.
-BLURS = ("gaussian", "none")
+#: Blur of step 7: the paper's median + Gaussian on the filled pixels, one Gaussian of the result, or none.
+BLURS = ("median-gaussian", "gaussian", "none")
 #: D_max over the farthest return (the paper: 100 m over KITTI's 80 m).
 INVERSION_HEADROOM = 1.25
 #: OpenCV's Gaussian sigma for a 5 x 5 kernel, 0.3 ((5 - 1) / 2 - 1) + 0.8.
@@ -49,6 +53,11 @@ _DIAMOND_5 = np.array([[0, 0, 1, 0, 0],
                        [1, 1, 1, 1, 1],
                        [0, 1, 1, 1, 0],
                        [0, 0, 1, 0, 0]], dtype=bool)
+
+
+def _gaussian(image: np.ndarray) -> np.ndarray:
+    """OpenCV's 5 x 5 Gaussian blur (sigma 1.1, mirrored border)."""
+    return ndimage.gaussian_filter(image, GAUSSIAN_SIGMA, mode="mirror", truncate=2.0 / GAUSSIAN_SIGMA)
 
 
 def _fill_empty(image: np.ndarray, size: int) -> None:
@@ -69,7 +78,7 @@ def _extend_to_top(image: np.ndarray) -> None:
 
 
 def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarray, *,
-                       extrapolate: bool = True, blur: str = "gaussian") -> np.ndarray:
+                       extrapolate: bool = True, blur: str = "median-gaussian") -> np.ndarray:
     """Ku et al.'s pipeline on samples at flat ``indices`` with depth ``values`` (all > 0).
 
     Parameters
@@ -83,7 +92,7 @@ def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.n
     extrapolate : bool
         Step 5, the extension to the top.
     blur : str
-        ``"gaussian"`` (median then Gaussian, the paper's) or ``"none"``.
+        One of :data:`BLURS` (module notes).
 
     Returns
     -------
@@ -101,21 +110,23 @@ def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.n
     if extrapolate:
         _extend_to_top(image)
     _fill_empty(image, 31)
-    if blur == "gaussian":
+    if blur == "median-gaussian":
         filled = image > 0
         image[filled] = ndimage.median_filter(image, size=5, mode="nearest")[filled]
         filled = image > 0
-        image[filled] = ndimage.gaussian_filter(image, GAUSSIAN_SIGMA, mode="mirror",
-                                                truncate=2.0 / GAUSSIAN_SIGMA)[filled]
+        image[filled] = _gaussian(image)[filled]
     empty = image <= 0
     if empty.any():
         rows, cols = ndimage.distance_transform_edt(empty, return_distances=False, return_indices=True)
         image = image[rows, cols]
-    return np.clip(d_max - image, low, high)
+    depth = d_max - image
+    if blur == "gaussian":
+        depth = _gaussian(depth)
+    return np.clip(depth, low, high)
 
 
 def morphological(acquisition: Acquisition, *, callback: Callback | None = None, extrapolate: bool = True,
-                  blur: str = "gaussian") -> tuple[np.ndarray, ReconstructionInfo]:
+                  blur: str = "median-gaussian") -> tuple[np.ndarray, ReconstructionInfo]:
     """Ku et al.'s classical depth completion (CRV 2018) of the acquisition's returned samples.
 
     Parameters
@@ -127,7 +138,8 @@ def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
     extrapolate : bool
         Extend each column's topmost value to the top of the image (the paper's setting).
     blur : str
-        ``"gaussian"``: the median and Gaussian blurs (the paper's setting); ``"none"``.
+        ``"median-gaussian"``: the paper's blurs; ``"gaussian"``: one Gaussian of the result,
+        no median; ``"none"``.
 
     Returns
     -------

@@ -93,8 +93,9 @@ class MorphologicalOptions(OptionsRecord):
 
     extrapolate: bool | None = option(None, check="flag", optional=True,
                                       help="Extend each column's topmost value to the top of the image (default on).")
-    blur: str | None = option(None, check="choice", choices=("gaussian", "none"), optional=True,
-                              help="gaussian: the 5x5 median and Gaussian blurs (default); none: no blur.")
+    blur: str | None = option(None, check="choice", choices=("median-gaussian", "gaussian", "none"), optional=True,
+                              help="median-gaussian: the paper's 5x5 median and Gaussian blurs (default); "
+                                   "gaussian: one Gaussian of the result, no median; none: no blur.")
 
 
 def _morphological(acquisition, *, callback=None, **options):
