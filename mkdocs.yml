@@ -51,6 +51,7 @@ nav:
   - Adding a sampler: adding-a-sampler.md
   - Limits: limits.md
   - The frame container (.ssf): container.md
+  - "Depth completion: the KITTI protocol": completion.md
   - Limits: limits.md
   - Adding a sampler: adding-a-sampler.md
   - The native kernel: kernel.md
