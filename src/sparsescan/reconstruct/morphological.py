@@ -17,10 +17,10 @@ The steps, on the sparse map (empty = 0):
    size), each written back on the filled pixels only (``blur="median-gaussian"``, the paper's);
 8. inversion back.
 
-``blur="gaussian"`` skips the median (the dearest step: 45-60 % of the time here) and applies
-the Gaussian once to the result instead; on the shared drive's frames 5-9 (semi-dense ground
-truth, devkit scoring) that scored RMSE 2227 / MAE 522 mm against the paper's setting's 2283 /
-525 mm (``benchmarks/bench_completion.py``). ``"none"`` skips both.
+``blur="gaussian"`` skips the median (the dearest step) and applies the Gaussian once to the
+result instead: on the shared drive's frames 5-14 (semi-dense ground truth, devkit scoring) RMSE
+2628 / MAE 632 mm against the paper's setting's 2744 / 647 mm, in 0.52x its time
+(``python benchmarks/bench_completion.py``). ``"none"`` skips both.
 
 Borders replicate the edge pixel, as OpenCV's median blur does (on a maximum or minimum this is
 no border effect). Pixels still empty after step 6 (more than 15 pixels from any filled pixel:
