@@ -295,3 +295,28 @@ def test_above_the_topmost_return_the_column_is_extended_and_the_output_is_clipp
         assert np.array_equal(left[12:][known[12:]], dense[12:][known[12:]])
     with pytest.raises(ValueError, match="above_top"):
         complete_depth(sparse, reconstructor="linear", above_top="mirror")
+
+
+# ---- the intrinsics of the selection sets
+
+def test_intrinsics_give_the_way_back_to_points(tmp_path):
+    from sparsescan.completion import sparse_depth_scene
+    from sparsescan.data.errors import CorruptFileError
+    from sparsescan.data.kitti_depth_png import intrinsics_geometry, read_intrinsics
+
+    (tmp_path / "k.txt").write_text("721.5377 0.0 609.5593 0.0 721.5377 149.854 0.0 0.0 1.0\n")
+    matrix = read_intrinsics(tmp_path / "k.txt")
+    assert matrix[0, 2] == 609.5593 and matrix[2].tolist() == [0, 0, 1]
+    sparse = np.full((352, 1216), np.nan)
+    sparse[149, 609] = 10.0
+    sparse[149, 681] = 20.0
+    scene = sparse_depth_scene(sparse, geometry=intrinsics_geometry(matrix, sparse.shape))
+    points = scene.geometry.points(np.nan_to_num(sparse), np.isfinite(sparse))
+    # x = (u - cx) z / fx, y = (v - cy) z / fy, in the camera's frame.
+    for point, (col, depth) in zip(points, ((609, 10.0), (681, 20.0))):
+        np.testing.assert_allclose(point, [(col - 609.5593) * depth / 721.5377, (149 - 149.854) * depth / 721.5377,
+                                           depth], rtol=1e-9, atol=1e-9)
+    for text in ("1 2 3", "721 0 609 0 721 149 0 1 1", "a b c d e f g h i", "-1 0 0 0 1 0 0 0 1"):
+        (tmp_path / "bad.txt").write_text(text)
+        with pytest.raises(CorruptFileError, match="intrinsics"):
+            read_intrinsics(tmp_path / "bad.txt")

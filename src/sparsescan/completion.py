@@ -24,7 +24,7 @@ from scipy import ndimage
 from ._validate import RngLike, check_choice, check_fraction, make_rng
 from .acquisition import Acquisition
 from .metrics import field_score
-from .scene import Scene
+from .scene import Scene, SceneGeometry
 from .sensor import SimulatedLidar
 
 if TYPE_CHECKING:
@@ -192,7 +192,8 @@ def finish_scan(depth: NDArray[np.float64], scan: ScanInput, *, above_top: str |
     return finished
 
 
-def sparse_depth_scene(sparse_m: ArrayLike, *, color: ArrayLike | None = None, name: str = "sparse depth") -> Scene:
+def sparse_depth_scene(sparse_m: ArrayLike, *, color: ArrayLike | None = None, geometry: SceneGeometry | None = None,
+                       name: str = "sparse depth") -> Scene:
     """The scene of a sparse depth map in metres (NaN or <= 0 = no return): normalised by its
     largest return (``unit_scale``), so that the reconstructors see depth in (0, 1].
 
@@ -202,6 +203,8 @@ def sparse_depth_scene(sparse_m: ArrayLike, *, color: ArrayLike | None = None, n
         (H, W) depth in metres.
     color : array_like, optional
         The colour view, uint8 (H, W, 3).
+    geometry : SceneGeometry, optional
+        The way back to points (e.g. :func:`sparsescan.data.kitti_depth_png.intrinsics_geometry`).
     name : str
         The scene's name.
 
@@ -233,7 +236,7 @@ def sparse_depth_scene(sparse_m: ArrayLike, *, color: ArrayLike | None = None, n
     valid = known.copy()
     valid.setflags(write=False)
     return Scene(depth=np.where(known, depth / scale, np.nan), valid=known, name=name, unit="m", unit_scale=scale,
-                 color=color, metadata={"format": "camera-plane", "original_valid": valid,
+                 color=color, geometry=geometry, metadata={"format": "camera-plane", "original_valid": valid,
                                         "fill_share": float(known.mean())})
 
 

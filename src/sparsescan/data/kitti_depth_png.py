@@ -2,7 +2,10 @@
 
 The benchmark's sparse input (``velodyne_raw``) and its semi-dense ground truth (``groundtruth``)
 are 16-bit grayscale PNGs: metres = value / 256, value 0 = no data. A method's output is written
-in the same format. The colour view (``image``) is an 8-bit RGB PNG of the same size. (A scene of
+in the same format. The colour view (``image``) is an 8-bit RGB PNG of the same size; the
+selection sets give the camera's intrinsics (``intrinsics/*.txt``: the 3 x 3 matrix K, nine
+numbers row by row), which :func:`read_intrinsics` reads and :func:`intrinsics_geometry` turns
+into the way back from depth to points. (A scene of
 such a file, normalised to [0, 1], is :func:`sparsescan.data.load_kitti_depth`; the protocol works
 in metres throughout.)
 """
@@ -14,12 +17,74 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .camera import CameraGeometry
 from .errors import CorruptFileError
 from .loader_checks import PathLike, _existing_file
 from .png_depth import KITTI_DEPTH_DIVISOR, _read_png
 
 #: The largest depth the format holds (metres): 65535 / 256.
 MAX_DEPTH_M = float(np.iinfo(np.uint16).max) / KITTI_DEPTH_DIVISOR
+#: The largest intrinsics file read (nine numbers take under 200 bytes).
+MAX_INTRINSICS_BYTES = 4096
+
+
+def read_intrinsics(path: PathLike) -> NDArray[np.float64]:
+    """The camera matrix K of a depth-completion ``intrinsics/*.txt`` file: nine numbers, row by row.
+
+    Parameters
+    ----------
+    path
+        The text file.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64 (3, 3): ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`` (a skew term is kept).
+
+    Raises
+    ------
+    SceneNotFoundError
+        No file at ``path``.
+    CorruptFileError
+        Not nine finite numbers, a last row other than (0, 0, 1), or a focal length <= 0.
+    """
+    path = _existing_file(path, what="intrinsics")
+    if path.stat().st_size > MAX_INTRINSICS_BYTES:
+        raise CorruptFileError(f"intrinsics {path} is {path.stat().st_size} bytes; nine numbers take at most "
+                               f"{MAX_INTRINSICS_BYTES}")
+    try:
+        values = [float(v) for v in path.read_text(encoding="ascii").split()]
+    except (UnicodeDecodeError, ValueError):
+        raise CorruptFileError(f"intrinsics {path} must hold nine numbers (K, row by row)") from None
+    if len(values) != 9 or not np.all(np.isfinite(values)):
+        raise CorruptFileError(f"intrinsics {path} must hold nine finite numbers (K, row by row); got {len(values)}")
+    matrix = np.array(values).reshape(3, 3)
+    if not np.array_equal(matrix[2], [0.0, 0.0, 1.0]) or matrix[0, 0] <= 0 or matrix[1, 1] <= 0:
+        raise CorruptFileError(f"intrinsics {path} is no camera matrix: its last row must be 0 0 1 and its focal "
+                               f"lengths > 0; got {matrix.tolist()}")
+    return matrix
+
+
+def intrinsics_geometry(matrix: ArrayLike, shape: tuple[int, int]) -> CameraGeometry:
+    """The camera geometry of K alone: points in the camera's own frame (no LiDAR transform known).
+
+    Parameters
+    ----------
+    matrix : array_like
+        K (3, 3), as :func:`read_intrinsics` returns it.
+    shape : tuple of int
+        The image's (H, W).
+
+    Returns
+    -------
+    CameraGeometry
+        Projection ``[K | 0]`` and the identity as the sensor-to-camera transform.
+    """
+    matrix = np.asarray(matrix, dtype=np.float64)
+    if matrix.shape != (3, 3):
+        raise ValueError(f"matrix must be K (3, 3); got shape {matrix.shape}")
+    return CameraGeometry(projection=np.column_stack([matrix, np.zeros(3)]), velo_to_rect=np.eye(4),
+                          image_shape=(int(shape[0]), int(shape[1])))
 
 
 def read_depth_png_m(path: PathLike, *, what: str = "KITTI depth") -> NDArray[np.float64]:
@@ -150,4 +215,5 @@ def write_depth_png(path: PathLike, depth_m: ArrayLike) -> Path:
     return target
 
 
-__all__ = ["MAX_DEPTH_M", "encode_depth_png", "read_color_png", "read_depth_png_m", "write_depth_png"]
+__all__ = ["MAX_DEPTH_M", "MAX_INTRINSICS_BYTES", "encode_depth_png", "intrinsics_geometry", "read_color_png",
+           "read_depth_png_m", "read_intrinsics", "write_depth_png"]
