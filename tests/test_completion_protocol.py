@@ -320,3 +320,13 @@ def test_intrinsics_give_the_way_back_to_points(tmp_path):
         (tmp_path / "bad.txt").write_text(text)
         with pytest.raises(CorruptFileError, match="intrinsics"):
             read_intrinsics(tmp_path / "bad.txt")
+
+
+def test_the_diamond_dilation_is_scipys_with_the_diamond_footprint():
+    from scipy import ndimage
+
+    from sparsescan.reconstruct.morphological import _dilate_diamond_5
+
+    image = np.random.default_rng(5).random((23, 31)) * (np.random.default_rng(6).random((23, 31)) < 0.2)
+    footprint = np.add.outer(np.abs(np.arange(-2, 3)), np.abs(np.arange(-2, 3))) <= 2
+    assert np.array_equal(_dilate_diamond_5(image), ndimage.grey_dilation(image, footprint=footprint, mode="nearest"))

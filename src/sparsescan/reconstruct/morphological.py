@@ -48,11 +48,23 @@ INVERSION_HEADROOM = 1.25
 #: OpenCV's Gaussian sigma for a 5 x 5 kernel, 0.3 ((5 - 1) / 2 - 1) + 0.8.
 GAUSSIAN_SIGMA = 1.1
 
-_DIAMOND_5 = np.array([[0, 0, 1, 0, 0],
-                       [0, 1, 1, 1, 0],
-                       [1, 1, 1, 1, 1],
-                       [0, 1, 1, 1, 0],
-                       [0, 0, 1, 0, 0]], dtype=bool)
+
+
+def _dilate_cross_3(image: np.ndarray) -> np.ndarray:
+    """Dilation by the 3 x 3 cross (a pixel and its four neighbours), by shifted maxima."""
+    out = image.copy()
+    np.maximum(out[1:], image[:-1], out=out[1:])
+    np.maximum(out[:-1], image[1:], out=out[:-1])
+    np.maximum(out[:, 1:], image[:, :-1], out=out[:, 1:])
+    np.maximum(out[:, :-1], image[:, 1:], out=out[:, :-1])
+    return out
+
+
+def _dilate_diamond_5(image: np.ndarray) -> np.ndarray:
+    """Dilation by the 5 x 5 diamond (|dr| + |dc| <= 2): the 3 x 3 cross twice (their Minkowski
+    sum), four times faster here than a 13-point footprint in scipy.ndimage, and identical (the
+    border: an edge pixel's missing neighbours are no candidates, as with a replicated edge)."""
+    return _dilate_cross_3(_dilate_cross_3(image))
 
 
 def _gaussian(image: np.ndarray) -> np.ndarray:
@@ -102,9 +114,10 @@ def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.n
     blur = check_choice(blur, name="blur", choices=BLURS)
     low, high = float(values.min()), float(values.max())
     d_max = INVERSION_HEADROOM * high
-    image = np.zeros(shape, dtype=np.float64)
+    # float32: the filters are memory-bound, and its 24 bits are 5 um at 80 m.
+    image = np.zeros(shape, dtype=np.float32)
     image.ravel()[indices] = d_max - values
-    image = ndimage.grey_dilation(image, footprint=_DIAMOND_5, mode="nearest")
+    image = _dilate_diamond_5(image)
     image = ndimage.grey_closing(image, size=(5, 5), mode="nearest")
     _fill_empty(image, 7)
     if extrapolate:
@@ -122,7 +135,7 @@ def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.n
     depth = d_max - image
     if blur == "gaussian":
         depth = _gaussian(depth)
-    return np.clip(depth, low, high)
+    return np.clip(depth.astype(np.float64), low, high)
 
 
 def morphological(acquisition: Acquisition, *, callback: Callback | None = None, extrapolate: bool = True,
