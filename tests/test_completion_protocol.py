@@ -330,3 +330,17 @@ def test_the_diamond_dilation_is_scipys_with_the_diamond_footprint():
     image = np.random.default_rng(5).random((23, 31)) * (np.random.default_rng(6).random((23, 31)) < 0.2)
     footprint = np.add.outer(np.abs(np.arange(-2, 3)), np.abs(np.arange(-2, 3))) <= 2
     assert np.array_equal(_dilate_diamond_5(image), ndimage.grey_dilation(image, footprint=footprint, mode="nearest"))
+
+
+@settings(max_examples=30, deadline=None)
+@given(hnp.arrays(np.float64, st.tuples(st.integers(2, 12), st.integers(2, 12)),
+                  elements=st.one_of(st.just(np.nan), st.floats(-5.0, 5.0))))
+def test_morphological_is_finite_within_the_samples_range_on_any_samples(image):
+    known = np.isfinite(image)
+    if not known.any():
+        return
+    indices = np.flatnonzero(known)
+    for blur in ("median-gaussian", "gaussian", "none"):
+        dense = morphological_fill(image.shape, indices, image.ravel()[indices], blur=blur)
+        assert np.all(np.isfinite(dense))
+        assert dense.min() >= image[known].min() and dense.max() <= image[known].max()

@@ -109,7 +109,8 @@ def test_bad_input():
     empty = make_acquisition(truth, np.array([1, 2]), nan_at=[0, 1])
     with pytest.raises(ValueError, match="no returned sample"):
         reconstruct(empty, method="nearest")
-    assert set(METHODS) == {"nearest", "linear", "cubic", "biharmonic", "l1-tv2", "l1-tv2-diag", "admm-wt", "admm-wtct"}
+    assert set(METHODS) == {"nearest", "linear", "cubic", "biharmonic", "morphological", "l1-tv2", "l1-tv2-diag",
+                            "admm-wt", "admm-wtct"}
 
 
 def test_nearest_is_the_closest_sample():

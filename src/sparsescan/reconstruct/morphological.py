@@ -5,8 +5,9 @@ projected LiDAR scan, implemented here from the paper's description with scipy.n
 The steps, on the sparse map (empty = 0):
 
 1. **Inversion**: a return z becomes ``D_max - z`` (the paper: 100 m for KITTI's 80 m range;
-   here ``D_max = 1.25 x`` the farthest return, the same ratio on any scale), so that a
-   dilation (a maximum) keeps the *nearer* surface where two meet, and empty stays 0;
+   here ``D_max = 1.25 x`` the farthest return, the same ratio on any scale; for samples with
+   depth below 0 a quarter of their span above the farthest), so that a dilation (a maximum)
+   keeps the *nearer* surface where two meet, and empty stays 0;
 2. **dilation** with a 5 x 5 diamond;
 3. **small hole closure**: a morphological closing with a full 5 x 5 kernel;
 4. **small hole fill**: empty pixels take a full 7 x 7 dilation;
@@ -113,7 +114,10 @@ def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.n
     """
     blur = check_choice(blur, name="blur", choices=BLURS)
     low, high = float(values.min()), float(values.max())
-    d_max = INVERSION_HEADROOM * high
+    # D_max = 1.25 x the farthest return for depth >= 0 (the paper's ratio); any sample set (zeros,
+    # a constant map) still inverts to values > 0, so that 0 keeps meaning "empty".
+    margin = (INVERSION_HEADROOM - 1.0) * max(abs(high), high - low) or 1.0
+    d_max = high + margin
     # float32: the filters are memory-bound, and its 24 bits are 5 um at 80 m.
     image = np.zeros(shape, dtype=np.float32)
     image.ravel()[indices] = d_max - values
@@ -145,7 +149,7 @@ def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
     Parameters
     ----------
     acquisition : Acquisition
-        The samples; no-returns (NaN) are left out. Depth must be > 0 (a camera-plane scan).
+        The samples; no-returns (NaN) are left out.
     callback : callable, optional
         ``callback(1, depth, record)`` once, with the result.
     extrapolate : bool
@@ -164,14 +168,12 @@ def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
     Raises
     ------
     ValueError
-        A sample depth <= 0, or ``blur`` not one of :data:`BLURS`.
+        ``blur`` not one of :data:`BLURS`, or no returned sample.
     """
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable or None; got {type(callback).__name__}")
     start = time.perf_counter()
     indices, values = returned_samples(acquisition)
-    if (values <= 0).any():
-        raise ValueError("the morphological pipeline inverts depth: every returned sample must be > 0")
     depth = morphological_fill(acquisition.shape, indices, values, extrapolate=bool(extrapolate), blur=blur)
     wall = time.perf_counter() - start
     if callback is not None:
