@@ -344,3 +344,15 @@ def test_morphological_is_finite_within_the_samples_range_on_any_samples(image):
         dense = morphological_fill(image.shape, indices, image.ravel()[indices], blur=blur)
         assert np.all(np.isfinite(dense))
         assert dense.min() >= image[known].min() and dense.max() <= image[known].max()
+
+
+def test_columns_without_a_return_within_reach_keep_the_methods_values():
+    sparse, _ = _sparse_planes(shape=(40, 80), density=0.2, seed=2)
+    sparse[:, :40] = np.nan
+    sparse[:10] = np.nan
+    extended, _ = complete_depth(sparse, reconstructor="nearest")
+    own, _ = complete_depth(sparse, reconstructor="nearest", above_top="method")
+    far = slice(0, 40 - TOP_REACH - 1)
+    assert np.array_equal(extended[:, far], own[:, far])
+    assert np.isfinite(sparse[10, 45:76]).any()          # so column 60's extension starts at row 10
+    assert np.all(extended[:10, 60] == extended[10, 60])

@@ -186,9 +186,9 @@ def finish_scan(depth: NDArray[np.float64], scan: ScanInput, *, above_top: str |
         # The highest return within TOP_REACH columns: a column whose own topmost return is far
         # (the background seen under a canopy) takes the extension from its neighbours' higher one.
         top = ndimage.minimum_filter1d(top, size=2 * TOP_REACH + 1, mode="nearest")
-        columns = np.flatnonzero(top < height)
-        above = np.arange(height)[:, None] < top[None, columns]
-        finished[:, columns] = np.where(above, finished[top[columns], columns][None, :], finished[:, columns])
+        top = np.where(top < height, top, 0)   # a column with no return within reach: nothing above
+        above = np.arange(height)[:, None] < top[None, :]
+        finished = np.where(above, finished[top, np.arange(width)][None, :], finished)
     return finished
 
 

@@ -80,14 +80,12 @@ def _fill_empty(image: np.ndarray, size: int) -> None:
         image[empty] = ndimage.maximum_filter(image, size=size, mode="nearest")[empty]
 
 
-def _extend_to_top(image: np.ndarray) -> None:
-    """Above each column's topmost filled pixel, the column takes its value (in place)."""
-    filled = image > 0
-    top = np.argmax(filled, axis=0)
-    columns = np.flatnonzero(filled.any(axis=0))
-    rows = np.arange(image.shape[0])[:, None]
-    above = rows < top[None, columns]
-    image[:, columns] = np.where(above, image[top[columns], columns][None, :], image[:, columns])
+def _extend_to_top(image: np.ndarray) -> np.ndarray:
+    """Above each column's topmost filled pixel, the column takes its value (a column with none
+    stays as it is)."""
+    top = np.argmax(image > 0, axis=0)
+    above = np.arange(image.shape[0])[:, None] < top[None, :]
+    return np.where(above, image[top, np.arange(image.shape[1])][None, :], image)
 
 
 def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarray, *,
@@ -125,7 +123,7 @@ def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.n
     image = ndimage.grey_closing(image, size=(5, 5), mode="nearest")
     _fill_empty(image, 7)
     if extrapolate:
-        _extend_to_top(image)
+        image = _extend_to_top(image)
     _fill_empty(image, 31)
     if blur == "median-gaussian":
         filled = image > 0
