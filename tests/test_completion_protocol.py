@@ -356,3 +356,27 @@ def test_columns_without_a_return_within_reach_keep_the_methods_values():
     assert np.array_equal(extended[:, far], own[:, far])
     assert np.isfinite(sparse[10, 45:76]).any()          # so column 60's extension starts at row 10
     assert np.all(extended[:10, 60] == extended[10, 60])
+
+
+def test_the_kernel_and_numpy_run_the_same_morphological_pipeline():
+    from sparsescan.reconstruct import morphological as module
+
+    if module._native_fill is None:
+        pytest.skip("the native kernel is not built with morphological_fill")
+    sparse, _ = _sparse_planes(shape=(60, 90), density=0.05, seed=4)
+    sparse[:15] = np.nan
+    sparse[50:, :20] = np.nan                                # a hole the 31 x 31 fill cannot reach
+    known = np.isfinite(sparse)
+    indices = np.flatnonzero(known)
+    for blur in ("gaussian", "none"):
+        for extrapolate in (True, False):
+            reference = module.morphological_fill(sparse.shape, indices, sparse.ravel()[indices], blur=blur,
+                                                  extrapolate=extrapolate)
+            native = module._native_fill(indices, sparse.ravel()[indices], sparse.shape, extrapolate=extrapolate,
+                                         blur=blur == "gaussian")
+            np.testing.assert_allclose(native, reference, rtol=1e-6, atol=1e-5)
+    dense, info = complete_depth(sparse, reconstructor="morphological", blur="gaussian")
+    assert info.options["engine"] == "native"
+    assert complete_depth(sparse, reconstructor="morphological")[1].options["engine"] == "numpy"   # the median
+    with pytest.raises(ValueError, match="engine='native'"):
+        complete_depth(sparse, reconstructor="morphological", engine="native")

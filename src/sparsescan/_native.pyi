@@ -25,6 +25,7 @@ __all__ = [
     "Streamer",
     "biharmonic_fill",
     "harmonic_fill",
+    "morphological_fill",
     "l1_tv2_step",
     "sensor_measure",
     "SHAPES",
@@ -99,6 +100,14 @@ def harmonic_fill(
     tolerance: float = 1e-5,
     max_iterations: int = 100,
 ) -> tuple[NDArray[np.float64], int, float]: ...
+def morphological_fill(
+    indices: ArrayLike,
+    values: ArrayLike,
+    size: tuple[int, int],
+    *,
+    extrapolate: bool = True,
+    blur: bool = True,
+) -> NDArray[np.float64]: ...
 def l1_tv2_step(
     z: NDArray[np.float32],
     ktp: NDArray[np.float32],

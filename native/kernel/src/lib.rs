@@ -18,8 +18,9 @@
 //! single-pass variant beyond the paper.
 //!
 //! Beside the sampling kernel, the reconstructors' cores: [`biharmonic`] (the real-time
-//! cascade), [`multigrid`] (the harmonic hole fill) and [`l1tv2`] (one L1-TV2 primal-dual
-//! iteration, bit for bit the numpy reference's).
+//! cascade), [`multigrid`] (the harmonic hole fill), [`l1tv2`] (one L1-TV2 primal-dual
+//! iteration, bit for bit the numpy reference's) and [`morphological`] (Ku et al.'s depth
+//! completion with one Gaussian blur).
 //!
 //! Limits: an image (and a pilot grid, and a gradient) holds at most [`MAX_PIXELS`] values, so
 //! that every flat index fits in `u32` and every product of sizes the kernel forms fits in
@@ -36,6 +37,7 @@ pub mod expand;
 pub mod gradient;
 pub mod grid;
 pub mod l1tv2;
+pub mod morphological;
 pub mod multigrid;
 pub mod pipeline;
 pub mod streaming;

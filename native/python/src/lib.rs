@@ -23,6 +23,7 @@ use sparsescan_kernel::{bitmap, draw, gradient, grid, tau, Draw, Error, Neighbou
 
 mod harmonic;
 mod l1tv2;
+mod morphological;
 
 /// (S_eta bitmap, S2 flat indices, tau, tau iterations), as `refine_knn` returns them to Python.
 type Refined<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>, f64, u32);
@@ -699,6 +700,7 @@ fn sensor_measure<'py>(
 /// The Rust kernel of docs/kernel.md (see native/README.md).
 #[pymodule]
 fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
+    module.add_function(wrap_pyfunction!(morphological::morphological_fill, module)?)?;
     module.add_function(wrap_pyfunction!(grid_positions, module)?)?;
     module.add_function(wrap_pyfunction!(gradient_magnitude, module)?)?;
     module.add_function(wrap_pyfunction!(solve_tau, module)?)?;

@@ -25,9 +25,13 @@ result instead: on the shared drive's frames 5-14 (semi-dense ground truth, devk
 
 Borders replicate the edge pixel, as OpenCV's median blur does (on a maximum or minimum this is
 no border effect). Pixels still empty after step 6 (more than 15 pixels from any filled pixel:
-in KITTI frames, the bottom corners below the lowest beam) take the nearest filled pixel's
-value, and the result is clipped to the range of the returns, so the map is finite everywhere.
-The samples are not put back: the blurs move them, as in the paper.
+in KITTI frames, the bottom corners below the lowest beam) take the nearest filled pixel's value
+in their column (else their row), and the result is clipped to the range of the returns, so the
+map is finite everywhere. The samples are not put back: the blurs move them, as in the paper.
+
+For ``blur="gaussian"`` and ``"none"`` the same pipeline runs in the Rust kernel
+(``native/kernel/src/morphological.rs``, ``engine="native"``, the default when built); this
+module is its reference, and the two agree to float32 rounding.
 """
 
 from __future__ import annotations
@@ -39,13 +43,21 @@ from scipy import ndimage
 
 from .._validate import check_choice
 from ..acquisition import Acquisition
+from .engine import choose_engine
 from .interpolate import returned_samples
 from .result import Callback, ReconstructionInfo
+
+try:  # the Rust kernel; a build without it falls back to the numpy reference
+    from .._native import morphological_fill as _native_fill
+except ImportError:
+    _native_fill = None  # type: ignore[assignment]
 
 #: Blur of step 7: the paper's median + Gaussian on the filled pixels, one Gaussian of the result, or none.
 BLURS = ("median-gaussian", "gaussian", "none")
 #: D_max over the farthest return (the paper: 100 m over KITTI's 80 m).
 INVERSION_HEADROOM = 1.25
+#: The blurs the kernel runs (the median is numpy's).
+NATIVE_BLURS = ("gaussian", "none")
 #: OpenCV's Gaussian sigma for a 5 x 5 kernel, 0.3 ((5 - 1) / 2 - 1) + 0.8.
 GAUSSIAN_SIGMA = 1.1
 
@@ -66,6 +78,32 @@ def _dilate_diamond_5(image: np.ndarray) -> np.ndarray:
     sum), four times faster here than a 13-point footprint in scipy.ndimage, and identical (the
     border: an edge pixel's missing neighbours are no candidates, as with a replicated edge)."""
     return _dilate_cross_3(_dilate_cross_3(image))
+
+
+def _nearest_filled(image: np.ndarray, axis: int) -> np.ndarray:
+    """Each empty pixel (<= 0) the nearest filled pixel's value along ``axis`` (the earlier on a
+    tie); pixels with none along it stay empty."""
+    moved = np.moveaxis(image, axis, 0)
+    length = moved.shape[0]
+    filled = moved > 0
+    positions = np.arange(length)[:, None]
+    before = np.maximum.accumulate(np.where(filled, positions, -1), axis=0)
+    after = np.minimum.accumulate(np.where(filled, positions, length)[::-1], axis=0)[::-1]
+    gap_before = np.where(before >= 0, positions - before, length + 1)
+    gap_after = np.where(after < length, after - positions, length + 1)
+    source = np.where(gap_before <= gap_after, before, after)
+    found = ~filled & (np.minimum(gap_before, gap_after) <= length)
+    columns = np.arange(moved.shape[1])[None, :]
+    result = np.where(found, moved[np.clip(source, 0, length - 1), columns], moved)
+    return np.moveaxis(result, 0, axis)
+
+
+def _fill_left_empty(image: np.ndarray) -> np.ndarray:
+    """Pixels still empty after the fills: the nearest filled pixel of the column (the upper on a
+    tie), else of the row (the left on a tie)."""
+    if (image > 0).all():
+        return image
+    return _nearest_filled(_nearest_filled(image, 0), 1)
 
 
 def _gaussian(image: np.ndarray) -> np.ndarray:
@@ -130,10 +168,7 @@ def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.n
         image[filled] = ndimage.median_filter(image, size=5, mode="nearest")[filled]
         filled = image > 0
         image[filled] = _gaussian(image)[filled]
-    empty = image <= 0
-    if empty.any():
-        rows, cols = ndimage.distance_transform_edt(empty, return_distances=False, return_indices=True)
-        image = image[rows, cols]
+    image = _fill_left_empty(image)
     depth = d_max - image
     if blur == "gaussian":
         depth = _gaussian(depth)
@@ -141,7 +176,7 @@ def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.n
 
 
 def morphological(acquisition: Acquisition, *, callback: Callback | None = None, extrapolate: bool = True,
-                  blur: str = "median-gaussian") -> tuple[np.ndarray, ReconstructionInfo]:
+                  blur: str = "median-gaussian", engine: str | None = None) -> tuple[np.ndarray, ReconstructionInfo]:
     """Ku et al.'s classical depth completion (CRV 2018) of the acquisition's returned samples.
 
     Parameters
@@ -155,6 +190,9 @@ def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
     blur : str
         ``"median-gaussian"``: the paper's blurs; ``"gaussian"``: one Gaussian of the result,
         no median; ``"none"``.
+    engine : {"native", "numpy"} or None
+        The Rust kernel or numpy (the same pipeline to float32 rounding); the kernel runs
+        ``blur="gaussian"`` and ``"none"``. None: native when built and the blur is one of those.
 
     Returns
     -------
@@ -166,19 +204,30 @@ def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
     Raises
     ------
     ValueError
-        ``blur`` not one of :data:`BLURS`, or no returned sample.
+        ``blur`` not one of :data:`BLURS`, ``engine="native"`` with the median, or no returned
+        sample.
     """
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable or None; got {type(callback).__name__}")
+    blur = check_choice(blur, name="blur", choices=BLURS)
+    if engine is None:
+        engine = "native" if _native_fill is not None and blur in NATIVE_BLURS else "numpy"
+    engine = choose_engine(engine, _native_fill, name="morphological_fill")
+    if engine == "native" and blur not in NATIVE_BLURS:
+        raise ValueError(f"engine='native' runs blur={' or '.join(map(repr, NATIVE_BLURS))}; "
+                         f"blur={blur!r} (its median) runs in numpy: pass engine='numpy' or None")
     start = time.perf_counter()
     indices, values = returned_samples(acquisition)
-    depth = morphological_fill(acquisition.shape, indices, values, extrapolate=bool(extrapolate), blur=blur)
+    if engine == "native":
+        depth = _native_fill(indices, values, acquisition.shape, extrapolate=bool(extrapolate), blur=blur == "gaussian")
+    else:
+        depth = morphological_fill(acquisition.shape, indices, values, extrapolate=bool(extrapolate), blur=blur)
     wall = time.perf_counter() - start
     if callback is not None:
         callback(1, depth, {"iteration": 1, "objective": None, "wall_s": wall})
     return depth, ReconstructionInfo(method="morphological", iterations=1, objective=None, wall_s=wall, converged=True,
-                                     options={"extrapolate": bool(extrapolate), "blur": blur,
+                                     options={"extrapolate": bool(extrapolate), "blur": blur, "engine": engine,
                                               "samples_used": int(indices.size)})
 
 
-__all__ = ["BLURS", "morphological", "morphological_fill"]
+__all__ = ["BLURS", "NATIVE_BLURS", "morphological", "morphological_fill"]

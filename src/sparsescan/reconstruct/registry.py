@@ -96,6 +96,9 @@ class MorphologicalOptions(OptionsRecord):
     blur: str | None = option(None, check="choice", choices=("median-gaussian", "gaussian", "none"), optional=True,
                               help="median-gaussian: the paper's 5x5 median and Gaussian blurs (default); "
                                    "gaussian: one Gaussian of the result, no median; none: no blur.")
+    engine: str | None = option(None, check="choice", choices=ENGINES, optional=True,
+                                cli="--morphological-engine",  # --engine is the samplers'
+                                help="Rust kernel (blur gaussian or none) or numpy (default: native when it can).")
 
 
 def _morphological(acquisition, *, callback=None, **options):
