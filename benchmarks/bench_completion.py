@@ -49,7 +49,7 @@ from sparsescan.metrics import devkit_fill, devkit_score, mean_per_image  # noqa
 from sparsescan.reconstruct.interpolate import clear_pattern_cache  # noqa: E402
 
 BASELINE = "morphological"
-#: A method is NAME[:OPTION=VALUE[,...]][/raw]; /raw turns the real-scan steps off (no visibility
+#: A method is NAME[:OPTION=VALUE[+...]][/raw]; /raw turns the real-scan steps off (no visibility
 #: step, the method's own extrapolation above the top).
 METHODS = ("morphological", "morphological:blur=gaussian", "biharmonic", "linear", "nearest", "l1-tv2",
            "morphological/raw", "biharmonic/raw", "linear/raw", "l1-tv2/raw")
@@ -65,7 +65,7 @@ def parse_method(spec, l1_iterations):
     """(reconstructor, its options, the completion's options) of a method spec (see METHODS)."""
     spec, raw = (spec[:-4], True) if spec.endswith("/raw") else (spec, False)
     name, _, text = spec.partition(":")
-    options = dict(item.split("=", 1) for item in filter(None, text.split(",")))
+    options = dict(item.split("=", 1) for item in filter(None, text.split("+")))
     if name == "l1-tv2" and l1_iterations:
         options["max_iterations"] = l1_iterations
     steps = {"visibility": False, "above_top": "method"} if raw else {}

@@ -187,37 +187,36 @@ fn mirror(i: isize, len: usize) -> usize {
     (if j >= len as isize { period - j } else { j }) as usize
 }
 
-/// The 5-tap Gaussian down the columns (`src` into `dst`), mirrored border, accumulated in f64
-/// as scipy.ndimage does, whole rows at a time.
-fn gaussian_columns(src: &[f32], dst: &mut [f32], h: usize, w: usize, sums: &mut [f64]) {
+/// The 5-tap Gaussian down the columns (`src` into `dst`), mirrored border, whole rows at a
+/// time (in f32, which vectorises; scipy accumulates in f64: the two agree to f32 rounding).
+fn gaussian_columns(src: &[f32], dst: &mut [f32], h: usize, w: usize) {
     for r in 0..h {
-        let acc = &mut sums[..w];
-        acc.fill(0.0);
+        let target = &mut dst[r * w..(r + 1) * w];
+        target.fill(0.0);
         for (k, &weight) in GAUSSIAN_WEIGHTS.iter().enumerate() {
             let rr = mirror(r as isize + k as isize - GAUSSIAN_RADIUS as isize, h);
-            for (a, &v) in acc.iter_mut().zip(&src[rr * w..(rr + 1) * w]) {
-                *a += weight * f64::from(v);
+            let weight = weight as f32;
+            for (o, &v) in target.iter_mut().zip(&src[rr * w..(rr + 1) * w]) {
+                *o += weight * v;
             }
-        }
-        for (o, &a) in dst[r * w..(r + 1) * w].iter_mut().zip(acc.iter()) {
-            *o = a as f32;
         }
     }
 }
 
-/// The 5-tap Gaussian along the rows, in place through `line` (w + 4 values).
-fn gaussian_rows(image: &mut [f32], h: usize, w: usize, line: &mut [f32]) {
+/// The 5-tap Gaussian along the rows, `src` into `dst`, through `line` (w + 4 values).
+fn gaussian_rows(src: &[f32], dst: &mut [f32], h: usize, w: usize, line: &mut [f32]) {
+    let taps = GAUSSIAN_WEIGHTS.map(|weight| weight as f32);
     for r in 0..h {
-        let row = &mut image[r * w..(r + 1) * w];
+        let row = &src[r * w..(r + 1) * w];
         for (k, slot) in line[..w + 2 * GAUSSIAN_RADIUS].iter_mut().enumerate() {
             *slot = row[mirror(k as isize - GAUSSIAN_RADIUS as isize, w)];
         }
-        for (c, o) in row.iter_mut().enumerate() {
-            let mut sum = 0.0f64;
-            for (k, &weight) in GAUSSIAN_WEIGHTS.iter().enumerate() {
-                sum += weight * f64::from(line[c + k]);
+        let target = &mut dst[r * w..(r + 1) * w];
+        target.fill(0.0);
+        for (k, &weight) in taps.iter().enumerate() {
+            for (o, &v) in target.iter_mut().zip(&line[k..k + w]) {
+                *o += weight * v;
             }
-            *o = sum as f32;
         }
     }
 }
@@ -332,10 +331,9 @@ pub fn morphological_fill(height: usize, width: usize, indices: &[u32], values: 
         *v = (d_max - f64::from(*v)) as f32;
     }
     if blur {
-        // scipy filters axis 0 first, then axis 1; `out` (f64, free until the end) holds a row of sums.
-        gaussian_columns(image, temp, h, w, &mut out[..w]);
-        image.copy_from_slice(temp);
-        gaussian_rows(image, h, w, lines);
+        // scipy filters axis 0 first, then axis 1.
+        gaussian_columns(image, temp, h, w);
+        gaussian_rows(temp, image, h, w, lines);
     }
     for (o, &v) in out[..n].iter_mut().zip(image.iter()) {
         *o = f64::from(v).clamp(low, high);
