@@ -8,8 +8,9 @@
 //! (optional), the empty pixels filled from a 31 x 31 dilation, any pixel still empty from the
 //! nearest filled one in its column (else its row); then back to depth, the 5 x 5 Gaussian of
 //! sigma 1.1 (mirrored border, optional), clipped to the samples' range. Windows are clipped at
-//! the border (an edge pixel replicated, for a maximum or minimum the same). The box filters are
-//! van Herk / Gil-Werman's: three comparisons a pixel whatever the window.
+//! the border (an edge pixel replicated, for a maximum or minimum the same). Along the rows the
+//! box filters are van Herk / Gil-Werman's (three comparisons a pixel whatever the window); down
+//! the columns, whole rows at a time (which vectorises), and the hole fills only near a hole.
 //! Every loop is bounded by the image size checked first; every buffer is the caller's.
 
 use crate::{need, pixel_count, Error, Result};

@@ -20,8 +20,9 @@ The steps, on the sparse map (empty = 0):
 
 ``blur="gaussian"`` skips the median (the dearest step) and applies the Gaussian once to the
 result instead: on the shared drive's frames 5-14 (semi-dense ground truth, devkit scoring) RMSE
-2628 / MAE 632 mm against the paper's setting's 2744 / 647 mm, in 0.52x its time
-(``python benchmarks/bench_completion.py``). ``"none"`` skips both.
+2627 / MAE 632 mm against the paper's setting's 2731 / 645 mm, in 0.31x its time in numpy and
+0.16x in the kernel (``python benchmarks/bench_completion.py``; the README has the run).
+``"none"`` skips both.
 
 Borders replicate the edge pixel, as OpenCV's median blur does (on a maximum or minimum this is
 no border effect). Pixels still empty after step 6 (more than 15 pixels from any filled pixel:
