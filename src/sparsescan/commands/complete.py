@@ -17,7 +17,7 @@ def _metrics_line(record: dict) -> str:
             f"iMAE {record['imae_per_km']:.3g} 1/km, delta<1.25 {100 * record['delta1']:.1f} %")
 
 
-@click.command("complete", short_help="Complete a KITTI sparse depth PNG (and score it on a ground-truth PNG).")
+@click.command("complete")
 @click.argument("sparse", type=click.Path(dir_okay=False, exists=True))
 @click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
               help="Where to write the dense depth, as a KITTI depth PNG (uint16, metres = value / 256).")

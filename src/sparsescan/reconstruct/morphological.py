@@ -38,20 +38,23 @@ module is its reference, and the two agree to float32 rounding.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
 
 from .._validate import check_choice
 from ..acquisition import Acquisition
-from .engine import choose_engine
+from ..engine import ENGINES, native_function, resolve_engine
+from ..options import OptionsRecord, option
 from .interpolate import returned_samples
+from .reconstructor import Reconstructor
 from .result import Callback, ReconstructionInfo
 
-try:  # the Rust kernel; a build without it falls back to the numpy reference
-    from .._native import morphological_fill as _native_fill
-except ImportError:
-    _native_fill = None  # type: ignore[assignment]
+try:  # the Rust kernel's core; a kernel built before it has none, and numpy runs
+    _native_fill = native_function("morphological_fill")
+except AttributeError:
+    _native_fill = None
 
 #: Blur of step 7: the paper's median + Gaussian on the filled pixels, one Gaussian of the result, or none.
 BLURS = ("median-gaussian", "gaussian", "none")
@@ -176,8 +179,24 @@ def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.n
     return np.clip(depth.astype(np.float64), low, high)
 
 
-def morphological(acquisition: Acquisition, *, callback: Callback | None = None, extrapolate: bool = True,
-                  blur: str = "median-gaussian", engine: str | None = None) -> tuple[np.ndarray, ReconstructionInfo]:
+@dataclass(frozen=True)
+class MorphologicalOptions(OptionsRecord):
+    """The options of :func:`morphological` (``"morphological"``): its signature's defaults are
+    these, the paper's setting."""
+
+    extrapolate: bool = option(True, check="flag",
+                               help="Extend each column's topmost value to the top of the image.")
+    blur: str = option("median-gaussian", check="choice", choices=BLURS,
+                       help="median-gaussian: the paper's 5x5 median and Gaussian blurs; gaussian: one Gaussian "
+                            "of the result, no median; none: no blur.")
+    engine: str | None = option(None, check="choice", choices=ENGINES, optional=True,
+                                cli="--morphological-engine",  # --engine is the samplers'
+                                help="Rust kernel (blur gaussian or none) or numpy (default: native where it runs).")
+
+
+def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
+                  extrapolate: bool = MorphologicalOptions.extrapolate, blur: str = MorphologicalOptions.blur,
+                  engine: str | None = MorphologicalOptions.engine) -> tuple[np.ndarray, ReconstructionInfo]:
     """Ku et al.'s classical depth completion (CRV 2018) of the acquisition's returned samples.
 
     Parameters
@@ -207,13 +226,18 @@ def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
     ValueError
         ``blur`` not one of :data:`BLURS`, ``engine="native"`` with the median, or no returned
         sample.
+    RuntimeError
+        ``engine="native"`` without a kernel that has this core.
     """
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable or None; got {type(callback).__name__}")
     blur = check_choice(blur, name="blur", choices=BLURS)
     if engine is None:
         engine = "native" if _native_fill is not None and blur in NATIVE_BLURS else "numpy"
-    engine = choose_engine(engine, _native_fill, name="morphological_fill")
+    engine = resolve_engine(engine)
+    if engine == "native" and _native_fill is None:
+        raise RuntimeError("engine='native' was asked for but this build of sparsescan._native has no "
+                           "morphological_fill; rebuild it (pip install -e .) or pass engine='numpy'")
     if engine == "native" and blur not in NATIVE_BLURS:
         raise ValueError(f"engine='native' runs blur={' or '.join(map(repr, NATIVE_BLURS))}; "
                          f"blur={blur!r} (its median) runs in numpy: pass engine='numpy' or None")
@@ -231,4 +255,9 @@ def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
                                               "samples_used": int(indices.size)})
 
 
-__all__ = ["BLURS", "NATIVE_BLURS", "morphological", "morphological_fill"]
+MORPHOLOGICAL = Reconstructor("morphological", morphological, MorphologicalOptions,
+                              "Ku et al. (CRV 2018): inverted depth, diamond dilation, hole closing and fills, "
+                              "extension to the top, median + Gaussian blur.")
+
+
+__all__ = ["BLURS", "MORPHOLOGICAL", "MorphologicalOptions", "NATIVE_BLURS", "morphological", "morphological_fill"]
