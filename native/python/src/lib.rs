@@ -579,6 +579,22 @@ pub(crate) fn check_samples(
     Ok(values.iter().copied().collect())
 }
 
+/// The flat sample indices as u32, each in [0, `n`) (the kernels refuse others, but only this
+/// side can say which index).
+pub(crate) fn pixel_indices(indices: &PyArrayLike1<'_, i64, AllowTypeChange>, n: usize) -> PyResult<Vec<u32>> {
+    indices
+        .as_array()
+        .iter()
+        .map(|&i| {
+            if (0..n as i64).contains(&i) {
+                Ok(i as u32)
+            } else {
+                Err(PyValueError::new_err(format!("indices must lie in [0, {n}); got {i}")))
+            }
+        })
+        .collect()
+}
+
 /// The real-time reconstruction of `sparsescan.reconstruct.biharmonic` (its numpy reference):
 /// the (H, W) float64 map through `values` at the distinct flat `indices` of an image of
 /// `size` = (H, W). Returns (map, pyramid levels, final residual norm).
@@ -601,17 +617,7 @@ fn biharmonic_fill<'py>(
     }
     let n = height * width;
     let values = check_samples(&indices, &values)?;
-    let flat_indices: Vec<u32> = indices
-        .as_array()
-        .iter()
-        .map(|&i| {
-            if (0..n as i64).contains(&i) {
-                Ok(i as u32)
-            } else {
-                Err(PyValueError::new_err(format!("indices must lie in [0, {n}); got {i}")))
-            }
-        })
-        .collect::<PyResult<_>>()?;
+    let flat_indices = pixel_indices(&indices, n)?;
     let scratch_len = biharmonic_scratch_len(height, width).map_err(|e| kernel_error("biharmonic_fill(size)", e))?;
     let mut scratch: Vec<f32> = zeroed("biharmonic_fill", scratch_len)?;
     let mut out: Vec<f64> = zeroed("biharmonic_fill", n)?;

@@ -5,12 +5,11 @@
 
 use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray2, PyArrayLike1};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use sparsescan_kernel::morphological::{morphological_fill as kernel_fill, morphological_scratch_len};
 
-use crate::{check_samples, image_size, kernel_error, zeroed};
+use crate::{check_samples, image_size, kernel_error, pixel_indices, zeroed};
 
 /// Ku et al.'s pipeline (its numpy reference: `sparsescan.reconstruct.morphological`, for
 /// `blur="gaussian"` when `blur`, else `"none"`): the (H, W) float64 map from `values` at the
@@ -29,17 +28,7 @@ pub(crate) fn morphological_fill<'py>(
     let (height, width) = image_size(size)?;
     let n = height * width;
     let values = check_samples(&indices, &values)?;
-    let flat_indices: Vec<u32> = indices
-        .as_array()
-        .iter()
-        .map(|&i| {
-            if (0..n as i64).contains(&i) {
-                Ok(i as u32)
-            } else {
-                Err(PyValueError::new_err(format!("indices must lie in [0, {n}); got {i}")))
-            }
-        })
-        .collect::<PyResult<_>>()?;
+    let flat_indices = pixel_indices(&indices, n)?;
     let scratch_len = morphological_scratch_len(height, width).map_err(|e| kernel_error("morphological_fill(size)", e))?;
     let mut scratch: Vec<f32> = zeroed("morphological_fill", scratch_len)?;
     let mut out: Vec<f64> = zeroed("morphological_fill", n)?;

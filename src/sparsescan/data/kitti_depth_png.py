@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .camera import CameraGeometry
 from .errors import CorruptFileError
-from .loader_checks import PathLike, _existing_file
+from .loader_checks import PathLike, _existing_file, read_numbers
 from .png_depth import KITTI_DEPTH_DIVISOR, _read_png
 
 #: The largest depth the format holds (metres): 65535 / 256.
@@ -49,15 +49,7 @@ def read_intrinsics(path: PathLike) -> NDArray[np.float64]:
         Not nine finite numbers, a last row other than (0, 0, 1), or a focal length <= 0.
     """
     path = _existing_file(path, what="intrinsics")
-    if path.stat().st_size > MAX_INTRINSICS_BYTES:
-        raise CorruptFileError(f"intrinsics {path} is {path.stat().st_size} bytes; nine numbers take at most "
-                               f"{MAX_INTRINSICS_BYTES}")
-    try:
-        values = [float(v) for v in path.read_text(encoding="ascii").split()]
-    except (UnicodeDecodeError, ValueError):
-        raise CorruptFileError(f"intrinsics {path} must hold nine numbers (K, row by row)") from None
-    if len(values) != 9 or not np.all(np.isfinite(values)):
-        raise CorruptFileError(f"intrinsics {path} must hold nine finite numbers (K, row by row); got {len(values)}")
+    values = read_numbers(path, count=9, max_bytes=MAX_INTRINSICS_BYTES, what="intrinsics (K, row by row)")
     matrix = np.array(values).reshape(3, 3)
     if not np.array_equal(matrix[2], [0.0, 0.0, 1.0]) or matrix[0, 0] <= 0 or matrix[1, 1] <= 0:
         raise CorruptFileError(f"intrinsics {path} is no camera matrix: its last row must be 0 0 1 and its focal "

@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 from ..limits import MAX_SEQUENCE_FRAMES
 from .calibration import KittiCalibration, read_named_matrices
 from .errors import CorruptFileError, SceneNotFoundError
+from .loader_checks import read_numbers
 from .pointcloud import PointCloud, read_kitti_bin_array
 
 #: The earth's radius of KITTI's devkit (WGS84's equatorial radius), metres.
@@ -251,17 +252,7 @@ class KittiRawDrive:
             path = self._frame_file("oxts", i, ".txt")
             if not path.is_file():
                 raise SceneNotFoundError(f"KITTI raw drive {self.path}: no OXTS record oxts/data/{path.name}")
-            if path.stat().st_size > MAX_OXTS_BYTES:
-                raise CorruptFileError(f"OXTS record {path} is {path.stat().st_size} bytes; "
-                                       f"one is at most {MAX_OXTS_BYTES}")
-            try:
-                values = [float(v) for v in path.read_text(encoding="ascii").split()]
-            except (UnicodeDecodeError, ValueError):
-                raise CorruptFileError(f"OXTS record {path} must be {OXTS_VALUES} numbers on one line") from None
-            if len(values) != OXTS_VALUES or not all(math.isfinite(v) for v in values):
-                raise CorruptFileError(f"OXTS record {path} must hold {OXTS_VALUES} finite numbers; "
-                                       f"got {len(values)}")
-            rows[i] = values
+            rows[i] = read_numbers(path, count=OXTS_VALUES, max_bytes=MAX_OXTS_BYTES, what="OXTS record")
         rows.setflags(write=False)
         return rows
 

@@ -3,6 +3,7 @@ existence and sizes against :mod:`sparsescan.limits` before its pixels are read.
 
 from __future__ import annotations
 
+import math
 import numbers
 import os
 from collections.abc import Sequence
@@ -101,3 +102,40 @@ def _check_file_bytes(path: Path, *, what: str) -> None:
     except ValueError as exc:
         raise CorruptFileError(str(exc)) from None
 
+
+
+def read_numbers(path: Path, *, count: int, max_bytes: int, what: str) -> list[float]:
+    """The ``count`` finite numbers of a small text file (whitespace-separated), its size checked
+    before it is read.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        An existing file.
+    count : int
+        How many numbers it must hold.
+    max_bytes : int
+        The largest file read.
+    what : str
+        What the file is, for messages.
+
+    Returns
+    -------
+    list of float
+        The numbers, in file order.
+
+    Raises
+    ------
+    CorruptFileError
+        Too large, not ASCII numbers, or not ``count`` finite ones.
+    """
+    size = path.stat().st_size
+    if size > max_bytes:
+        raise CorruptFileError(f"{what} {path} is {size} bytes; one is at most {max_bytes}")
+    try:
+        values = [float(v) for v in path.read_text(encoding="ascii").split()]
+    except (UnicodeDecodeError, ValueError):
+        raise CorruptFileError(f"{what} {path} must be {count} numbers") from None
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise CorruptFileError(f"{what} {path} must hold {count} finite numbers; got {len(values)}")
+    return values
