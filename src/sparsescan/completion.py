@@ -90,9 +90,10 @@ def split_heldout(scene: Scene, *, heldout_share: float, rng: RngLike = None) ->
 ABOVE_TOP = ("extend", "method")
 #: Columns on each side whose topmost return the extension above the top starts from.
 #: 15, as the half-width of Ku et al.'s 31 x 31 hole fill: on drive 0009's frames 8-10 the RMSE
-#: of linear with the steps on was 3093 / 2690 / 2694 / 2697 mm at 0 / 7 / 15 / 31 columns, 2728
-#: with the steps off (0, the column's own topmost return alone, was worse than no extension for
-#: every method: a far return under a nearer canopy). ``benchmarks/bench_completion.py --quick``.
+#: of linear with the steps on was 3093 / 2690 / 2694 / 2697 mm with this set to 0 / 7 / 15 / 31
+#: columns, 2728 with the steps off (0, the column's own topmost return alone, was worse than no
+#: extension for every method: a far return under a nearer canopy); each by
+#: ``python benchmarks/bench_completion.py --quick --methods linear,linear/raw`` with this edited.
 TOP_REACH = 15
 
 
