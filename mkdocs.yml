@@ -55,6 +55,7 @@ nav:
   - Limits: limits.md
   - The frame container (.ssf): container.md
   - Sequences and temporal sampling: sequences.md
+  - "Depth completion: the KITTI protocol": completion.md
   - The native kernel: kernel.md
   - The Rust workspace: native.md
   - API reference:

@@ -27,6 +27,7 @@ BENCHMARKS = {
     "pipeline": ("bench_pipeline.py", ["--quick"], []),
     "kitti": ("bench_kitti.py", ["--quick"], []),
     "sequences": ("bench_sequences.py", ["--quick"], ["--ablation", "--streaming-tau"]),
+    "completion": ("bench_completion.py", ["--quick"], []),
     "import": ("bench_import.py", ["--runs", "5"], []),
 }
 

@@ -32,6 +32,7 @@ COMMANDS = {
     "budget": LazyCommand("sparsescan.commands.sampling", "budget", "The largest xi each sampler affords at each chi (Table IV)."),
     "run": LazyCommand("sparsescan.commands.run", "run", "Sample SCENE, reconstruct it and score it against the truth."),
     "reconstruct": LazyCommand("sparsescan.commands.run", "reconstruct_command", "Reconstruct dense depth from a samples file (.npz)."),
+    "complete": LazyCommand("sparsescan.commands.complete", "complete", "Complete a KITTI sparse depth PNG (and score it on a ground-truth PNG)."),
     "pack": LazyCommand("sparsescan.commands.system", "pack", "Sample SCENE and write the frame to an .ssf file."),
     "unpack": LazyCommand("sparsescan.commands.system", "unpack", "Decode and check an .ssf frame; optionally save its samples."),
     "timing": LazyCommand("sparsescan.commands.system", "timing", "Frame-time bounds of each sampler and whether they fit 1/fps."),

@@ -1,6 +1,8 @@
-"""Depth completion of a real scan, scored on held-out returns.
+"""Depth completion of a real scan: a sparse depth map in metres completed by a named
+reconstructor (:func:`complete_depth`, the KITTI depth-completion task), and the same scored on
+held-out returns (:func:`complete_heldout`).
 
-The scan itself is the input: a seeded random share of its returns (the scene's known pixels) is
+For held-out scoring the scan itself is the input: a seeded random share of its returns (the scene's known pixels) is
 withheld -- the sensor never reports those pixels, so no reconstructor sees them -- the rest is
 measured in one stage ("scan"), the named reconstructor fills the dense map, and the field
 metrics (:func:`sparsescan.metrics.field_score`) are taken on the held-out returns only.
@@ -12,15 +14,21 @@ from __future__ import annotations
 
 import logging
 import time
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage
 
-from ._validate import RngLike, check_fraction, make_rng
+from ._validate import RngLike, check_choice, check_fraction, make_rng
 from .acquisition import Acquisition
 from .metrics import field_score
-from .scene import Scene
+from .scene import Scene, SceneGeometry
 from .sensor import SimulatedLidar
+
+if TYPE_CHECKING:
+    from .reconstruct.result import ReconstructionInfo
 
 logger = logging.getLogger(__name__)
 
@@ -75,7 +83,206 @@ def split_heldout(scene: Scene, *, heldout_share: float, rng: RngLike = None) ->
     return input_scene, heldout
 
 
+#: What a completion does above each column's topmost return, where a camera sees and the LiDAR
+#: does not: "extend" repeats the reconstruction at that return up to the image's top edge (a
+#: column's topmost return is most often a wall, a trunk or a pole: upright, so of constant depth
+#: up the column); "method" leaves it to the reconstructor's interpolant.
+ABOVE_TOP = ("extend", "method")
+#: Columns on each side whose topmost return the extension above the top starts from.
+#: 15, as the half-width of Ku et al.'s 31 x 31 hole fill: on drive 0009's frames 8-10 the RMSE
+#: of linear with the steps on was 3093 / 2690 / 2694 / 2697 mm with this set to 0 / 7 / 15 / 31
+#: columns, 2728 with the steps off (0, the column's own topmost return alone, was worse than no
+#: extension for every method: a far return under a nearer canopy); each by
+#: ``python benchmarks/bench_completion.py --quick --methods linear,linear/raw`` with this edited.
+TOP_REACH = 15
+
+
+@dataclass(frozen=True, eq=False)
+class ScanInput:
+    """A scan made ready for a reconstructor: the input scene (hidden returns dropped), its
+    acquisition (every return measured in one stage, "scan"), and how many returns the
+    visibility step dropped."""
+
+    scene: Scene
+    acquisition: Acquisition
+    hidden_returns: int
+
+
+def prepare_scan(scene: Scene, *, visibility: bool | None = None, params: dict[str, Any] | None = None) -> ScanInput:
+    """The scan of ``scene`` (its known pixels) as a reconstructor's input.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scan.
+    visibility : bool or None
+        Drop the returns hidden behind a nearer surface in the camera's view
+        (:func:`sparsescan.visibility.hidden_returns`); None: on for a camera-plane scene, off
+        otherwise (a range image is the LiDAR's own view: nothing in it is hidden).
+    params : dict, optional
+        Recorded in the acquisition's ``params``.
+
+    Returns
+    -------
+    ScanInput
+        The input scene, its acquisition and the count of dropped returns.
+
+    Raises
+    ------
+    ValueError
+        When the visibility step would leave no return.
+    """
+    from .visibility import hidden_returns
+
+    if visibility is None:
+        visibility = scene.metadata.get("format") == "camera-plane"
+    hidden = np.zeros(scene.shape, dtype=bool)
+    if visibility:
+        hidden = hidden_returns(np.where(scene.valid, scene.to_original(scene.depth), np.nan))
+    if hidden.any():
+        if hidden.sum() == scene.valid.sum():
+            raise ValueError("the visibility step hides every return; complete with visibility=False")
+        visible = scene.valid & ~hidden
+        scene = Scene(depth=np.where(visible, scene.depth, np.nan), valid=visible, name=scene.name, unit=scene.unit,
+                      unit_scale=scene.unit_scale, unit_offset=scene.unit_offset, color=scene.color,
+                      geometry=scene.geometry, metadata=dict(scene.metadata, original_valid=visible))
+    lidar = SimulatedLidar(scene)
+    indices = np.flatnonzero(scene.valid.ravel())
+    lidar.measure(indices, stage="scan")
+    acquisition = Acquisition.measured_by(lidar, sampler="scan", ratio_target=indices.size / scene.size,
+                                          pattern_kind="full", pattern_code=scene.valid.ravel().copy(),
+                                          params=dict(params or {}, visibility=bool(visibility)))
+    return ScanInput(scene=scene, acquisition=acquisition, hidden_returns=int(hidden.sum()))
+
+
+def finish_scan(depth: NDArray[np.float64], scan: ScanInput, *, above_top: str | None = None) -> NDArray[np.float64]:
+    """A reconstruction of a real scan made what the scan supports: clipped to the range of its
+    returns (no interpolant's overshoot, no negative depth) and, above each column's topmost
+    return, as ``above_top`` states.
+
+    Parameters
+    ----------
+    depth : numpy.ndarray
+        The reconstruction (H, W), normalised like the scene.
+    scan : ScanInput
+        What it was reconstructed from.
+    above_top : str or None
+        One of :data:`ABOVE_TOP`; None: "extend" on a camera plane, "method" otherwise.
+
+    Returns
+    -------
+    numpy.ndarray
+        The finished map (a new array).
+    """
+    scene = scan.scene
+    if above_top is None:
+        above_top = "extend" if scene.metadata.get("format") == "camera-plane" else "method"
+    above_top = check_choice(above_top, name="above_top", choices=ABOVE_TOP)
+    values = scan.acquisition.values[np.isfinite(scan.acquisition.values)]
+    finished = np.clip(np.asarray(depth, dtype=np.float64), values.min(), values.max())
+    if above_top == "extend":
+        known = scene.valid
+        height, width = scene.shape
+        top = np.where(known.any(axis=0), np.argmax(known, axis=0), height)
+        # The highest return within TOP_REACH columns: a column whose own topmost return is far
+        # (the background seen under a canopy) takes the extension from its neighbours' higher one.
+        top = ndimage.minimum_filter1d(top, size=2 * TOP_REACH + 1, mode="nearest")
+        top = np.where(top < height, top, 0)   # a column with no return within reach: nothing above
+        above = np.arange(height)[:, None] < top[None, :]
+        finished = np.where(above, finished[top, np.arange(width)][None, :], finished)
+    return finished
+
+
+def sparse_depth_scene(sparse_m: ArrayLike, *, color: ArrayLike | None = None, geometry: SceneGeometry | None = None,
+                       name: str = "sparse depth") -> Scene:
+    """The scene of a sparse depth map in metres (NaN or <= 0 = no return): normalised by its
+    largest return (``unit_scale``), so that the reconstructors see depth in (0, 1].
+
+    Parameters
+    ----------
+    sparse_m : array_like
+        (H, W) depth in metres.
+    color : array_like, optional
+        The colour view, uint8 (H, W, 3).
+    geometry : SceneGeometry, optional
+        The way back to points (e.g. :func:`sparsescan.data.kitti_depth_png.intrinsics_geometry`).
+    name : str
+        The scene's name.
+
+    Returns
+    -------
+    Scene
+        Known where a return is; the format is "camera-plane" (a projected scan).
+
+    Raises
+    ------
+    ValueError
+        When ``sparse_m`` is not 2-D, has no return, or holds inf; or ``color`` does not fit.
+    """
+    depth = np.asarray(sparse_m, dtype=np.float64)
+    if depth.ndim != 2 or depth.size == 0:
+        raise ValueError(f"sparse_m must be a non-empty 2-D depth map (H, W); got shape {depth.shape}")
+    if np.isinf(depth).any():
+        raise ValueError("sparse_m must hold finite metres or NaN (no return); it holds inf")
+    with np.errstate(invalid="ignore"):
+        known = np.isfinite(depth) & (depth > 0)
+    if not known.any():
+        raise ValueError("sparse_m has no return (no finite depth > 0): nothing to complete")
+    if color is not None:
+        color = np.asarray(color)
+        if color.dtype != np.uint8 or color.shape != (*depth.shape, 3):
+            raise ValueError(f"color must be uint8 (H, W, 3) of the depth map's size {depth.shape}; "
+                             f"got {color.dtype} {color.shape}")
+    scale = float(depth[known].max())
+    valid = known.copy()
+    valid.setflags(write=False)
+    return Scene(depth=np.where(known, depth / scale, np.nan), valid=known, name=name, unit="m", unit_scale=scale,
+                 color=color, geometry=geometry, metadata={"format": "camera-plane", "original_valid": valid,
+                                        "fill_share": float(known.mean())})
+
+
+def complete_depth(sparse_m: ArrayLike, *, reconstructor: str, color: ArrayLike | None = None,
+                   visibility: bool = True, above_top: str = "extend",
+                   **options: Any) -> tuple[NDArray[np.float64], ReconstructionInfo]:
+    """Complete a sparse depth map in metres with ``reconstructor`` (KITTI's depth completion).
+
+    Parameters
+    ----------
+    sparse_m : array_like
+        (H, W) depth in metres; NaN or <= 0 = no return (a ``velodyne_raw`` map).
+    reconstructor : str
+        A reconstruction method (``sparsescan.reconstruct.METHODS``).
+    color : array_like, optional
+        The colour view, uint8 (H, W, 3), for methods that use one.
+    visibility : bool
+        Drop the returns hidden behind a nearer surface first (:func:`prepare_scan`).
+    above_top : str
+        Above each column's topmost return: one of :data:`ABOVE_TOP` (:func:`finish_scan`).
+    **options
+        The reconstructor's keyword options.
+
+    Returns
+    -------
+    depth_m : numpy.ndarray
+        float64 (H, W) dense depth in metres.
+    info : ReconstructionInfo
+        The reconstructor's record (``wall_s`` its time).
+
+    Raises
+    ------
+    ValueError
+        As :func:`sparse_depth_scene`, or an option the reconstructor refuses.
+    """
+    from .reconstruct import reconstruct
+
+    above_top = check_choice(above_top, name="above_top", choices=ABOVE_TOP)
+    scan = prepare_scan(sparse_depth_scene(sparse_m, color=color), visibility=bool(visibility))
+    depth, info = reconstruct(scan.acquisition, method=reconstructor, **options)
+    return scan.scene.to_original(finish_scan(depth, scan, above_top=above_top)), info
+
+
 def complete_heldout(scene: Scene, *, reconstructor: str, heldout_share: float = 0.2, rng: RngLike = 0,
+                     visibility: bool | None = None, above_top: str | None = None,
                      **options: Any) -> dict[str, Any]:
     """Complete ``scene``'s scan from (1 - heldout_share) of its returns with ``reconstructor`` (a
     name of :func:`sparsescan.reconstruct.reconstruct`, ``options`` its keyword options) and score
@@ -92,6 +299,10 @@ def complete_heldout(scene: Scene, *, reconstructor: str, heldout_share: float =
         The share of the returns held out for scoring, in (0, 1).
     rng : numpy.random.Generator, int or None
         The randomness of the held-out draw.
+    visibility : bool or None
+        The visibility step of :func:`prepare_scan` (None: on for a camera plane).
+    above_top : str or None
+        As :func:`finish_scan` (None: "extend" on a camera plane).
     **options
         The reconstructor's keyword options.
 
@@ -105,20 +316,19 @@ def complete_heldout(scene: Scene, *, reconstructor: str, heldout_share: float =
     input_scene, heldout = split_heldout(scene, heldout_share=heldout_share, rng=rng)
     logger.info("%s: %d returns as input, %d held out for scoring", scene.name, int(input_scene.valid.sum()),
                 int(heldout.sum()))
-    lidar = SimulatedLidar(input_scene)
-    indices = np.flatnonzero(input_scene.valid.ravel())
-    lidar.measure(indices, stage="scan")
-    acquisition = Acquisition.measured_by(lidar, sampler="scan", ratio_target=indices.size / scene.size, pattern_kind="full",
-                              pattern_code=input_scene.valid.ravel().copy(), params={"heldout_share": heldout_share})
+    scan = prepare_scan(input_scene, visibility=visibility, params={"heldout_share": heldout_share})
     start = time.perf_counter()
-    depth, info = reconstruct(acquisition, method=reconstructor, **options)
+    depth, info = reconstruct(scan.acquisition, method=reconstructor, **options)
     wall = time.perf_counter() - start
+    depth = finish_scan(depth, scan, above_top=above_top)
     record = {"scene": scene.name, "reconstructor": reconstructor, "heldout_share": heldout_share,
-              "input_returns": int(indices.size), "heldout_returns": int(heldout.sum()),
+              "input_returns": int(scan.acquisition.indices.size), "hidden_returns": scan.hidden_returns,
+              "heldout_returns": int(heldout.sum()),
               "reconstruct_s": wall, "iterations": info.iterations,
               **field_score(depth, scene.with_unknown_policy("mask"), mask=heldout), "depth": depth,
               "heldout": heldout}
     return record
 
 
-__all__ = ["complete_heldout", "split_heldout"]
+__all__ = ["ABOVE_TOP", "ScanInput", "complete_depth", "complete_heldout", "finish_scan", "prepare_scan",
+           "sparse_depth_scene", "split_heldout"]
