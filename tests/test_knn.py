@@ -150,6 +150,61 @@ def test_no_returns_come_back_as_nan_and_are_survived():
     assert acq.summary()["no_returns"] == int(np.isnan(acq.values).sum())
 
 
+def far_scene_with_no_returns(name, fraction, radius):
+    """A synthetic scene moved far (depth 0.6-0.9, an outdoor background) with no-return cells
+    of radius 1..``radius`` pixels covering ``fraction`` of it (issue 23 item 6)."""
+    depth = 0.6 + 0.3 * ss.load_scene(f"{name}?shape=96x128").depth
+    rng = np.random.default_rng(0)
+    yy, xx = np.mgrid[0:96, 0:128]
+    unknown = np.zeros(depth.shape, bool)
+    while unknown.mean() < fraction:
+        cy, cx, r = rng.integers(0, 96), rng.integers(0, 128), rng.integers(1, radius + 1)
+        unknown |= (yy - cy) ** 2 + (xx - cx) ** 2 < r * r
+    depth[unknown] = np.nan
+    return ss.scene_from_array(depth, name=f"{name}, far, {fraction:.0%} no returns")
+
+
+def knn_and_grid_psnr(scene, method, engine=None):
+    from sparsescan.metrics import psnr
+    from sparsescan.reconstruct import reconstruct
+
+    def score(sampler, seed):
+        options = {"engine": engine} if sampler == "knn" else {}
+        estimate, _ = reconstruct(ss.sample(scene, sampler=sampler, ratio=0.2, rng=seed, **options), method=method)
+        return psnr(np.clip(estimate, 0, 1), scene.depth, mask=scene.valid)
+
+    return float(np.mean([score("knn", seed) for seed in (1, 2, 3)])), score("grid", 0)
+
+
+@pytest.mark.parametrize("name, fraction, radius", [("synthetic/planes", 0.3, 3), ("synthetic/planes", 0.5, 4),
+                                                    ("synthetic/ellipse", 0.5, 4)])
+@pytest.mark.parametrize("engine", ["native", "numpy"])
+def test_knn_is_at_or_above_the_grid_where_many_samples_return_nothing(name, fraction, radius, engine):
+    # With a no-return counted as depth 0, every unknown cell's edge was the largest gradient of
+    # the frame: the refinement landed on unknown pixels about as often as they occur and scored
+    # 0.3-1.0 dB below the grid on these scenes (biharmonic and l1-tv2 alike).
+    if engine == "native":
+        pytest.importorskip("sparsescan._native")
+    scene = far_scene_with_no_returns(name, fraction, radius)
+    knn, grid = knn_and_grid_psnr(scene, "biharmonic", engine)
+    assert knn >= grid, (knn, grid)
+    acquisition = ss.sample(scene, sampler="knn", ratio=0.2, rng=1, engine=engine)
+    if math.isfinite(acquisition.info["tau"]):
+        # Not where the budget exceeds the gradient's support (tau = inf, the ellipse): there
+        # the rest is spread evenly over the flat pixels, unknown ones included (§4).
+        refined = acquisition.stages[1].indices
+        on_unknown = float((~scene.valid).ravel()[refined].mean())
+        assert on_unknown < 0.5 * (~scene.valid).mean(), on_unknown
+
+
+def test_knn_is_above_the_grid_on_the_kitti_range_image(data_dir):
+    # 10.6 % of its cells are no-returns (the sky above the car and dark surfaces).
+    scene = ss.load_scene("kitti/000000/range", data_dir=data_dir)
+    for method in ("l1-tv2", "biharmonic"):
+        knn, grid = knn_and_grid_psnr(scene, method)
+        assert knn >= grid + 0.5, (method, knn, grid)
+
+
 def test_unknown_sampler_and_wrong_scene_type():
     with pytest.raises(ValueError, match="sampler must be one of"):
         ss.sample(random_scene(0), sampler="poisson", ratio=0.1)

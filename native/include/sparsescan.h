@@ -192,7 +192,8 @@ int32_t ss_grid_positions(size_t length,
                           size_t out_len,
                           size_t *written);
 
-// Gradient magnitude of the `height` x `width` image `x` (row-major, NaN = no return) into `out`.
+// Gradient magnitude of the `height` x `width` image `x` (row-major, NaN = no return: unknown,
+// treated like the outside of the image, docs/kernel.md §2) into `out`.
 //
 // Refused: `height` or `width` 0, or `height * width` above `SS_MAX_PIXELS` or overflowing
 // (`SS_ERROR_SIZE`, before `x` is read); `out_len` above `SS_MAX_BUFFER_LEN`

@@ -4,90 +4,84 @@ use crate::{need, pixel_count, Error, Result};
 
 /// `a = sqrt(gx*gx + gy*gy)` of the `height` x `width` image `x` (row-major) into `out`, with the
 /// differences of MATLAB/numpy `gradient` at unit spacing: central `(x[+1] - x[-1]) / 2` inside,
-/// one-sided at the borders, zero along an axis of length 1. NaN (a no-return) counts as 0.
+/// one-sided at the borders, zero along an axis of length 1. A no-return (NaN) is unknown and
+/// takes the place of the image's outside: a known pixel beside one takes the one-sided
+/// difference towards its known neighbour (0 with none on that axis), and an unknown pixel has
+/// gradient 0 (see [`axis_difference`]).
 pub fn gradient_magnitude(x: &[f64], height: usize, width: usize, out: &mut [f64]) -> Result<()> {
     let n = pixel_count(height, width)?;
     if x.len() != n {
         return Err(Error::SizeMismatch);
     }
     need(out, n)?;
-    // Without NaN (the usual case) the loops need no NaN folds.
-    let all_finite = finite(x);
-    if !all_finite && !no_infinity(x) {
+    if !no_infinity(x) {
         return Err(Error::InvalidPilot);
     }
-    if all_finite {
-        magnitudes::<false>(x, height, width, &mut out[..n]);
-    } else {
-        magnitudes::<true>(x, height, width, &mut out[..n]);
+    let out = &mut out[..n];
+    for r in 0..height {
+        let row = |i: usize| &x[i * width..(i + 1) * width];
+        let out_row = &mut out[r * width..(r + 1) * width];
+        // A row outside the image is unknown; the four cases are separate loops so that the
+        // interior needs no test of whether a neighbour row exists.
+        match (r > 0, r + 1 < height) {
+            (true, true) => row_magnitudes::<true, true>(row(r - 1), row(r), row(r + 1), out_row),
+            (false, true) => row_magnitudes::<false, true>(row(r), row(r), row(r + 1), out_row),
+            (true, false) => row_magnitudes::<true, false>(row(r - 1), row(r), row(r), out_row),
+            (false, false) => row_magnitudes::<false, false>(row(r), row(r), row(r), out_row),
+        }
     }
     Ok(())
 }
 
-/// `sqrt(gx*gx + gy*gy)` of every pixel into `out`; `FOLD` folds NaN to 0 (needed only when x
-/// has a NaN: otherwise the fold is the identity).
+/// The difference at `here` along one axis from its neighbours `previous` and `following` (NaN:
+/// unknown, or outside the image): `(following - previous) / 2` when both are known, the
+/// one-sided `following - here` or `here - previous` when one is, 0 when neither is. Selects, not
+/// branches, so that a row of them vectorises.
 #[inline(always)]
-fn magnitudes<const FOLD: bool>(x: &[f64], height: usize, width: usize, out: &mut [f64]) {
-    let known = |v: f64| if FOLD { known(v) } else { v };
-    for r in 0..height {
-        let row = |i: usize| &x[i * width..(i + 1) * width];
-        // Rows for gy: neighbours inside, the row itself and its one neighbour at the borders.
-        let (above, below, central) = if height < 2 {
-            (r, r, false)
-        } else if r == 0 {
-            (0, 1, false)
-        } else if r == height - 1 {
-            (r - 1, r, false)
-        } else {
-            (r - 1, r + 1, true)
-        };
-        let (here, up, down) = (row(r), row(above), row(below));
-        let out_row = &mut out[r * width..(r + 1) * width];
-        let gy_at = |c: usize| {
-            let d = known(down[c]) - known(up[c]);
-            if central {
-                d / 2.0
-            } else {
-                d
-            }
-        };
-        if width < 2 {
-            out_row[0] = magnitude(0.0, gy_at(0));
-            continue;
-        }
-        out_row[0] = magnitude(known(here[1]) - known(here[0]), gy_at(0));
-        out_row[width - 1] = magnitude(known(here[width - 1]) - known(here[width - 2]), gy_at(width - 1));
-        // The interior: no branch but the NaN folds.
-        let interior = &mut out_row[1..width - 1];
-        if central {
-            for (c, slot) in interior.iter_mut().enumerate() {
-                let gx = (known(here[c + 2]) - known(here[c])) / 2.0;
-                let gy = (known(down[c + 1]) - known(up[c + 1])) / 2.0;
-                *slot = magnitude(gx, gy);
-            }
-        } else {
-            // One-sided at the borders; zero for a single row (up and down are the row itself).
-            for (c, slot) in interior.iter_mut().enumerate() {
-                let gx = (known(here[c + 2]) - known(here[c])) / 2.0;
-                let gy = known(down[c + 1]) - known(up[c + 1]);
-                *slot = magnitude(gx, gy);
-            }
-        }
+pub(crate) fn axis_difference(previous: f64, here: f64, following: f64) -> f64 {
+    let (has_previous, has_following) = (!previous.is_nan(), !following.is_nan());
+    let central = (following - previous) / 2.0;
+    let one_sided = if has_following { following - here } else { here - previous };
+    if has_previous && has_following {
+        central
+    } else if has_previous || has_following {
+        one_sided
+    } else {
+        0.0
     }
 }
 
-/// Whether every value is finite (no NaN, no infinity): `v * 0` is NaN exactly for the others.
-/// Branch-free over eight lanes, so that it vectorises.
-fn finite(x: &[f64]) -> bool {
-    let mut poison = [0.0f64; 8];
-    let chunks = x.chunks_exact(8);
-    let rest = chunks.remainder();
-    for chunk in chunks {
-        for (p, &v) in poison.iter_mut().zip(chunk) {
-            *p += v * 0.0;
-        }
+/// `sqrt(gx*gx + gy*gy)` at a pixel of value `here`, 0 where it is unknown (NaN).
+#[inline(always)]
+pub(crate) fn pixel_magnitude(here: f64, gx: f64, gy: f64) -> f64 {
+    let magnitude = crate::sqrt(gx * gx + gy * gy);
+    if here.is_nan() {
+        0.0
+    } else {
+        magnitude
     }
-    poison.iter().all(|&p| p == 0.0) && rest.iter().all(|v| v.is_finite())
+}
+
+/// One row's magnitudes; `UP` / `DOWN`: whether the row above / below is inside the image (the
+/// slices stand in for an absent one and are not read).
+#[inline(always)]
+fn row_magnitudes<const UP: bool, const DOWN: bool>(up: &[f64], here: &[f64], down: &[f64], out: &mut [f64]) {
+    let width = here.len();
+    let vertical = |c: usize| {
+        let above = if UP { up[c] } else { f64::NAN };
+        let below = if DOWN { down[c] } else { f64::NAN };
+        axis_difference(above, here[c], below)
+    };
+    let at = |c: usize, left: f64, right: f64| pixel_magnitude(here[c], axis_difference(left, here[c], right), vertical(c));
+    if width < 2 {
+        out[0] = at(0, f64::NAN, f64::NAN);
+        return;
+    }
+    out[0] = at(0, f64::NAN, here[1]);
+    out[width - 1] = at(width - 1, here[width - 2], f64::NAN);
+    for (c, slot) in out[1..width - 1].iter_mut().enumerate() {
+        *slot = at(c + 1, here[c], here[c + 2]);
+    }
 }
 
 /// Whether no value is infinite (NaN allowed). Branch-free over eight lanes so that it
@@ -98,27 +92,10 @@ fn no_infinity(x: &[f64]) -> bool {
     let rest = chunks.remainder();
     for chunk in chunks {
         for (p, &v) in poison.iter_mut().zip(chunk) {
-            *p += known(v) * 0.0;
+            *p += if v.is_nan() { 0.0 } else { v } * 0.0;
         }
     }
     poison.iter().all(|&p| p == 0.0) && !rest.iter().any(|v| v.is_infinite())
-}
-
-/// A no-return (NaN) counts as 0.
-#[inline(always)]
-fn known(v: f64) -> f64 {
-    if v.is_nan() {
-        0.0
-    } else {
-        v
-    }
-}
-
-/// The scalar square root bounds the loop (libm's is an instruction the vectoriser cannot
-/// widen), so the rest of the work runs beside it rather than in a pass of its own.
-#[inline(always)]
-fn magnitude(gx: f64, gy: f64) -> f64 {
-    libm::sqrt(gx * gx + gy * gy)
 }
 
 #[cfg(test)]
@@ -126,14 +103,32 @@ mod tests {
     use super::*;
 
     #[test]
-    fn ramp_has_unit_gradient_and_nan_counts_as_zero() {
+    fn ramp_has_unit_gradient_and_an_unknown_sample_is_like_the_outside() {
         let x = [0.0, 1.0, 2.0, 0.0, 1.0, 2.0];
         let mut a = [9.0; 6];
         gradient_magnitude(&x, 2, 3, &mut a).unwrap();
         assert_eq!(a, [1.0; 6]);
-        let x = [f64::NAN, 1.0, 0.0, 0.0];
-        gradient_magnitude(&x, 2, 2, &mut a).unwrap();
-        assert_eq!(a[0], 1.0);
+        // The unknown corner has gradient 0; beside it, the axis towards it has no difference
+        // ((0, 1): across 0, down 0.25 - 1; (1, 0): across 0.25 - 0.5, up 0), and the far
+        // corner keeps both one-sided differences.
+        let x = [f64::NAN, 1.0, 0.5, 0.25];
+        gradient_magnitude(&x, 2, 2, &mut a[..4]).unwrap();
+        assert_eq!(a[0], 0.0);
+        assert_eq!(a[1], 0.75);
+        assert_eq!(a[2], 0.25);
+        assert_eq!(a[3], libm::sqrt(0.25f64 * 0.25 + 0.75 * 0.75));
+        // A sample whose neighbours on both axes are unknown has no difference at all.
+        let x = [f64::NAN, 3.0, f64::NAN, 7.0];
+        gradient_magnitude(&x, 1, 4, &mut a[..4]).unwrap();
+        assert_eq!(&a[..4], &[0.0, 0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn a_central_difference_needs_both_neighbours_known() {
+        assert_eq!(axis_difference(1.0, 2.0, 4.0), 1.5);
+        assert_eq!(axis_difference(f64::NAN, 2.0, 4.0), 2.0);
+        assert_eq!(axis_difference(1.0, 2.0, f64::NAN), 1.0);
+        assert_eq!(axis_difference(f64::NAN, 2.0, f64::NAN), 0.0);
     }
 
     #[test]

@@ -25,7 +25,7 @@
 //! that every flat index fits in `u32` and every product of sizes the kernel forms fits in
 //! `usize` and `u64`; a bisection runs at most [`MAX_ITERATIONS`] iterations. Every size is
 //! checked against them before a loop runs over it, so every loop is bounded by a checked size.
-#![cfg_attr(not(test), no_std)]
+#![cfg_attr(not(any(test, feature = "std")), no_std)]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
@@ -78,7 +78,7 @@ pub enum Error {
     CountOutOfRange = 5,
     /// A gradient value is negative, infinite or NaN.
     InvalidGradient = 6,
-    /// A pilot value is infinite (NaN is allowed: it is a no-return and counts as 0).
+    /// A pilot value is infinite (NaN is allowed: it is a no-return, an unknown sample).
     InvalidPilot = 7,
     /// The iteration limit is zero or above [`MAX_ITERATIONS`].
     InvalidIterations = 8,
@@ -111,6 +111,21 @@ impl Error {
             Error::InvalidArgument => "unknown neighbourhood/draw/solver code, or positions not increasing inside the image",
             Error::InvalidSize => "sizes must be positive and at most 2^32 - 1 pixels or values",
         }
+    }
+}
+
+/// The square root, correctly rounded (IEEE 754 requires it of every implementation, so each
+/// gives the same bits): std's with the `std` feature (the compiler vectorises it), libm's
+/// otherwise (an inline instruction where the target has one, which no loop can widen).
+#[inline(always)]
+pub(crate) fn sqrt(x: f64) -> f64 {
+    #[cfg(any(test, feature = "std"))]
+    {
+        x.sqrt()
+    }
+    #[cfg(not(any(test, feature = "std")))]
+    {
+        libm::sqrt(x)
     }
 }
 

@@ -20,6 +20,7 @@
 use crate::bitmap;
 use crate::draw::splitmix64_uniform;
 use crate::expand::{Grid, Neighbourhood};
+use crate::gradient::{axis_difference, pixel_magnitude};
 use crate::{need, Error, Result};
 
 /// Where the streaming sampler takes tau from.
@@ -85,7 +86,7 @@ pub const fn stream_scratch_len(nw: usize) -> usize {
 pub struct Streamer<'a, 'g> {
     grid: &'a Grid<'g>,
     options: StreamOptions,
-    /// Three pilot rows (ring, NaN folded to 0) and one row of gradient.
+    /// Three pilot rows (ring, NaN kept: an unknown sample) and one row of gradient.
     scratch: &'a mut [f64],
     selected: &'a mut [u8],
     rows_in: usize,
@@ -147,9 +148,7 @@ impl<'a, 'g> Streamer<'a, 'g> {
             return Err(Error::InvalidPilot);
         }
         let slot = self.rows_in % 3;
-        for (dst, &v) in self.scratch[slot * nw..(slot + 1) * nw].iter_mut().zip(values) {
-            *dst = if v.is_nan() { 0.0 } else { v };
-        }
+        self.scratch[slot * nw..(slot + 1) * nw].copy_from_slice(values);
         self.rows_in += 1;
         if self.rows_in >= 2 {
             self.draw_row(self.rows_in - 2, emit)?;
@@ -208,25 +207,16 @@ impl<'a, 'g> Streamer<'a, 'g> {
     /// [`crate::gradient::gradient_magnitude`], so the values are bit-identical to it).
     fn row_gradient(&mut self, r: usize) {
         let (nh, nw) = (self.grid.rows.len(), self.grid.cols.len());
-        let (above, below, central) = if r == 0 {
-            (0, 1, false)
-        } else if r == nh - 1 {
-            (r - 1, r, false)
-        } else {
-            (r - 1, r + 1, true)
-        };
         for c in 0..nw {
             let here = self.row(r);
-            let gx = if c == 0 {
-                here[1] - here[0]
-            } else if c == nw - 1 {
-                here[c] - here[c - 1]
-            } else {
-                (here[c + 1] - here[c - 1]) / 2.0
-            };
-            let dy = self.row(below)[c] - self.row(above)[c];
-            let gy = if central { dy / 2.0 } else { dy };
-            self.scratch[3 * nw + c] = libm::sqrt(gx * gx + gy * gy);
+            // Outside the image counts as unknown (NaN), as in the two-pass gradient.
+            let left = if c > 0 { here[c - 1] } else { f64::NAN };
+            let right = if c + 1 < nw { here[c + 1] } else { f64::NAN };
+            let above = if r > 0 { self.row(r - 1)[c] } else { f64::NAN };
+            let below = if r + 1 < nh { self.row(r + 1)[c] } else { f64::NAN };
+            let gx = axis_difference(left, here[c], right);
+            let gy = axis_difference(above, here[c], below);
+            self.scratch[3 * nw + c] = pixel_magnitude(here[c], gx, gy);
         }
     }
 

@@ -143,7 +143,7 @@ fn grid_positions<'py>(py: Python<'py>, length: i64, ratio: f64) -> PyResult<Bou
     Ok(widen(py, &out))
 }
 
-/// |grad x| of a 2-D array with numpy `gradient` differences; NaN counts as 0 (docs/kernel.md §2).
+/// |grad x| of a 2-D array with numpy `gradient` differences; NaN is unknown: like the outside of the image (docs/kernel.md §2).
 #[pyfunction]
 fn gradient_magnitude<'py>(py: Python<'py>, x: PyArrayLikeDyn<'py, f64, AllowTypeChange>) -> PyResult<Bound<'py, PyArray2<f64>>> {
     if x.ndim() != 2 {

@@ -9,17 +9,36 @@ def gradient_magnitude(x: np.typing.ArrayLike) -> np.typing.NDArray[np.float64]:
     """|grad x| = sqrt(gx^2 + gy^2) with MATLAB/numpy ``gradient`` differences (eq. 5).
 
     Central differences inside, one-sided at the borders; an axis of length 1 has zero gradient.
-    NaN (a no-return) counts as 0.0, the value the Middlebury PNGs give unknown pixels.
+    A no-return (NaN) is unknown, not a depth: it takes the place of the image's outside, so a
+    known pixel beside one takes the one-sided difference towards its known neighbour (0 when
+    it has none along that axis), and an unknown pixel has gradient 0. Counting a no-return as
+    0.0 instead put large gradients on the edge of every unknown region and drew the refinement
+    onto pixels that carry no depth (issue 23 item 6).
     """
-    x = np.nan_to_num(np.asarray(x, dtype=np.float64), nan=0.0)
+    x = np.asarray(x, dtype=np.float64)
     if x.ndim != 2:
         raise ValueError(f"x must be a 2-D array; got shape {x.shape}")
-    gx = _axis_gradient(x, axis=1)
-    gy = _axis_gradient(x, axis=0)
-    return np.sqrt(gx * gx + gy * gy)
+    known = ~np.isnan(x)
+    values = np.where(known, x, 0.0)
+    gx = _axis_difference(values, known, axis=1)
+    gy = _axis_difference(values, known, axis=0)
+    return np.where(known, np.sqrt(gx * gx + gy * gy), 0.0)
 
 
-def _axis_gradient(x: np.ndarray, *, axis: int) -> np.ndarray:
-    if x.shape[axis] < 2:
-        return np.zeros_like(x)
-    return np.gradient(x, axis=axis)
+def _axis_difference(x: np.ndarray, known: np.ndarray, *, axis: int) -> np.ndarray:
+    """The difference along ``axis``: ``(next - previous) / 2`` where both neighbours are known,
+    ``next - x`` or ``x - previous`` where only one is, 0 where neither is (outside counts as
+    unknown)."""
+    moved = np.moveaxis(x, axis, -1)
+    moved_known = np.moveaxis(known, axis, -1)
+    pad = [(0, 0)] * (moved.ndim - 1) + [(1, 1)]
+    padded = np.pad(moved, pad)
+    padded_known = np.pad(moved_known, pad, constant_values=False)
+    previous, following = padded[..., :-2], padded[..., 2:]
+    has_previous, has_following = padded_known[..., :-2], padded_known[..., 2:]
+    central = (following - previous) / 2.0
+    forward = following - moved
+    backward = moved - previous
+    out = np.where(has_previous & has_following, central,
+                   np.where(has_following, forward, np.where(has_previous, backward, 0.0)))
+    return np.moveaxis(out, -1, axis)

@@ -68,6 +68,6 @@ def refine_knn(x1: np.typing.ArrayLike, rows: np.typing.ArrayLike, cols: np.typi
 def oracle_select(depth: np.typing.ArrayLike, count: int, *, draw: str = "random", seed: int = 0, solver: str = "exact",
                   iterations: int = 64) -> tuple[np.typing.NDArray[np.bool_], float, int]:
     """The oracle [12]: ``count`` pixels chosen on the gradient of the (H, W) ``depth`` (NaN, a
-    no-return, counts as 0). Returns (selected bool (H*W,), tau, tau iterations)."""
+    no-return, is unknown: docs/kernel.md §2). Returns (selected bool (H*W,), tau, tau iterations)."""
     gradient = gradient_magnitude(depth).ravel()
     return select_representatives(gradient, count, draw=draw, seed=seed, solver=solver, iterations=iterations)
