@@ -32,6 +32,7 @@
 pub mod biharmonic;
 pub mod bitmap;
 pub mod draw;
+pub mod exact;
 pub mod expand;
 pub mod gradient;
 pub mod grid;

@@ -1,7 +1,7 @@
 //! tau, the root of g(tau) = sum_j min(tau a_j, 1) - K (eq. 7-8; docs/kernel.md §4).
 //!
 //! Three solvers:
-//! - [`Solver::Exact`]: sort and scan the tail sums, the reference (O(M log M)).
+//! - [`Solver::Exact`]: the tail sums in integers, found by a selection ([`crate::exact`]).
 //! - [`Solver::Bisection`]: the binary search of Appendix B in binary64.
 //! - [`Solver::Fixed`]: the same binary search on integers (docs/kernel.md §4b). The gradient is
 //!   quantised to Q16 (`a_q = floor(a * 2^16 + 0.5)`), probabilities are Q32 and tau is the
@@ -17,7 +17,7 @@ use crate::{check_iterations, need, Error, Result, MAX_PIXELS};
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]
 pub enum Solver {
-    /// Sort and scan (docs/kernel.md §4, "Exact solver").
+    /// Integer tail sums, the smallest rank that holds (docs/kernel.md §4, "Exact solver").
     Exact = 0,
     /// Binary64 bisection (Appendix B).
     Bisection = 1,
@@ -179,37 +179,34 @@ pub(crate) fn solve_tau_checked(a: &[f64], count: usize, solver: Solver, iterati
     if count == 0 {
         return Ok(Tau::trivial(0.0));
     }
-    let positives = a.iter().filter(|&&v| v > 0.0).count();
+    let (positives, largest) = positives_and_largest(a);
     if count >= positives {
         return Ok(Tau::trivial(f64::INFINITY));
     }
     match solver {
-        Solver::Exact => solve_exact(a, count, &mut scratch[..a.len()]),
+        Solver::Exact => crate::exact::solve_exact(a, count, largest, &mut scratch[..a.len()]),
         _ => Ok(solve_bisection(a, count, iterations, &mut scratch[..a.len()])),
     }
 }
 
-fn solve_exact(a: &[f64], count: usize, keys: &mut [u64]) -> Result<Tau> {
-    for (key, &v) in keys.iter_mut().zip(a) {
-        *key = order_key(v);
-    }
-    keys.sort_unstable();
-    let m = keys.len();
-    // Ascending index i holds the descending rank r = m - 1 - i; tail[r] sums ranks m-1 down to r.
-    let mut tail = 0.0f64;
-    for &key in &keys[..m - count] {
-        tail += f64::from_bits(key);
-    }
-    let mut root = None;
-    for r in (0..count).rev() {
-        let s = f64::from_bits(keys[m - 1 - r]);
-        tail += s;
-        let t = (count - r) as f64 / tail;
-        if t * s <= 1.0 {
-            root = Some(t);
+/// #{a_j > 0} and max a_j of a checked gradient, over eight lanes so that the pass vectorises.
+fn positives_and_largest(a: &[f64]) -> (usize, f64) {
+    let (mut positives, mut largest) = ([0u64; 8], [0.0f64; 8]);
+    let chunks = a.chunks_exact(8);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for ((count, high), &v) in positives.iter_mut().zip(largest.iter_mut()).zip(chunk) {
+            *count += (v > 0.0) as u64;
+            *high = if v > *high { v } else { *high };
         }
     }
-    root.map(Tau::trivial).ok_or(Error::NoRoot)
+    let mut high = largest.iter().fold(0.0f64, |m, &v| if v > m { v } else { m });
+    let mut count = positives.iter().sum::<u64>() as usize;
+    for &v in rest {
+        count += (v > 0.0) as usize;
+        high = if v > high { v } else { high };
+    }
+    (count, high)
 }
 
 /// min{a_j > 0} (+inf when there is none), over eight lanes: a single running minimum is a

@@ -2,15 +2,16 @@
 
 Three solvers, as in the kernel:
 
-- ``"exact"``: sort and scan the tail sums, the reference (0 iterations).
+- ``"exact"``: the tail sums in integers (exact, so in any order), the reference (0 iterations).
 - ``"bisection"``: the binary search of Appendix B / Fig. 13 in binary64.
 - ``"fixed"``: the same search on integers, the hardware path. The gradient is quantised to Q16
   (:func:`quantize`), probabilities are Q32 and tau is the integer multiplier m with
   ``p_j = min(m * a_q[j], 2^32)``, so ``tau = m * 2^-16``.
 
-Every sum that decides a binary64 selection is a sequential accumulation (``np.cumsum``), not
+Every sum that decides the bisection is a sequential accumulation (``np.cumsum``), not
 ``np.sum``, whose pairwise summation would round differently from the kernel's plain loop.
-Integer sums are exact, so their order does not matter.
+Integer sums (the exact and fixed solvers') are exact, so their order does not matter: the
+kernel finds the exact solver's rank by a selection, this reference by a sort.
 """
 
 from __future__ import annotations
@@ -71,14 +72,43 @@ def solve_tau(a: np.typing.ArrayLike, count: int, *, solver: str = "exact", iter
     return _tau_bisection(a, positive, count, iterations)
 
 
+#: Bits of the exact solver's integer gradient (docs/kernel.md §4): q_j < 2^63.
+EXACT_BITS = 63
+#: The least scale exponent E, so that 2^(63 - E) and 2^(E - 63) are normal powers of two.
+EXACT_SMALLEST_EXPONENT = -959
+
+
 def _tau_exact(a: np.ndarray, count: int) -> float:
-    s = np.sort(a)[::-1]
-    tail = np.cumsum(s[::-1])[::-1]
-    for r in range(count):
-        tau = (count - r) / tail[r]
-        if tau * s[r] <= 1.0:
-            return float(tau)
-    raise AssertionError("unreachable: count < number of positive gradients guarantees a root")
+    """§4's exact solver: integer tail sums of q_j = floor(a_j 2^(63 - E)), exact in any order.
+
+    ``f(r) = T_r - (K - r) s_r`` never decreases in r, so the smallest rank with f(r) >= 0 is
+    found by bisection on the sorted q, with exact Python integers at each probe.
+    """
+    exponent = max(math.frexp(float(a.max()))[1], EXACT_SMALLEST_EXPONENT)
+    q = np.floor(a * math.ldexp(1.0, EXACT_BITS - exponent)).astype(np.uint64)
+    s = np.sort(q)[::-1]
+    # Suffix sums in two 32-bit limbs: each stays below 2^32 * 2^32 in uint64.
+    high_tail = np.cumsum((s >> np.uint64(32))[::-1], dtype=np.uint64)[::-1]
+    low_tail = np.cumsum((s & np.uint64(2**32 - 1))[::-1], dtype=np.uint64)[::-1]
+
+    def tail(r: int) -> int:
+        return (int(high_tail[r]) << 32) + int(low_tail[r])
+
+    def holds(r: int) -> bool:
+        return (count - r) * int(s[r]) <= tail(r)
+
+    lo, hi = 0, count - 1  # f(K - 1) >= 0 always: T_(K-1) >= s_(K-1)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if holds(mid):
+            hi = mid
+        else:
+            lo = mid + 1
+    total = tail(lo)
+    if total == 0:
+        raise ValueError("the exact tau solver cannot weigh gradients below 2^-63 of the largest; "
+                         "use solver='bisection' or 'fixed'")
+    return (count - lo) / (float(total) * math.ldexp(1.0, exponent - EXACT_BITS))
 
 
 def _tau_bisection(a: np.ndarray, positive: np.ndarray, count: int, iterations: int) -> tuple[float, int]:

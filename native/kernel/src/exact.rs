@@ -1,0 +1,349 @@
+//! The exact tau solver (docs/kernel.md §4, "Exact solver"): integer sums, so that the answer
+//! depends on no order of summation, and a selection instead of a sort.
+//!
+//! The gradient is scaled to 63-bit integers `q_j = floor(a_j * 2^(63 - E))` (E: the smallest
+//! integer with max a_j < 2^E, at least -959), whose sums are exact. With s the q_j sorted
+//! descending and `T_r = s_r + ... + s_(M-1)`, the answer is the smallest r in [0, K) with
+//! `(K - r) s_r <= T_r` and `tau = (K - r) / (fl(T_r) 2^(E - 63))`.
+//!
+//! `f(r) = T_r - (K - r) s_r` never decreases (`f(r + 1) - f(r) = (K - r - 1)(s_r - s_(r+1))`), so
+//! r is found without sorting: the elements above `theta = T_r / (K - r)` are exactly the ranks
+//! below r (Michelot's fixed point), an estimate of theta from every seventh value brackets it,
+//! the values are split into those above the bracket (counted), inside it (kept) and below it
+//! (summed), and only the few inside are sorted. When the bracket misses (the checks at its
+//! ends are exact), every value is sorted instead; both give the same r.
+
+use crate::tau::Tau;
+use crate::{Error, Result};
+
+/// Bits of the scaled gradient: values below 2^63, so that a conversion to i64 truncates them.
+const SCALE_BITS: i32 = 63;
+/// The least E: 2^(63 - E) and 2^(E - 63) stay normal binary64 powers of two.
+const SMALLEST_EXPONENT: i32 = -959;
+/// Below 2^63: where a bracket's end in q units is capped (the q_j themselves are below it).
+const FIXED_CAP: f64 = 9.2e18;
+/// Every how many values the estimate of theta looks at: odd and prime, so that it does not
+/// fall in step with a pattern of even period (every other pixel flat, a row of even width).
+const ESTIMATE_STRIDE: usize = 7;
+/// Half-width of the bracket around the estimate, as a share of it.
+const BRACKET: f64 = 0.125;
+
+/// The power of two 2^k for -1022 <= k <= 1023.
+#[inline]
+fn power_of_two(k: i32) -> f64 {
+    f64::from_bits(((k + 1023) as u64) << 52)
+}
+
+/// E for the largest gradient value `largest` (finite, non-negative): the smallest integer with
+/// `largest < 2^E`, at least [`SMALLEST_EXPONENT`] (a subnormal or zero largest gets the least).
+#[inline]
+pub(crate) fn scale_exponent(largest: f64) -> i32 {
+    let field = ((largest.to_bits() >> 52) & 0x7ff) as i32;
+    // A normal value lies in [2^(field - 1023), 2^(field - 1022)).
+    if field == 0 {
+        SMALLEST_EXPONENT
+    } else {
+        (field - 1022).max(SMALLEST_EXPONENT)
+    }
+}
+
+/// floor(x) of a non-negative x below 2^63: the conversion truncates, which is floor here.
+#[inline(always)]
+fn to_fixed(x: f64) -> u64 {
+    x as i64 as u64
+}
+
+/// `(K - r) s <= T`, exactly: `f(r) >= 0`.
+#[inline]
+fn holds(count: usize, r: usize, s: u64, tail: u128) -> bool {
+    r >= count || (count - r) as u128 * s as u128 <= tail
+}
+
+/// Solves §4's exact tau for the checked gradient `a` with `0 < count < #{a_j > 0}` and largest
+/// value `largest`; `keys` holds M words of working memory.
+pub(crate) fn solve_exact(a: &[f64], count: usize, largest: f64, keys: &mut [u64]) -> Result<Tau> {
+    let exponent = scale_exponent(largest);
+    let scale = power_of_two(SCALE_BITS - exponent);
+    let keys = &mut keys[..a.len()];
+    let (rank, tail) = match bracketed(a, count, scale, keys) {
+        Some(found) => found,
+        None => sorted(a, count, scale, keys),
+    };
+    if tail == 0 {
+        // Every positive gradient left is below 2^-63 of the largest: none can be weighed.
+        return Err(Error::NoRoot);
+    }
+    let unscale = power_of_two(exponent - SCALE_BITS);
+    Ok(Tau { tau: (count - rank) as f64 / (tail as f64 * unscale), iterations: 0, multiplier: 0 })
+}
+
+/// The reference: every q sorted descending, then the scan for the smallest rank that holds.
+fn sorted(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> (usize, u128) {
+    let mut tail = 0u128;
+    for (key, &v) in keys.iter_mut().zip(a) {
+        *key = to_fixed(v * scale);
+        tail += *key as u128;
+    }
+    keys.sort_unstable_by(|x, y| y.cmp(x));
+    // f(K - 1) >= 0 always (T_(K-1) >= s_(K-1)), so the scan ends by K - 1.
+    for (r, &s) in keys.iter().enumerate().take(count) {
+        if holds(count, r, s, tail) {
+            return (r, tail);
+        }
+        tail -= s as u128;
+    }
+    unreachable_rank(count, tail)
+}
+
+/// f(K - 1) >= 0 for every input, so the scans return before their end; were it otherwise, the
+/// answer K - 1 with its tail is the one the definition would give at the limit.
+#[cold]
+fn unreachable_rank(count: usize, tail: u128) -> (usize, u128) {
+    (count - 1, tail)
+}
+
+/// The selection: `None` when the bracket from the estimate does not hold the answer.
+fn bracketed(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> Option<(usize, u128)> {
+    let theta = estimate_theta(a, count, keys)?;
+    let (low, high) = (theta * (1.0 - BRACKET), theta * (1.0 + BRACKET));
+    let split = split(a, scale, low, high, keys);
+    if split.above >= count {
+        return None;
+    }
+    let band = &mut keys[..split.band];
+    let band_sum: u128 = band.iter().map(|&q| q as u128).sum();
+    let below_sum = split.below_sum;
+    // The answer is at a rank in [above, above + band]: f(above - 1) < 0 and f(above + band)
+    // >= 0. The values next to the band are known only to lie beyond its ends: q > floor(high
+    // scale) above it, q < floor(low scale) below it. (K - r - 1) s - T_(r+1) grows with s, so
+    // f(above - 1) < 0 holds if it holds at the least s above, and f(above + band) = T - (K - r)
+    // s falls with s, so it is >= 0 if it is at the largest s below.
+    let end = |x: f64| to_fixed((x * scale).min(FIXED_CAP));
+    let (least_above, largest_below) = (end(high) + 1, end(low).saturating_sub(1));
+    let above = split.above;
+    if above > 0 && holds(count, above - 1, least_above, below_sum + band_sum + least_above as u128) {
+        return None;
+    }
+    if !holds(count, above + band.len(), largest_below, below_sum) {
+        return None;
+    }
+    band.sort_unstable_by(|x, y| y.cmp(x));
+    let mut tail = below_sum + band_sum;
+    for (i, &s) in band.iter().enumerate() {
+        if holds(count, above + i, s, tail) {
+            return Some((above + i, tail));
+        }
+        tail -= s as u128;
+    }
+    Some((above + band.len(), below_sum))
+}
+
+/// How the values fell against a bracket [low, high].
+struct Split {
+    /// How many above the band.
+    above: usize,
+    /// How many in the band: their q_j are at the front of keys.
+    band: usize,
+    /// The exact sum of the q_j below the band.
+    below_sum: u128,
+}
+
+/// Quantises `a` into `keys` and splits the q_j against the bracket [low, high] (in q units):
+/// those inside are moved to the front of keys, those above counted, those below summed.
+fn split(a: &[f64], scale: f64, low: f64, high: f64, keys: &mut [u64]) -> Split {
+    let end = |x: f64| to_fixed((x * scale).min(FIXED_CAP));
+    let (low, high) = (end(low), end(high));
+    let total = quantize_and_sum(a, scale, keys);
+    // Few values reach the bracket (about a fifth: the band and those above it), so a branch
+    // that is mostly not taken costs less than a branch-free pass carrying every sum.
+    let (mut above, mut above_sum, mut band, mut band_sum) = (0usize, 0u128, 0usize, 0u128);
+    for i in 0..keys.len() {
+        let q = keys[i];
+        if q >= low {
+            if q > high {
+                above += 1;
+                above_sum += q as u128;
+            } else {
+                // band <= i: in bounds, and only values already read are overwritten.
+                keys[band] = q;
+                band += 1;
+                band_sum += q as u128;
+            }
+        }
+    }
+    Split { above, band, below_sum: total - above_sum - band_sum }
+}
+
+/// q_j into `keys` and their exact sum, in limbs of 32 bits over eight lanes (each lane's limb
+/// sums stay below 2^32 * 2^29), so that the sums vectorise.
+fn quantize_and_sum(a: &[f64], scale: f64, keys: &mut [u64]) -> u128 {
+    const LOW_BITS: u32 = 32;
+    const LOW_MASK: u64 = (1 << LOW_BITS) - 1;
+    let (mut high, mut low) = ([0u64; 8], [0u64; 8]);
+    let mut chunks = keys.chunks_exact_mut(8);
+    let mut values = a.chunks_exact(8);
+    for (out, chunk) in (&mut chunks).zip(&mut values) {
+        for (((key, &v), h), l) in out.iter_mut().zip(chunk).zip(high.iter_mut()).zip(low.iter_mut()) {
+            let q = to_fixed(v * scale);
+            *key = q;
+            *h += q >> LOW_BITS;
+            *l += q & LOW_MASK;
+        }
+    }
+    for (key, &v) in chunks.into_remainder().iter_mut().zip(values.remainder()) {
+        let q = to_fixed(v * scale);
+        *key = q;
+        high[0] += q >> LOW_BITS;
+        low[0] += q & LOW_MASK;
+    }
+    let sum = |lanes: [u64; 8]| lanes.iter().map(|&v| v as u128).sum::<u128>();
+    (sum(high) << LOW_BITS) + sum(low)
+}
+
+/// theta = T_r / (K - r) at the answer, estimated in binary64 on every
+/// [`ESTIMATE_STRIDE`]-th value (copied to `scratch`, as bits) with K scaled alike, by
+/// Michelot's iteration: the values above theta saturate, theta is recomputed from the rest,
+/// until no more saturate. `None` when the sample is too small to say.
+fn estimate_theta(a: &[f64], count: usize, scratch: &mut [u64]) -> Option<f64> {
+    let sampled = a.len().div_ceil(ESTIMATE_STRIDE);
+    let target = count as f64 * sampled as f64 / a.len() as f64;
+    if sampled < 64 || target < 4.0 {
+        return None;
+    }
+    let sample = &mut scratch[..sampled];
+    for (slot, &v) in sample.iter_mut().zip(a.iter().step_by(ESTIMATE_STRIDE)) {
+        *slot = v.to_bits();
+    }
+    let total: f64 = sample.iter().map(|&bits| f64::from_bits(bits)).sum();
+    let (mut theta, mut saturated) = (total / target, 0usize);
+    // Each round saturates at least one more value or ends; a few rounds suffice in practice,
+    // and the cap keeps a pathological sample from costing more than the sort.
+    for _ in 0..16 {
+        let (over, over_sum) = over_threshold(sample, theta);
+        if over == saturated {
+            return (theta > 0.0).then_some(theta);
+        }
+        if over as f64 >= target {
+            return None;
+        }
+        saturated = over;
+        theta = (total - over_sum) / (target - over as f64);
+    }
+    None
+}
+
+/// How many of the values (binary64 bits) exceed `theta`, and their sum, over four lanes.
+fn over_threshold(values: &[u64], theta: f64) -> (usize, f64) {
+    let (mut over, mut sum) = ([0u64; 4], [0.0f64; 4]);
+    let chunks = values.chunks_exact(4);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for ((n, s), &bits) in over.iter_mut().zip(sum.iter_mut()).zip(chunk) {
+            let v = f64::from_bits(bits);
+            let is_over = v > theta;
+            *n += is_over as u64;
+            *s += if is_over { v } else { 0.0 };
+        }
+    }
+    for &bits in rest {
+        let v = f64::from_bits(bits);
+        over[0] += (v > theta) as u64;
+        sum[0] += if v > theta { v } else { 0.0 };
+    }
+    (over.iter().sum::<u64>() as usize, (sum[0] + sum[1]) + (sum[2] + sum[3]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// §4's definition, straight: sort, then the smallest rank that holds.
+    fn by_definition(a: &[f64], count: usize) -> Result<Tau> {
+        let largest = a.iter().copied().fold(0.0, f64::max);
+        let exponent = scale_exponent(largest);
+        let scale = power_of_two(SCALE_BITS - exponent);
+        let mut keys: Vec<u64> = a.iter().map(|&v| (v * scale).floor() as u64).collect();
+        keys.sort_unstable_by(|x, y| y.cmp(x));
+        let mut tail: u128 = keys.iter().map(|&q| q as u128).sum();
+        for r in 0..count {
+            if r > 0 {
+                tail -= keys[r - 1] as u128;
+            }
+            if (count - r) as u128 * keys[r] as u128 <= tail {
+                if tail == 0 {
+                    return Err(Error::NoRoot);
+                }
+                return Ok(Tau { tau: (count - r) as f64 / (tail as f64 * power_of_two(exponent - SCALE_BITS)), iterations: 0, multiplier: 0 });
+            }
+        }
+        unreachable!()
+    }
+
+    fn values(n: usize, seed: u64, kind: usize) -> Vec<f64> {
+        let mut s = seed;
+        (0..n)
+            .map(|i| {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let u = (s >> 11) as f64 / (1u64 << 53) as f64;
+                match kind {
+                    0 => u,
+                    1 => if i % 4 == 0 { 0.0 } else { u * u * u * u },
+                    2 => [0.0, 0.25, 0.5, 0.25, 1.0][i % 5],
+                    _ => if i % 97 == 0 { 1e6 * u } else { u * 1e-3 },
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_selection_gives_the_definition_s_answer() {
+        for (n, seed) in [(70usize, 1u64), (999, 2), (5000, 3), (17082, 4)] {
+            for kind in 0..4 {
+                let a = values(n, seed, kind);
+                let positives = a.iter().filter(|&&v| v > 0.0).count();
+                let largest = a.iter().copied().fold(0.0, f64::max);
+                let mut keys = vec![0u64; n];
+                for count in [1, 2, n / 20, n / 8, n / 4, n / 2, positives - 1] {
+                    if count == 0 || count >= positives {
+                        continue;
+                    }
+                    let got = solve_exact(&a, count, largest, &mut keys);
+                    assert_eq!(got, by_definition(&a, count), "n={n} kind={kind} K={count}");
+                    let scale = power_of_two(SCALE_BITS - scale_exponent(largest));
+                    let (mut fallback_keys, mut selection_keys) = (vec![0u64; n], vec![0u64; n]);
+                    if let Some(found) = bracketed(&a, count, scale, &mut selection_keys) {
+                        assert_eq!(found, sorted(&a, count, scale, &mut fallback_keys), "n={n} kind={kind} K={count}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_bracket_holds_the_answer_on_a_depth_like_gradient() {
+        // A quarter flat, the rest spread over four decades, K = M / 4 (xi = 0.2, alpha = 0.5).
+        let a = values(17082, 9, 1);
+        let scale = power_of_two(SCALE_BITS - scale_exponent(a.iter().copied().fold(0.0, f64::max)));
+        let mut keys = vec![0u64; a.len()];
+        assert!(bracketed(&a, a.len() / 4, scale, &mut keys).is_some());
+    }
+
+    #[test]
+    fn the_scale_exponent_bounds_the_largest_value() {
+        for v in [1.0, 0.75, 1.5, 2.0f64.powi(-900), 1e300, f64::MAX, 3.0] {
+            let e = scale_exponent(v);
+            assert!(v < 2.0f64.powi(e) || e == 1024 && v.is_finite(), "{v}");
+            assert!(v >= 2.0f64.powi(e - 1), "{v}");
+        }
+        assert_eq!(scale_exponent(1e-300), SMALLEST_EXPONENT);
+        assert_eq!(scale_exponent(5e-324), SMALLEST_EXPONENT);
+    }
+
+    #[test]
+    fn a_gradient_spanning_more_than_63_binades_is_refused() {
+        // Beside 1.0, the values 1e-30 scale to 0: the budget cannot be spent on them.
+        let a = [1.0, 1e-30, 1e-30, 1e-30];
+        let mut keys = [0u64; 4];
+        assert_eq!(solve_exact(&a, 2, 1.0, &mut keys), Err(Error::NoRoot));
+    }
+}
