@@ -122,7 +122,13 @@ fn flat<'a, T: numpy::Element + Copy>(array: &'a numpy::PyReadonlyArrayDyn<'_, T
 }
 
 fn unpack_bits<'py>(py: Python<'py>, bits: &[u8], count: usize) -> Bound<'py, PyArray1<bool>> {
-    let selected: Vec<bool> = (0..count).map(|j| bitmap::get(bits, j)).collect();
+    // A byte at a time (bit j of byte j / 8, least significant first): a bit-by-bit lookup
+    // took a few microseconds of a frame.
+    let mut selected: Vec<bool> = Vec::with_capacity(count.div_ceil(8) * 8);
+    for &byte in &bits[..count.div_ceil(8)] {
+        selected.extend((0..8).map(|bit| (byte >> bit) & 1 == 1));
+    }
+    selected.truncate(count);
     selected.into_pyarray(py)
 }
 
