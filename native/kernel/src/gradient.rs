@@ -14,23 +14,49 @@ pub fn gradient_magnitude(x: &[f64], height: usize, width: usize, out: &mut [f64
         return Err(Error::SizeMismatch);
     }
     need(out, n)?;
-    if !no_infinity(x) {
+    // Without NaN (the usual case) no row needs looking at for unknown samples.
+    let all_finite = finite(x);
+    if !all_finite && !no_infinity(x) {
         return Err(Error::InvalidPilot);
     }
     let out = &mut out[..n];
+    let row = |i: usize| &x[i * width..(i + 1) * width];
+    // Whether a row is free of unknown samples: a fold without early exit, so that it vectorises.
+    let known_row = |i: usize| all_finite || !row(i).iter().fold(false, |unknown, v| unknown | v.is_nan());
+    let (mut above_known, mut here_known) = (true, known_row(0));
     for r in 0..height {
-        let row = |i: usize| &x[i * width..(i + 1) * width];
+        let below_known = r + 1 >= height || known_row(r + 1);
         let out_row = &mut out[r * width..(r + 1) * width];
         // A row outside the image is unknown; the four cases are separate loops so that the
-        // interior needs no test of whether a neighbour row exists.
+        // interior needs no test of whether a neighbour row exists. An interior row whose
+        // samples and neighbours are all known (most) takes the plain differences: the values
+        // the selects would pick, in fewer instructions.
         match (r > 0, r + 1 < height) {
+            (true, true) if above_known && here_known && below_known && width >= 2 => {
+                known_interior_row(row(r - 1), row(r), row(r + 1), out_row)
+            }
             (true, true) => row_magnitudes::<true, true>(row(r - 1), row(r), row(r + 1), out_row),
             (false, true) => row_magnitudes::<false, true>(row(r), row(r), row(r + 1), out_row),
             (true, false) => row_magnitudes::<true, false>(row(r - 1), row(r), row(r), out_row),
             (false, false) => row_magnitudes::<false, false>(row(r), row(r), row(r), out_row),
         }
+        (above_known, here_known) = (here_known, below_known);
     }
     Ok(())
+}
+
+/// [`row_magnitudes`] of an interior row at least two wide whose samples and both neighbour
+/// rows are all known: central differences inside, one-sided at the two ends.
+#[inline(always)]
+fn known_interior_row(up: &[f64], here: &[f64], down: &[f64], out: &mut [f64]) {
+    let width = here.len();
+    let vertical = |c: usize| (down[c] - up[c]) / 2.0;
+    let at = |gx: f64, gy: f64| crate::sqrt(gx * gx + gy * gy);
+    out[0] = at(here[1] - here[0], vertical(0));
+    out[width - 1] = at(here[width - 1] - here[width - 2], vertical(width - 1));
+    for (c, slot) in out[1..width - 1].iter_mut().enumerate() {
+        *slot = at((here[c + 2] - here[c]) / 2.0, vertical(c + 1));
+    }
 }
 
 /// The difference at `here` along one axis from its neighbours `previous` and `following` (NaN:
@@ -82,6 +108,20 @@ fn row_magnitudes<const UP: bool, const DOWN: bool>(up: &[f64], here: &[f64], do
     for (c, slot) in out[1..width - 1].iter_mut().enumerate() {
         *slot = at(c + 1, here[c], here[c + 2]);
     }
+}
+
+/// Whether every value is finite (no NaN, no infinity): `v * 0` is NaN exactly for the others.
+/// Branch-free over eight lanes, so that it vectorises.
+fn finite(x: &[f64]) -> bool {
+    let mut poison = [0.0f64; 8];
+    let chunks = x.chunks_exact(8);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for (p, &v) in poison.iter_mut().zip(chunk) {
+            *p += v * 0.0;
+        }
+    }
+    poison.iter().all(|&p| p == 0.0) && rest.iter().all(|v| v.is_finite())
 }
 
 /// Whether no value is infinite (NaN allowed). Branch-free over eight lanes so that it
