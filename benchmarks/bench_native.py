@@ -130,7 +130,9 @@ def bench_patterns(quick: bool) -> list[dict]:
 
 
 def build_example() -> Path:
-    subprocess.run([CARGO, "build", "--release", "--example", "bench_kernel"], cwd=NATIVE, check=True,
+    # With the std feature, as the Python binding builds the kernel (its vectorised square root).
+    subprocess.run([CARGO, "build", "--release", "-p", "sparsescan-kernel", "--features", "std", "--example",
+                    "bench_kernel"], cwd=NATIVE, check=True,
                    env={**os.environ, "CARGO_BUILD_JOBS": os.environ.get("CARGO_BUILD_JOBS", "2")})
     return NATIVE / "target" / "release" / "examples" / "bench_kernel"
 
