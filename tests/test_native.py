@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from sparsescan import _native
 from sparsescan.sampling import knn, streaming
 from sparsescan.sampling.kernel import draw, gradient, pipeline
+from sparsescan.sampling.kernel import tau as kernel_tau
 from sparsescan.sampling.kernel import streaming as kernel_streaming
 from sparsescan.sampling.kernel.bitmap import pack_bitmap
 from sparsescan.sampling.kernel.grid import grid_positions
@@ -129,6 +130,29 @@ def test_same_seed_gives_bit_identical_patterns_in_both_engines(height, width, r
     assert np.array_equal(native[0], numpy[0])
     assert np.array_equal(native[1], numpy[1])
     assert native[2:] == numpy[2:]
+
+
+@settings(max_examples=40, deadline=None)
+@given(size=st.integers(450, 6000), spread=st.floats(0.0, 12.0), flat=st.floats(0.0, 0.6),
+       levels=st.sampled_from([0, 3, 40]), fraction=st.floats(0.001, 0.9), data_seed=st.integers(0, 2**32 - 1))
+def test_the_kernel_s_exact_tau_selection_equals_the_reference_s_sort(size, spread, flat, levels, fraction,
+                                                                         data_seed):
+    # Large enough for the kernel's bracketed selection (not its fallback sort); decades of
+    # spread, flat shares and few distinct values (ties across the bracket's ends).
+    rng = np.random.default_rng(data_seed)
+    a = 10.0 ** (-spread * rng.uniform(size=size))
+    if levels:
+        a = np.ceil(a * levels) / levels
+    a[rng.uniform(size=size) < flat] = 0.0
+    count = max(1, int(fraction * np.count_nonzero(a)))
+    try:
+        reference = kernel_tau.solve_tau(a, count, solver="exact")
+    except ValueError as error:
+        with pytest.raises(ValueError, match="no root"):
+            _native.solve_tau(a, count, solver="exact")
+        assert "2^-63" in str(error)
+        return
+    assert _native.solve_tau(a, count, solver="exact") == reference
 
 
 def _scene() -> Scene:

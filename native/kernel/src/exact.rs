@@ -64,7 +64,8 @@ fn holds(count: usize, r: usize, s: u64, tail: u128) -> bool {
 pub(crate) fn solve_exact(a: &[f64], count: usize, largest: f64, keys: &mut [u64]) -> Result<Tau> {
     let exponent = scale_exponent(largest);
     let scale = power_of_two(SCALE_BITS - exponent);
-    let keys = &mut keys[..a.len()];
+    // The callers checked that keys holds M words; a shorter one is refused, not indexed past.
+    let keys = keys.get_mut(..a.len()).ok_or(Error::BufferTooShort)?;
     let (rank, tail) = match bracketed(a, count, scale, keys) {
         Some(found) => found,
         None => sorted(a, count, scale, keys),
@@ -110,7 +111,7 @@ fn bracketed(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> Option<(u
     if split.above >= count {
         return None;
     }
-    let band = &mut keys[..split.band];
+    let band = keys.get_mut(..split.band)?;
     let band_sum: u128 = band.iter().map(|&q| q as u128).sum();
     let below_sum = split.below_sum;
     // The answer is at a rank in [above, above + band]: f(above - 1) < 0 and f(above + band)
@@ -164,8 +165,11 @@ fn split(a: &[f64], scale: f64, low: f64, high: f64, keys: &mut [u64]) -> Split 
                 above += 1;
                 above_sum += q as u128;
             } else {
-                // band <= i: in bounds, and only values already read are overwritten.
-                keys[band] = q;
+                // band <= i: only values already read are overwritten (`get_mut`, not an index,
+                // so that no panic path is compiled in).
+                if let Some(slot) = keys.get_mut(band) {
+                    *slot = q;
+                }
                 band += 1;
                 band_sum += q as u128;
             }
@@ -210,7 +214,7 @@ fn estimate_theta(a: &[f64], count: usize, scratch: &mut [u64]) -> Option<f64> {
     if sampled < 64 || target < 4.0 {
         return None;
     }
-    let sample = &mut scratch[..sampled];
+    let sample = scratch.get_mut(..sampled)?;
     for (slot, &v) in sample.iter_mut().zip(a.iter().step_by(ESTIMATE_STRIDE)) {
         *slot = v.to_bits();
     }
