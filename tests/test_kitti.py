@@ -202,8 +202,16 @@ def test_every_sampler_and_the_simulated_lidar_work_on_both_scene_kinds(both_kin
         with pytest.raises(ValueError, match="no colour view"):
             sparsescan.sample(scene, sampler=sampler, rng=1, **budget)
         return
-    acq = sparsescan.sample(scene, sampler=sampler, rng=1, **budget)
-    assert acq.shape == scene.shape and 0.15 < acq.ratio_achieved < 0.25
+    if sampler == "knn-streaming" and kind == "camera":
+        # Most of this window returns nothing, and a return with no known neighbour has no
+        # gradient (docs/kernel.md §2): the running tau sees too little to spend the budget, and
+        # says so. (Counted as depth 0, every no-return's edge used to look like an edge.)
+        with pytest.warns(RuntimeWarning, match="of the budget"):
+            acq = sparsescan.sample(scene, sampler=sampler, rng=1, **budget)
+        assert acq.shape == scene.shape and 0.1 <= acq.ratio_achieved < 0.25
+    else:
+        acq = sparsescan.sample(scene, sampler=sampler, rng=1, **budget)
+        assert acq.shape == scene.shape and 0.15 < acq.ratio_achieved < 0.25
     flat = scene.depth.ravel()
     np.testing.assert_array_equal(np.isnan(acq.values), np.isnan(flat[acq.indices]))
     np.testing.assert_array_equal(acq.values[acq.returned], flat[acq.indices[acq.returned]])

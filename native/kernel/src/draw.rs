@@ -1,7 +1,7 @@
 //! Drawing the representatives S_eta (eq. 7; docs/kernel.md §5).
 
 use crate::bitmap;
-use crate::tau::{check_gradient, check_sizes, order_key, quantize, solve_tau_checked, Solver, Tau, FIXED_ONE};
+use crate::tau::{check_gradient, check_sizes, checked_stats, order_key, quantize, solve_tau_checked, Solver, Tau, FIXED_ONE};
 use crate::{check_iterations, need, Error, Result};
 
 /// SplitMix64's increment (the golden ratio in 64 bits).
@@ -82,15 +82,15 @@ pub fn select_representatives(
     check_iterations(iterations)?;
     need(scratch, m)?;
     need(selected, bitmap::bitmap_bytes(m))?;
-    check_gradient(a, count)?;
+    let stats = checked_stats(a, count)?;
     bitmap::clear(selected, m)?;
     match draw {
         Draw::Deterministic => {
             select_largest(a, count, &mut scratch[..m], selected);
-            solve_tau_checked(a, count, solver, iterations, scratch)
+            solve_tau_checked(a, count, stats, solver, iterations, scratch)
         }
         Draw::Random { seed } => {
-            let tau = solve_tau_checked(a, count, solver, iterations, scratch)?;
+            let tau = solve_tau_checked(a, count, stats, solver, iterations, scratch)?;
             if solver == Solver::Fixed {
                 draw_fixed(a, count, &tau, seed, selected);
             } else {

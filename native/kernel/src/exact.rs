@@ -8,7 +8,7 @@
 //!
 //! `f(r) = T_r - (K - r) s_r` never decreases (`f(r + 1) - f(r) = (K - r - 1)(s_r - s_(r+1))`), so
 //! r is found without sorting: the elements above `theta = T_r / (K - r)` are exactly the ranks
-//! below r (Michelot's fixed point), an estimate of theta from every seventh value brackets it,
+//! below r (Michelot's fixed point), an estimate of theta from every eleventh value brackets it,
 //! the values are split into those above the bracket (counted), inside it (kept) and below it
 //! (summed), and only the few inside are sorted. When the bracket misses (the checks at its
 //! ends are exact), every value is sorted instead; both give the same r.
@@ -24,7 +24,7 @@ const SMALLEST_EXPONENT: i32 = -959;
 const FIXED_CAP: f64 = 9.2e18;
 /// Every how many values the estimate of theta looks at: odd and prime, so that it does not
 /// fall in step with a pattern of even period (every other pixel flat, a row of even width).
-const ESTIMATE_STRIDE: usize = 7;
+const ESTIMATE_STRIDE: usize = 11;
 /// Half-width of the bracket around the estimate, as a share of it.
 const BRACKET: f64 = 0.125;
 

@@ -86,28 +86,54 @@ pub(crate) fn check_sizes(m: usize, count: usize) -> Result<()> {
 /// Checks the sizes (1 to [`MAX_PIXELS`] values, `count` at most that many), then that every
 /// a_j is finite and non-negative.
 pub fn check_gradient(a: &[f64], count: usize) -> Result<()> {
-    check_sizes(a.len(), count)?;
-    if !all_finite_non_negative(a) {
-        return Err(Error::InvalidGradient);
-    }
-    Ok(())
+    checked_stats(a, count).map(|_| ())
 }
 
-/// Whether every value is finite and non-negative (-0.0 included). Branch-free arithmetic over
-/// eight lanes, so that the check vectorises: `v * 0` is NaN exactly for an infinite or NaN v
-/// (and a NaN poisons the lane's sum), and the lane minimum catches a negative v.
+/// What the solvers need to know of a checked gradient, found by the check's own pass.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GradientStats {
+    /// #{a_j > 0}.
+    pub(crate) positives: usize,
+    /// max a_j (0 for an all-zero gradient).
+    pub(crate) largest: f64,
+}
+
+/// [`check_gradient`], returning the [`GradientStats`] its pass finds on the way.
+pub(crate) fn checked_stats(a: &[f64], count: usize) -> Result<GradientStats> {
+    check_sizes(a.len(), count)?;
+    all_finite_non_negative(a).ok_or(Error::InvalidGradient)
+}
+
+/// The stats of `a` if every value is finite and non-negative (-0.0 included), else `None`.
+/// Branch-free arithmetic over four lanes, so that the check vectorises: `v * 0` is NaN exactly
+/// for an infinite or NaN v (and a NaN poisons the lane's sum), and the lane minimum catches a
+/// negative v. (Eight lanes of four running values would not fit the vector registers.)
 #[inline]
-pub(crate) fn all_finite_non_negative(a: &[f64]) -> bool {
-    let (mut poison, mut low) = ([0.0f64; 8], [0.0f64; 8]);
-    let chunks = a.chunks_exact(8);
+pub(crate) fn all_finite_non_negative(a: &[f64]) -> Option<GradientStats> {
+    const LANES: usize = 4;
+    let (mut poison, mut low, mut high, mut positives) = ([0.0f64; LANES], [0.0f64; LANES], [0.0f64; LANES], [0u64; LANES]);
+    let chunks = a.chunks_exact(LANES);
     let rest = chunks.remainder();
     for chunk in chunks {
-        for ((p, l), &v) in poison.iter_mut().zip(low.iter_mut()).zip(chunk) {
-            *p += v * 0.0;
-            *l = if v < *l { v } else { *l };
+        for lane in 0..LANES {
+            let v = chunk[lane];
+            poison[lane] += v * 0.0;
+            low[lane] = if v < low[lane] { v } else { low[lane] };
+            high[lane] = if v > high[lane] { v } else { high[lane] };
+            positives[lane] += (v > 0.0) as u64;
         }
     }
-    poison.iter().all(|&p| p == 0.0) && low.iter().all(|&l| l >= 0.0) && rest.iter().all(|v| (0.0..f64::INFINITY).contains(v))
+    let valid = poison.iter().all(|&p| p == 0.0) && low.iter().all(|&l| l >= 0.0) && rest.iter().all(|v| (0.0..f64::INFINITY).contains(v));
+    if !valid {
+        return None;
+    }
+    let mut largest = high.iter().fold(0.0f64, |m, &v| if v > m { v } else { m });
+    let mut count = positives.iter().sum::<u64>() as usize;
+    for &v in rest {
+        count += (v > 0.0) as usize;
+        largest = if v > largest { v } else { largest };
+    }
+    Some(GradientStats { positives: count, largest })
 }
 
 /// The Q16 gradient `floor(a * 2^16 + 0.5)`, saturated to `u32::MAX`.
@@ -147,12 +173,19 @@ pub fn solve_tau(a: &[f64], count: usize, solver: Solver, iterations: u32, scrat
     check_sizes(a.len(), count)?;
     check_iterations(iterations)?;
     need(scratch, a.len())?;
-    check_gradient(a, count)?;
-    solve_tau_checked(a, count, solver, iterations, scratch)
+    let stats = checked_stats(a, count)?;
+    solve_tau_checked(a, count, stats, solver, iterations, scratch)
 }
 
-/// [`solve_tau`] for a gradient already checked by [`check_gradient`].
-pub(crate) fn solve_tau_checked(a: &[f64], count: usize, solver: Solver, iterations: u32, scratch: &mut [u64]) -> Result<Tau> {
+/// [`solve_tau`] for a gradient already checked by [`checked_stats`], with what it found.
+pub(crate) fn solve_tau_checked(
+    a: &[f64],
+    count: usize,
+    stats: GradientStats,
+    solver: Solver,
+    iterations: u32,
+    scratch: &mut [u64],
+) -> Result<Tau> {
     check_iterations(iterations)?;
     need(scratch, a.len())?;
     if solver == Solver::Fixed {
@@ -179,7 +212,7 @@ pub(crate) fn solve_tau_checked(a: &[f64], count: usize, solver: Solver, iterati
     if count == 0 {
         return Ok(Tau::trivial(0.0));
     }
-    let (positives, largest) = positives_and_largest(a);
+    let GradientStats { positives, largest } = stats;
     if count >= positives {
         return Ok(Tau::trivial(f64::INFINITY));
     }
@@ -189,25 +222,6 @@ pub(crate) fn solve_tau_checked(a: &[f64], count: usize, solver: Solver, iterati
     }
 }
 
-/// #{a_j > 0} and max a_j of a checked gradient, over eight lanes so that the pass vectorises.
-fn positives_and_largest(a: &[f64]) -> (usize, f64) {
-    let (mut positives, mut largest) = ([0u64; 8], [0.0f64; 8]);
-    let chunks = a.chunks_exact(8);
-    let rest = chunks.remainder();
-    for chunk in chunks {
-        for ((count, high), &v) in positives.iter_mut().zip(largest.iter_mut()).zip(chunk) {
-            *count += (v > 0.0) as u64;
-            *high = if v > *high { v } else { *high };
-        }
-    }
-    let mut high = largest.iter().fold(0.0f64, |m, &v| if v > m { v } else { m });
-    let mut count = positives.iter().sum::<u64>() as usize;
-    for &v in rest {
-        count += (v > 0.0) as usize;
-        high = if v > high { v } else { high };
-    }
-    (count, high)
-}
 
 /// min{a_j > 0} (+inf when there is none), over eight lanes: a single running minimum is a
 /// chain of dependent compare-and-selects.
