@@ -29,8 +29,8 @@
 //
 // Only then are the values read (`SS_ERROR_GRADIENT`, `SS_ERROR_PILOT`, `SS_ERROR_ARGUMENT`
 // for positions), in one pass over sizes already checked. Every loop runs over a size checked
-// first; the longest is linear in the buffers, except the exact solver's sort (M log M) and
-// the bisection's at most `SS_MAX_ITERATIONS` passes.
+// first; the longest is linear in the buffers, except the exact solver's sort (M log M, only
+// where its selection's bracket misses) and the bisection's at most `SS_MAX_ITERATIONS` passes.
 #define SS_MAX_PIXELS 4294967295
 
 // The most elements a buffer may be said to hold: 8 * `SS_MAX_PIXELS`, the longest S2 (the
@@ -114,7 +114,7 @@
 // The K largest gradients, ties by lower index.
 #define SS_DRAW_DETERMINISTIC 1
 
-// Sort-based exact tau.
+// Exact tau: integer tail sums, found by a selection (docs/kernel.md §4).
 #define SS_SOLVER_EXACT 0
 
 // Binary64 bisection.

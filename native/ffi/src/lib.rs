@@ -34,8 +34,8 @@ use sparsescan_kernel::{bitmap, draw, gradient, grid, pixel_count, tau, Draw, Er
 ///
 /// Only then are the values read (`SS_ERROR_GRADIENT`, `SS_ERROR_PILOT`, `SS_ERROR_ARGUMENT`
 /// for positions), in one pass over sizes already checked. Every loop runs over a size checked
-/// first; the longest is linear in the buffers, except the exact solver's sort (M log M) and
-/// the bisection's at most `SS_MAX_ITERATIONS` passes.
+/// first; the longest is linear in the buffers, except the exact solver's sort (M log M, only
+/// where its selection's bracket misses) and the bisection's at most `SS_MAX_ITERATIONS` passes.
 pub const SS_MAX_PIXELS: usize = 4294967295;
 /// The most elements a buffer may be said to hold: 8 * `SS_MAX_PIXELS`, the longest S2 (the
 /// 8-NN expansion of a whole grid). Longer lengths are refused with `SS_ERROR_BUFFER_TOO_LONG`.
@@ -94,7 +94,7 @@ pub const SS_SHAPE_8NN: u32 = 2;
 pub const SS_DRAW_RANDOM: u32 = 0;
 /// The K largest gradients, ties by lower index.
 pub const SS_DRAW_DETERMINISTIC: u32 = 1;
-/// Sort-based exact tau.
+/// Exact tau: integer tail sums, found by a selection (docs/kernel.md §4).
 pub const SS_SOLVER_EXACT: u32 = 0;
 /// Binary64 bisection.
 pub const SS_SOLVER_BISECTION: u32 = 1;

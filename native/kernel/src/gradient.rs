@@ -7,7 +7,7 @@ use crate::{need, pixel_count, Error, Result};
 /// one-sided at the borders, zero along an axis of length 1. A no-return (NaN) is unknown and
 /// takes the place of the image's outside: a known pixel beside one takes the one-sided
 /// difference towards its known neighbour (0 with none on that axis), and an unknown pixel has
-/// gradient 0 (see [`axis_difference`]).
+/// gradient 0.
 pub fn gradient_magnitude(x: &[f64], height: usize, width: usize, out: &mut [f64]) -> Result<()> {
     let n = pixel_count(height, width)?;
     if x.len() != n {

@@ -1,7 +1,7 @@
 //! The k-NN expanding sampling kernel of Nguyen, Kim and Lee (IEEE TCSVT 2020), as it would run on
 //! a LiDAR controller: `no_std`, no allocation, every buffer supplied by the caller, linear time
-//! except for the exact tau solver (a sort, kept as the reference) and the deterministic draw (a
-//! selection).
+//! except for the exact tau solver's fallback (a sort, where its selection's bracket misses:
+//! [`exact`]) and the deterministic draw (a selection).
 //!
 //! The arithmetic follows `docs/kernel.md` operation for operation, so that the numpy reference
 //! (`engine="numpy"`) and this crate give bit-identical patterns for the same seed.
@@ -9,7 +9,7 @@
 //! Pipeline (Alg. 1 of the paper):
 //! 1. [`grid::grid_positions`] on each axis: the pilot grid (eq. 25-26).
 //! 2. [`gradient::gradient_magnitude`] of the pilot image x1 (eq. 5).
-//! 3. [`tau`]: the root of g(tau) = sum_j min(tau a_j, 1) - K (eq. 8): exact, bisection in
+//! 3. [`tau`]: the root of g(tau) = sum_j min(tau a_j, 1) - K (eq. 8): exact ([`exact`]), bisection in
 //!    binary64, or the multiplication-free fixed-point bisection of Appendix B / Fig. 13.
 //! 4. [`draw`]: the representatives S_eta, by SplitMix64 Bernoulli draws or deterministically.
 //! 5. [`expand`]: the k-NN expansion S2 in a [`Neighbourhood`] (square, diamond, 8-NN).
