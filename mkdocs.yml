@@ -49,10 +49,12 @@ nav:
   - Guide: index.md
   - Experiments and the result store: experiments.md
   - Adding a sampler: adding-a-sampler.md
+  - Options of every method: options.md
+  - Scene sources and families: scene-sources.md
+  - The frame loop from Python: frame-loop.md
   - Limits: limits.md
   - The frame container (.ssf): container.md
-  - Limits: limits.md
-  - Adding a sampler: adding-a-sampler.md
+  - Sequences and temporal sampling: sequences.md
   - The native kernel: kernel.md
   - The Rust workspace: native.md
   - API reference:
@@ -66,4 +68,5 @@ nav:
       - sparsescan.container: api/container.md
       - sparsescan.metrics: api/metrics.md
       - sparsescan.data: api/data.md
+      - sparsescan.pipeline: api/pipeline.md
       - sparsescan.experiments: api/experiments.md

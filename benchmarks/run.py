@@ -24,7 +24,10 @@ BENCHMARKS = {
     "reconstruct": ("bench_reconstruct.py", ["--quick"], []),
     "container": ("bench_container.py", ["--fuzz-seconds", "5", "--fuzz-iterations", "3000"], []),
     "realtime": ("bench_realtime.py", ["--quick"], []),
+    "pipeline": ("bench_pipeline.py", ["--quick"], []),
     "kitti": ("bench_kitti.py", ["--quick"], []),
+    "sequences": ("bench_sequences.py", ["--quick"], ["--ablation", "--streaming-tau"]),
+    "import": ("bench_import.py", ["--runs", "5"], []),
 }
 
 

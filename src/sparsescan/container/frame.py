@@ -54,7 +54,7 @@ class Frame:
         "decoded" stage.
         """
         stages: tuple[Stage, ...]
-        if self.pattern_kind == "representatives":
+        if self.pattern_code is not None and self.pattern_kind in ("representatives", "predicted"):
             stages = (Stage("pilot", _readonly(self.indices[:self.pilot_count]), 0.0),
                       Stage("refinement", _readonly(self.indices[self.pilot_count:]), 0.0))
         else:

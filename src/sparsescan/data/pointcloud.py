@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 #: A file path as the readers take it.
 StrPath = str | os.PathLike[str]
 
+from ..extras import MissingExtraError, import_extra
 from ..limits import MAX_POINTS  # the most points a cloud may hold (docs/limits.md)
 from .errors import CorruptFileError, DataError, SceneNotFoundError
 
@@ -126,6 +127,16 @@ def read_kitti_bin(path: StrPath) -> PointCloud:
     TypeError
         When ``path`` is neither a str nor an os.PathLike.
     """
+    raw = read_kitti_bin_array(path).astype(np.float64)
+    return PointCloud(xyz=raw[:, :3], reflectance=raw[:, 3], source=str(path),
+                      metadata={"format": "kitti-bin"})
+
+
+def read_kitti_bin_array(path: StrPath) -> NDArray[np.float32]:
+    """A KITTI Velodyne scan as the file holds it: (N, 4) float32 x, y, z (metres), reflectance;
+    what :func:`read_kitti_bin` reads, with the same checks (the size before anything is read: a
+    multiple of 16 bytes, not empty, at most MAX_POINTS points; then finite coordinates) and
+    the same errors (:class:`SceneNotFoundError`, :class:`CorruptFileError`)."""
     path = _existing(path, what="KITTI .bin scan")
     size = path.stat().st_size
     if size % KITTI_BIN_POINT_BYTES:
@@ -136,9 +147,14 @@ def read_kitti_bin(path: StrPath) -> PointCloud:
     count = _check_count(size // KITTI_BIN_POINT_BYTES, path=path, what="KITTI .bin scan")
     if count == 0:
         raise CorruptFileError(f"KITTI .bin scan {path} is empty")
-    raw = np.fromfile(path, dtype="<f4", count=count * 4).reshape(count, 4)
-    return PointCloud(xyz=raw[:, :3], reflectance=raw[:, 3], source=str(path),
-                      metadata={"format": "kitti-bin"})
+    raw = np.fromfile(path, dtype="<f4", count=count * 4).reshape(count, 4).astype(np.float32, copy=False)
+    bad = ~np.isfinite(raw[:, :3]).all(axis=1)
+    if bad.any():
+        raise CorruptFileError(
+            f"point {int(np.flatnonzero(bad)[0])} in {path} has a NaN or infinite coordinate "
+            f"({int(bad.sum())} such points); every x, y, z must be finite"
+        )
+    return raw
 
 
 # --------------------------------------------------------------------------------------------
@@ -181,13 +197,11 @@ def _pcd_point_count(path: Path) -> int:
 
 
 def _library(name: str, *, purpose: str) -> ModuleType:
-    """Import plyfile or pypcd4, or say which package to install."""
-    import importlib
-
+    """Import plyfile or pypcd4, or say which extra to install."""
     try:
-        return importlib.import_module(name)
-    except ImportError:
-        raise DataError(f"{purpose} needs the package {name}: pip install {name}") from None
+        return import_extra(name, purpose=purpose)
+    except MissingExtraError as exc:
+        raise DataError(str(exc)) from None
 
 
 def _first_field(names: Iterable[str], candidates: Iterable[str]) -> str | None:
@@ -375,4 +389,4 @@ def write_ply(path: StrPath, xyz: ArrayLike, *, properties: Mapping[str, ArrayLi
     return path
 
 
-__all__ = ["MAX_POINTS", "PointCloud", "read_kitti_bin", "read_ply", "read_pcd", "read_point_cloud", "write_ply"]
+__all__ = ["MAX_POINTS", "PointCloud", "read_kitti_bin", "read_kitti_bin_array", "read_ply", "read_pcd", "read_point_cloud", "write_ply"]
