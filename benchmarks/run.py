@@ -20,6 +20,7 @@ HERE = Path(__file__).resolve().parent
 BENCHMARKS = {
     "native": ("bench_native.py", ["--quick"], []),
     "sampling": ("bench_sampling.py", ["--quick"], []),
+    "no_returns": ("bench_no_returns.py", ["--quick"], []),
     "contourlet": ("bench_contourlet.py", ["--repeats", "5"], []),
     "reconstruct": ("bench_reconstruct.py", ["--quick"], []),
     "container": ("bench_container.py", ["--fuzz-seconds", "5", "--fuzz-iterations", "3000"], []),
