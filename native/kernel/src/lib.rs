@@ -1,7 +1,7 @@
 //! The k-NN expanding sampling kernel of Nguyen, Kim and Lee (IEEE TCSVT 2020), as it would run on
 //! a LiDAR controller: `no_std`, no allocation, every buffer supplied by the caller, linear time
-//! except for the exact tau solver (a sort, kept as the reference) and the deterministic draw (a
-//! selection).
+//! except for the exact tau solver's fallback (a sort, where its selection's bracket misses:
+//! [`exact`]) and the deterministic draw (a selection).
 //!
 //! The arithmetic follows `docs/kernel.md` operation for operation, so that the numpy reference
 //! (`engine="numpy"`) and this crate give bit-identical patterns for the same seed.
@@ -9,7 +9,7 @@
 //! Pipeline (Alg. 1 of the paper):
 //! 1. [`grid::grid_positions`] on each axis: the pilot grid (eq. 25-26).
 //! 2. [`gradient::gradient_magnitude`] of the pilot image x1 (eq. 5).
-//! 3. [`tau`]: the root of g(tau) = sum_j min(tau a_j, 1) - K (eq. 8): exact, bisection in
+//! 3. [`tau`]: the root of g(tau) = sum_j min(tau a_j, 1) - K (eq. 8): exact ([`exact`]), bisection in
 //!    binary64, or the multiplication-free fixed-point bisection of Appendix B / Fig. 13.
 //! 4. [`draw`]: the representatives S_eta, by SplitMix64 Bernoulli draws or deterministically.
 //! 5. [`expand`]: the k-NN expansion S2 in a [`Neighbourhood`] (square, diamond, 8-NN).
@@ -26,13 +26,14 @@
 //! that every flat index fits in `u32` and every product of sizes the kernel forms fits in
 //! `usize` and `u64`; a bisection runs at most [`MAX_ITERATIONS`] iterations. Every size is
 //! checked against them before a loop runs over it, so every loop is bounded by a checked size.
-#![cfg_attr(not(test), no_std)]
+#![cfg_attr(not(any(test, feature = "std")), no_std)]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
 pub mod biharmonic;
 pub mod bitmap;
 pub mod draw;
+pub mod exact;
 pub mod expand;
 pub mod gradient;
 pub mod grid;
@@ -80,7 +81,7 @@ pub enum Error {
     CountOutOfRange = 5,
     /// A gradient value is negative, infinite or NaN.
     InvalidGradient = 6,
-    /// A pilot value is infinite (NaN is allowed: it is a no-return and counts as 0).
+    /// A pilot value is infinite (NaN is allowed: it is a no-return, an unknown sample).
     InvalidPilot = 7,
     /// The iteration limit is zero or above [`MAX_ITERATIONS`].
     InvalidIterations = 8,
@@ -113,6 +114,21 @@ impl Error {
             Error::InvalidArgument => "unknown neighbourhood/draw/solver code, or positions not increasing inside the image",
             Error::InvalidSize => "sizes must be positive and at most 2^32 - 1 pixels or values",
         }
+    }
+}
+
+/// The square root, correctly rounded (IEEE 754 requires it of every implementation, so each
+/// gives the same bits): std's with the `std` feature (the compiler vectorises it), libm's
+/// otherwise (an inline instruction where the target has one, which no loop can widen).
+#[inline(always)]
+pub(crate) fn sqrt(x: f64) -> f64 {
+    #[cfg(any(test, feature = "std"))]
+    {
+        x.sqrt()
+    }
+    #[cfg(not(any(test, feature = "std")))]
+    {
+        libm::sqrt(x)
     }
 }
 

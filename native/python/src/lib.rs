@@ -123,7 +123,13 @@ fn flat<'a, T: numpy::Element + Copy>(array: &'a numpy::PyReadonlyArrayDyn<'_, T
 }
 
 fn unpack_bits<'py>(py: Python<'py>, bits: &[u8], count: usize) -> Bound<'py, PyArray1<bool>> {
-    let selected: Vec<bool> = (0..count).map(|j| bitmap::get(bits, j)).collect();
+    // A byte at a time (bit j of byte j / 8, least significant first): a bit-by-bit lookup
+    // took a few microseconds of a frame.
+    let mut selected: Vec<bool> = Vec::with_capacity(count.div_ceil(8) * 8);
+    for &byte in &bits[..count.div_ceil(8)] {
+        selected.extend((0..8).map(|bit| (byte >> bit) & 1 == 1));
+    }
+    selected.truncate(count);
     selected.into_pyarray(py)
 }
 
@@ -144,7 +150,7 @@ fn grid_positions<'py>(py: Python<'py>, length: i64, ratio: f64) -> PyResult<Bou
     Ok(widen(py, &out))
 }
 
-/// |grad x| of a 2-D array with numpy `gradient` differences; NaN counts as 0 (docs/kernel.md §2).
+/// |grad x| of a 2-D array with numpy `gradient` differences; NaN is unknown: like the outside of the image (docs/kernel.md §2).
 #[pyfunction]
 fn gradient_magnitude<'py>(py: Python<'py>, x: PyArrayLikeDyn<'py, f64, AllowTypeChange>) -> PyResult<Bound<'py, PyArray2<f64>>> {
     if x.ndim() != 2 {
