@@ -85,6 +85,10 @@ pub extern "C" fn sparsescan_count_end() {
     unsafe { core::arch::asm!("nop", "nop", options(nomem, nostack, preserves_flags)) }
 }
 
+fn mark_address(mark: extern "C" fn()) -> u64 {
+    mark as usize as u64
+}
+
 const STACK_PAINT: u32 = 0x5A5A_A5A5;
 
 extern "C" {
@@ -239,7 +243,7 @@ fn same_pattern(out: &mut Out, name: &[u8], case: &Case<'_>, selected: &[u8], s2
     }
     let same_tau = report(out, name, b"tau", tau.to_bits() == case.tau.to_bits());
     out.text(b"pattern ").text(name).text(b" selected_bytes=").int(case.selected.len() as u64);
-    out.text(b" s2=").int(s2.len() as u64).line();
+    out.text(b" s2=").int(s2.len() as u64).text(b" m=").int((case.nh * case.nw) as u64).line();
     bits && positions && same_tau
 }
 
@@ -323,6 +327,8 @@ fn run(out: &mut Out) -> Result<(), Failure> {
     if frame.height > MAX_SIDE || frame.width > MAX_SIDE {
         return Err(Failure::Blob(b"frame larger than the buffers"));
     }
+    // The counting script's trace addresses (on Arm, bit 0 is the Thumb bit of the pointer).
+    out.text(b"marks ").int(mark_address(sparsescan_count_begin)).text(b" ").int(mark_address(sparsescan_count_end)).line();
     out.text(b"frame ").int(frame.height as u64).text(b" ").int(frame.width as u64).line();
     // An empty interval: what the marks themselves cost, to subtract.
     measure(out, b"marks", b"empty", || ());
