@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 export SPARSESCAN_NATIVE ?= auto
 export CARGO_BUILD_JOBS ?= 2
 
-.PHONY: demo test bench clean native-test wheel smoke sdist-without-rust docs typecheck clippy lint
+.PHONY: demo test bench clean native-test wheel smoke sdist-without-rust docs typecheck clippy lint embedded
 
 # The Rust sources are inputs too: an editable install does not rebuild the extension itself.
 NATIVE_SOURCES := $(shell find native -name '*.rs' -not -path '*/target/*' -not -path 'native/fuzz/*' 2>/dev/null) $(wildcard native/*/Cargo.toml)
@@ -43,6 +43,13 @@ native-test:
 	  -fno-omit-frame-pointer -Inative/include native/ctest/test_sparsescan.c \
 	  native/target/debug/libsparsescan.a -lpthread -ldl -lm -o native/target/test_sparsescan
 	native/target/test_sparsescan
+
+# The kernel on the embedded targets (docs/kernel.md, "On a controller"): Debian's toolchain and
+# QEMU, installed when missing; the kernel for riscv32imc and thumbv7em; the bare-metal harness,
+# its panic-path check, and its run under QEMU, which fails on any pattern bit that differs from
+# the host kernel's.
+embedded: $(STAMP)
+	PYTHON=$(BIN)/python SPARSESCAN_DATA=$${SPARSESCAN_DATA:-../shared/data} .ci/embedded.sh
 
 # The sdist, then from it one abi3 wheel (every CPython >= 3.11) with the kernel, repaired to a
 # manylinux tag by auditwheel (patchelf comes as a wheel), then checked: dist/*.tar.gz, dist/*.whl.

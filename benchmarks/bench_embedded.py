@@ -26,6 +26,7 @@ import statistics
 import subprocess
 import sys
 import threading
+import time
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,7 +57,8 @@ TARGETS = (
     Target("cortex-m4f", "thumbv7em-none-eabihf", "Cortex-M4F, single-precision FPU (binary64 in software)", 168e6,
            "168 MHz (e.g. STM32F4)",
            ("qemu-system-arm", "-M", "mps2-an386", "-nographic", "-monitor", "none", "-serial", "none",
-            "-semihosting-config", "enable=on,target=native", "-kernel")),
+            "-chardev", "stdio,id=console", "-semihosting-config", "enable=on,target=native,chardev=console",
+            "-kernel")),
 )
 #: Cycles per instruction assumed for the times: 1, a single-issue in-order core with
 #: single-cycle memory (a lower bound on the time; waits and taken branches raise it).
@@ -114,14 +116,14 @@ def run_counted(target: Target) -> tuple[list[str], list[int]]:
     reader.start()
     marks: list[str] = []
     with os.fdopen(read_fd, "r", buffering=1 << 20) as log:
-        # The marks' addresses are the harness's first line; read it before the log is consumed.
-        while not marks and reader.is_alive():
+        # The marks' addresses are the harness's first line, printed before the first kernel call.
+        deadline = time.monotonic() + 60
+        while not marks and time.monotonic() < deadline:
             reader.join(0.05)
             marks = [line for line in output if line.startswith("marks ")]
         if not marks:
-            marks = [line for line in output if line.startswith("marks ")]
-        if not marks:
-            raise SystemExit(f"{target.name}: the harness printed no 'marks' line; output: {output[:5]}")
+            process.kill()
+            raise SystemExit(f"{target.name}: the harness printed no 'marks' line within 60 s; output: {output[:5]}")
         begin, end = (f"{int(value) & ~1:08x}" for value in marks[0].split()[1:3])
         counts = count_intervals(log, begin, end)
     status = process.wait()

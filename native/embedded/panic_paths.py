@@ -8,9 +8,15 @@ helpers) is printed with the source line of the call that leaves kernel code; an
 in a reachable function is reported too, since its target is unknown. Allocation: the linked
 program has no allocator, so ``__rust_alloc`` (or any ``alloc::`` symbol) must be absent.
 
-    python native/embedded/panic_paths.py --objdump llvm-objdump-14 ELF
+    python native/embedded/panic_paths.py --objdump llvm-objdump [--allow FILE] ELF
 
-Exit status: 0 when no entry point reaches a panic and nothing allocates, 1 otherwise, 2 when the
+``--allow FILE`` lists the (entry point, panic function) pairs known to remain, one
+``api_NAME PANIC_FUNCTION`` per line (``#`` comments): those are reported but do not fail, so
+that a change adding a panic path fails while the known ones are removed; a listed pair that no
+longer occurs on any target is reported as such, to be deleted from the list. Also printed: the
+bytes of code reachable from the entry points (the kernel's code, without the harness's).
+
+Exit status: 0 when nothing allocates and every panic path is allowed, 1 otherwise, 2 when the
 disassembly cannot be read.
 """
 
@@ -39,6 +45,7 @@ ALLOCATION = re.compile(r"__rust_alloc|__rg_alloc|^alloc::")
 class Function:
     name: str
     start: int
+    size: int = 0
     calls: dict[str, str] = field(default_factory=dict)  # callee -> source line of the first call
     indirect: list[str] = field(default_factory=list)
 
@@ -94,11 +101,47 @@ def call_graph(text: str) -> dict[str, Function]:
             unresolved.append((current, int(target.group(1), 16), line))
     starts.sort()
     addresses = [start for start, _ in starts]
+    for (start, name), (following, _) in zip(starts, starts[1:] + [(_end_of_code(text), "")]):
+        functions[name].size = following - start
     for function, target, line in unresolved:
         index = _bisect(addresses, target)
         if index >= 0 and starts[index][1] != function.name:
             function.calls.setdefault(starts[index][1], line)
     return functions
+
+
+def _end_of_code(text: str) -> int:
+    last = 0
+    for row in text.splitlines():
+        if match := INSTRUCTION.match(row):
+            last = int(match.group(1), 16)
+    return last + 4
+
+
+def reachable(functions: dict[str, Function], entries: list[str]) -> set[str]:
+    seen, queue = set(entries), deque(entries)
+    while queue:
+        function = functions.get(queue.popleft())
+        for callee in function.calls if function else ():
+            if callee not in seen:
+                seen.add(callee)
+                queue.append(callee)
+    return seen
+
+
+def read_allowed(path: str | None) -> set[tuple[str, str]]:
+    if path is None:
+        return set()
+    allowed = set()
+    with open(path, encoding="utf-8") as handle:
+        for number, row in enumerate(handle, 1):
+            row = row.split("#", 1)[0].strip()
+            if row:
+                entry, _, panic = row.partition(" ")
+                if not entry.startswith("api_") or not panic.strip():
+                    raise SystemExit(f"{path}:{number}: expected 'api_NAME PANIC_FUNCTION', got {row!r}")
+                allowed.add((entry, panic.strip()))
+    return allowed
 
 
 def _bisect(addresses: list[int], target: int) -> int:
@@ -143,7 +186,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("elf", help="the linked harness")
     parser.add_argument("--objdump", default="llvm-objdump", help="an llvm-objdump that knows the target")
+    parser.add_argument("--allow", help="file of allowed 'api_NAME PANIC_FUNCTION' pairs")
     args = parser.parse_args(argv)
+    allowed = read_allowed(args.allow)
     try:
         functions = call_graph(disassemble(args.objdump, args.elf))
     except (OSError, subprocess.CalledProcessError) as error:
@@ -153,20 +198,29 @@ def main(argv: list[str] | None = None) -> int:
     if not entries:
         print(f"{args.elf}: no api_* entry points found", file=sys.stderr)
         return 2
-    failed = False
     allocating = sorted(name for name in functions if ALLOCATION.search(name))
-    print(f"{args.elf}: {len(functions)} functions; allocation symbols: {', '.join(allocating) or 'none'}")
-    failed |= bool(allocating)
+    # The entry points hold the kernel code inlined into them.
+    kernel = reachable(functions, entries)
+    code = sum(functions[name].size for name in kernel if name in functions)
+    print(f"{args.elf}: {len(functions)} functions; allocation symbols: {', '.join(allocating) or 'none'}; "
+          f"{code} bytes of code in the entry points and the {len(kernel) - len(entries)} functions they reach")
+    failed = bool(allocating)
+    seen: set[tuple[str, str]] = set()
     for entry in entries:
         paths, indirect = panic_paths(functions, entry)
         short = entry.rsplit("::", 1)[-1]
-        verdict = "no panic reachable" if not paths and not indirect else f"{len(paths)} panic path(s)"
-        print(f"  {short}: {verdict}")
+        print(f"  {short}: {'no panic reachable' if not paths else f'{len(paths)} panic path(s)'}")
         for path in paths:
-            print("    " + " -> ".join(step.rsplit("::", 1)[-1] if i else step for i, step in enumerate(path)))
+            panic = path[-1].split(" (called at", 1)[0].rsplit("::", 1)[-1]
+            seen.add((short, panic))
+            known = (short, panic) in allowed
+            failed |= not known
+            print(f"    {'allowed' if known else 'NEW'}: " + " -> ".join(step.rsplit("::", 1)[-1] for step in path))
         for call in indirect:
-            print(f"    indirect call (target unknown): {call}")
-        failed |= bool(paths or indirect)
+            print(f"    NEW indirect call (target unknown): {call}")
+        failed |= bool(indirect)
+    for entry, panic in sorted(allowed - seen):
+        print(f"  allowed but not found in this program: {entry} {panic}")
     return 1 if failed else 0
 
 

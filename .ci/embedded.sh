@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# The kernel on a LiDAR controller's class of processor (docs/kernel.md, "On a controller"):
+# installs Debian's Rust toolchain with the core library's source, lld and QEMU (when missing),
+# builds the kernel crate for each embedded target, builds the bare-metal harness
+# (native/embedded) with the Art frame and the host kernel's patterns, checks that no kernel
+# entry point allocates or reaches a panic outside the committed list, and runs the harness
+# under QEMU, which fails on any pattern that differs from the host's by one bit.
+#
+# Needs the project's virtual environment with the host kernel (make test builds it) and
+# SPARSESCAN_DATA. Run as root on a fresh machine (apt-get); about a minute of CPU per target.
+# `make embedded` runs it; benchmarks/bench_embedded.py counts instructions on what it built.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export SPARSESCAN_DATA="${SPARSESCAN_DATA:-$(cd .. && pwd)/shared/data}"
+PYTHON="${PYTHON:-.venv/bin/python}"
+TARGETS=(riscv32imc-unknown-none-elf thumbv7em-none-eabihf)
+LLD=ld.lld-22
+
+step() { printf '\n--- %s (%s)\n' "$1" "$(date -u +%H:%M:%S)"; }
+
+step "toolchain: Debian's rustc/cargo 1.96 with rust-src, lld 22, QEMU"
+# A rustup toolchain has no rust-src offline, and -Zbuild-std=core needs it: Debian's has.
+if [ ! -d /usr/lib/rustlib/src/rust/library/core ] || ! command -v "$LLD" >/dev/null \
+   || ! command -v qemu-riscv32 >/dev/null || ! command -v qemu-system-arm >/dev/null \
+   || ! command -v llvm-objdump >/dev/null; then
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+    rustc-web cargo-web rust-web-src lld-22 qemu-user qemu-system-arm llvm >/dev/null
+fi
+export PATH="/usr/bin:$PATH" RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1
+export CARGO_TARGET_RISCV32IMC_UNKNOWN_NONE_ELF_LINKER="$LLD" CARGO_TARGET_THUMBV7EM_NONE_EABIHF_LINKER="$LLD"
+BUILD=(cargo build --release -Zbuild-std=core)
+rustc --version
+
+for target in "${TARGETS[@]}"; do
+  step "kernel crate for $target"
+  (cd native && "${BUILD[@]}" --target "$target" -p sparsescan-kernel)
+done
+
+step "frame blob: the Art disparity and the host kernel's patterns"
+"$PYTHON" native/embedded/frame_blob.py --data "$SPARSESCAN_DATA" --out native/embedded/target/art.blob
+
+for target in "${TARGETS[@]}"; do
+  step "harness for $target"
+  (cd native/embedded && "${BUILD[@]}" --target "$target")
+  elf="native/embedded/target/$target/release/sparsescan-embedded"
+  llvm-size -A -d "$elf" | grep -E '^\.(text|rodata|data|bss|frame_blob|caller_buffers|stack) '
+  "$PYTHON" native/embedded/panic_paths.py --objdump llvm-objdump --allow native/embedded/panic_paths.allowed "$elf"
+done
+
+step "harness under qemu-riscv32 (RV32IMC, Linux user mode)"
+out=$(mktemp)
+qemu-riscv32 native/embedded/target/riscv32imc-unknown-none-elf/release/sparsescan-embedded >"$out" \
+  || { grep -E '^(check .* MISMATCH|first difference|result)' "$out"; exit 1; }
+grep -E '^result' "$out"
+
+step "harness under qemu-system-arm (Cortex-M4F, board mps2-an386, semihosting)"
+qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none -chardev stdio,id=console \
+  -semihosting-config enable=on,target=native,chardev=console \
+  -kernel native/embedded/target/thumbv7em-none-eabihf/release/sparsescan-embedded >"$out" \
+  || { grep -E '^(check .* MISMATCH|first difference|result)' "$out"; exit 1; }
+grep -E '^result' "$out"
+rm -f "$out"
