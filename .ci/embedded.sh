@@ -54,6 +54,17 @@ qemu-riscv32 native/embedded/target/riscv32imc-unknown-none-elf/release/sparsesc
   || { grep -E '^(check .* MISMATCH|first difference|result)' "$out"; exit 1; }
 grep -E '^result' "$out"
 
+step "the check can fail: a harness given one expected S2 index with a flipped bit must exit 1"
+"$PYTHON" native/embedded/frame_blob.py --data "$SPARSESCAN_DATA" --out native/embedded/target/corrupt.blob --corrupt >/dev/null
+(cd native/embedded && SPARSESCAN_EMBEDDED_BLOB="$PWD/target/corrupt.blob" CARGO_TARGET_DIR=target/corrupt \
+  "${BUILD[@]}" --target riscv32imc-unknown-none-elf)
+status=0
+qemu-riscv32 native/embedded/target/corrupt/riscv32imc-unknown-none-elf/release/sparsescan-embedded >"$out" || status=$?
+if [ "$status" -ne 1 ] || ! grep -q 'S2 MISMATCH' "$out"; then
+  echo "the harness did not refuse a corrupted pattern (exit $status)"; exit 1
+fi
+grep -E '^(check .* MISMATCH|first difference)' "$out"
+
 step "harness under qemu-system-arm (Cortex-M4F, board mps2-an386, semihosting)"
 qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none -chardev stdio,id=console \
   -semihosting-config enable=on,target=native,chardev=console \

@@ -6,6 +6,9 @@ that the kernel built for the embedded target gives the patterns of the host ker
 
     python native/embedded/frame_blob.py --data "$SPARSESCAN_DATA" --out native/embedded/target/art.blob
 
+``--corrupt`` flips the lowest bit of the last S2 index of the last case: a harness built with
+that blob must fail, which is how .ci/embedded.sh shows that its check can.
+
 Layout (little-endian; ``u32`` words, ``f64`` as two words, byte runs padded to 4):
 ``b"SSEB"``, version, height, width, the frame (height * width bytes, the 8-bit disparity,
 0 = unknown), the case count, then per case: kind (0 two-pass ``refine_knn``, 1 streaming),
@@ -104,6 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", required=True, type=Path, help="the data folder (SPARSESCAN_DATA)")
     parser.add_argument("--out", required=True, type=Path, help="where to write the blob")
+    parser.add_argument("--corrupt", action="store_true", help="flip one bit of the last expected S2 index")
     args = parser.parse_args(argv)
     path = args.data / "middlebury" / "2005" / "Art" / "disp1.png"
     if not path.is_file():
@@ -112,6 +116,10 @@ def main(argv: list[str] | None = None) -> int:
     if disparity.dtype != np.uint8 or disparity.ndim != 2:
         parser.error(f"--data: {path} is not an 8-bit gray image (dtype {disparity.dtype}, shape {disparity.shape})")
     blob, lines = build_blob(disparity)
+    if args.corrupt:
+        # The blob ends with the last case's S2, so its last word is the last expected index.
+        blob = blob[:-4] + bytes([blob[-4] ^ 1]) + blob[-3:]
+        lines.append("corrupted: the last S2 index of the last case has its lowest bit flipped")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_bytes(blob)
     print(f"{args.out}: {len(blob)} bytes, Art {disparity.shape[0]}x{disparity.shape[1]}, {len(lines)} cases")
