@@ -71,4 +71,17 @@ qemu-system-arm -M mps2-an386 -nographic -monitor none -serial none -chardev std
   -kernel native/embedded/target/thumbv7em-none-eabihf/release/sparsescan-embedded >"$out" \
   || { grep -E '^(check .* MISMATCH|first difference|result)' "$out"; exit 1; }
 grep -E '^result' "$out"
+
+# The same target with the Cortex-M7's double-precision FPU (target-cpu=cortex-m7): binary64 in
+# hardware, the case most favourable to the paper's estimate that a stock core offers.
+step "harness for Cortex-M7 (thumbv7em, target-cpu=cortex-m7) under qemu-system-arm mps2-an500"
+(cd native/embedded && CARGO_TARGET_DIR=target/cortex-m7 RUSTFLAGS="-C target-cpu=cortex-m7" \
+  "${BUILD[@]}" --target thumbv7em-none-eabihf)
+m7=native/embedded/target/cortex-m7/thumbv7em-none-eabihf/release/sparsescan-embedded
+llvm-size -A -d "$m7" | grep -E '^\.(text|rodata|data|bss|frame_blob|caller_buffers|stack) '
+"$PYTHON" native/embedded/panic_paths.py --objdump llvm-objdump --allow native/embedded/panic_paths.allowed "$m7"
+qemu-system-arm -M mps2-an500 -nographic -monitor none -serial none -chardev stdio,id=console \
+  -semihosting-config enable=on,target=native,chardev=console -kernel "$m7" >"$out" \
+  || { grep -E '^(check .* MISMATCH|first difference|result)' "$out"; exit 1; }
+grep -E '^result' "$out"
 rm -f "$out"

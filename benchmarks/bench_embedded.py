@@ -45,9 +45,11 @@ class Target:
     clock_note: str
     command: tuple[str, ...]
 
+    build_dir: str = ""
+
     @property
     def elf(self) -> Path:
-        return HARNESS / self.triple / "release" / "sparsescan-embedded"
+        return HARNESS / self.build_dir / self.triple / "release" / "sparsescan-embedded"
 
 
 #: The targets, and a typical clock of a controller of each class (an assumption, stated).
@@ -59,6 +61,11 @@ TARGETS = (
            ("qemu-system-arm", "-M", "mps2-an386", "-nographic", "-monitor", "none", "-serial", "none",
             "-chardev", "stdio,id=console", "-semihosting-config", "enable=on,target=native,chardev=console",
             "-kernel")),
+    Target("cortex-m7", "thumbv7em-none-eabihf", "Cortex-M7, double-precision FPU (target-cpu=cortex-m7)", 480e6,
+           "480 MHz (e.g. STM32H7)",
+           ("qemu-system-arm", "-M", "mps2-an500", "-nographic", "-monitor", "none", "-serial", "none",
+            "-chardev", "stdio,id=console", "-semihosting-config", "enable=on,target=native,chardev=console",
+            "-kernel"), build_dir="cortex-m7"),
 )
 #: Cycles per instruction assumed for the times: 1, a single-issue in-order core with
 #: single-cycle memory (a lower bound on the time; waits and taken branches raise it).

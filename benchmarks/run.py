@@ -25,6 +25,8 @@ BENCHMARKS = {
     "container": ("bench_container.py", ["--fuzz-seconds", "5", "--fuzz-iterations", "3000"], []),
     "realtime": ("bench_realtime.py", ["--quick"], []),
     "kitti": ("bench_kitti.py", ["--quick"], []),
+    # Instruction counts under QEMU of what .ci/embedded.sh built (skipped, saying so, without it).
+    "embedded": ("bench_embedded.py", ["--target", "riscv32imc"], ["--timing"]),
 }
 
 
