@@ -148,32 +148,33 @@ def test_each_interval_counts_the_instructions_of_the_blocks_executed_inside_it(
 RISCV_DISASSEMBLY = """
 00010000 <sparsescan_embedded::api_refine_knn>:
 ; /k/src/pipeline.rs:60
-   10000:      	auipc	ra, 0
-   10004:      	jalr	32(ra)
-   10008:      	beqz	a0, 0x10010 <.L0 >
-   1000c:      	ret
+   10000: 00 00 00 00 	auipc	ra, 0
+   10004: 00 00 00 00 	jalr	32(ra)
+   10008: 00 00 00 00 	beqz	a0, 0x10010 <.L0 >
+   1000c: 00 00 00 00 	ret
 00010010 <.L0 >:
-   10010:      	j	0x10040 <core::panicking::panic_bounds_check>
+   10010: 00 00 00 00 	j	0x10040 <core::panicking::panic_bounds_check>
 00010020 <sparsescan_kernel::gradient::gradient_magnitude>:
-   10020:      	ret
+   10020: 00 00 00 00 	ret
 00010030 <sparsescan_embedded::api_pilot_axis>:
-   10030:      	jal	0x10020 <sparsescan_kernel::gradient::gradient_magnitude>
-   10034:      	ret
+   10030: 00 00 00 00 	jal	0x10020 <sparsescan_kernel::gradient::gradient_magnitude>
+   10034: 00 00 00 00 	ret
 00010040 <core::panicking::panic_bounds_check>:
-   10040:      	j	0x10040 <core::panicking::panic_bounds_check>
+   10040: 00 00 00 00 	j	0x10040 <core::panicking::panic_bounds_check>
 """
 
 ARM_DISASSEMBLY = """
 00000100 <sparsescan_embedded::api_expand>:
-     100:      	bl	0x200 <sparsescan_kernel::expand::expand_checked> @ imm = #252
-     104:      	bx	lr
+     100: 00 00 00 00 	bl	0x200 <sparsescan_kernel::expand::expand_checked> @ imm = #252
+     104: 00 00 00 00 	bx	lr
 00000200 <sparsescan_kernel::expand::expand_checked>:
 ; /k/src/expand.rs:144
-     200:      	cbz	r0, 0x20a <$t+0xa>
-     202:      	blx	r3
-     204:      	b.w	0x300 <core::panicking::panic_const::panic_const_div_by_zero> @ imm = #248
+     200: 00 00 00 00 	cbz	r0, 0x20a <$t+0xa>
+     202: 00 00 00 00 	blx	r3
+     204: 00 00 00 00 	b.w	0x300 <core::panicking::panic_const::panic_const_div_by_zero> @ imm = #248
+     208: d4 d4       	bmi	0x1b4 <sparsescan_embedded::api_expand+0x4> @ imm = #-88
 00000300 <core::panicking::panic_const::panic_const_div_by_zero>:
-     300:      	b	0x300 <core::panicking::panic_const::panic_const_div_by_zero>
+     300: 00 00 00 00 	b	0x300 <core::panicking::panic_const::panic_const_div_by_zero>
 """
 
 

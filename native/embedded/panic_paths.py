@@ -1,6 +1,7 @@
 """Which of the kernel's entry points in a linked harness can reach a panic, and whether it allocates.
 
-Reads the disassembly of the harness (``llvm-objdump -d -C --line-numbers``), builds the direct
+Reads the disassembly of the harness (``llvm-objdump -d -C --line-numbers``, raw bytes shown so
+that lld's fill between functions is skipped), builds the direct
 call graph (Arm ``bl``/``b.w``/branches to another function; RISC-V ``jal``/``j`` and
 ``auipc``+``jalr`` pairs), and walks it from each ``api_*`` function of ``src/main.rs`` (one per
 kernel entry point the harness calls). A path to ``core::panicking::*`` (or core's other panic
@@ -30,7 +31,9 @@ from collections import deque
 from dataclasses import dataclass, field
 
 FUNCTION = re.compile(r"^([0-9a-f]+) <(.+)>:$")
-INSTRUCTION = re.compile(r"^\s+([0-9a-f]+):\s+(\S+)\s*(.*)$")
+INSTRUCTION = re.compile(r"^\s+([0-9a-f]+):\s+((?:[0-9a-f]{2} )+)\s*(\S+)\s*(.*)$")
+#: lld fills the gaps between Arm functions with 0xd4 bytes, which decode as branches (bmi).
+ARM_FILL = re.compile(r"^(?:d4 )+$")
 SOURCE_LINE = re.compile(r"^; (/.+:\d+)")
 DIRECT_TARGET = re.compile(r"\b(?:0x)?([0-9a-f]+) <[^>]+>")
 ARM_CALLS = {"bl", "b", "b.w", "blx", "cbz", "cbnz"}
@@ -51,7 +54,7 @@ class Function:
 
 
 def disassemble(objdump: str, elf: str) -> str:
-    return subprocess.run([objdump, "-d", "-C", "--no-show-raw-insn", "--line-numbers", elf],
+    return subprocess.run([objdump, "-d", "-C", "--line-numbers", elf],
                           check=True, capture_output=True, text=True).stdout
 
 
@@ -78,7 +81,9 @@ def call_graph(text: str) -> dict[str, Function]:
         match = INSTRUCTION.match(row)
         if current is None or match is None:
             continue
-        address, mnemonic, operands = int(match.group(1), 16), match.group(2), match.group(3)
+        if ARM_FILL.match(match.group(2)):
+            continue
+        address, mnemonic, operands = int(match.group(1), 16), match.group(3), match.group(4)
         if mnemonic == "auipc":
             register, _, immediate = operands.partition(",")
             pending_auipc[register.strip()] = address + (int(immediate.strip(), 0) << 12)

@@ -21,7 +21,7 @@ use sparsescan_kernel::grid::pilot_axis;
 use sparsescan_kernel::pipeline::{refine_knn, Refinement, Workspace};
 use sparsescan_kernel::streaming::{stream_scratch_len, StreamOptions, Streamer, TauSource};
 use sparsescan_kernel::tau::solve_tau;
-use sparsescan_kernel::{Draw, Solver};
+use sparsescan_kernel::Draw;
 
 #[cfg(target_arch = "arm")]
 #[path = "cortex_m.rs"]
@@ -126,16 +126,15 @@ fn api_pilot_axis(length: usize, ratio: f64, out: &mut [u32]) -> sparsescan_kern
     pilot_axis(length, ratio, out)
 }
 
+/// What a two-pass call writes: the S_eta bitmap and S2.
+struct Pattern<'a> {
+    selected: &'a mut [u8],
+    s2: &'a mut [u32],
+}
+
 #[inline(never)]
-fn api_refine_knn(
-    x1: &[f64],
-    grid: &Grid<'_>,
-    options: &Refinement,
-    work: Workspace<'_>,
-    selected: &mut [u8],
-    s2: &mut [u32],
-) -> sparsescan_kernel::Result<sparsescan_kernel::pipeline::Refined> {
-    refine_knn(x1, grid, options, work, selected, s2)
+fn api_refine_knn(x1: &[f64], grid: &Grid<'_>, options: &Refinement, work: Workspace<'_>, out: Pattern<'_>) -> sparsescan_kernel::Result<sparsescan_kernel::pipeline::Refined> {
+    refine_knn(x1, grid, options, work, out.selected, out.s2)
 }
 
 #[inline(never)]
@@ -143,22 +142,15 @@ fn api_gradient(x1: &[f64], nh: usize, nw: usize, gradient: &mut [f64]) -> spars
     gradient_magnitude(x1, nh, nw, gradient)
 }
 
+// The staged calls take the fused call's options, so that both run the same configuration.
 #[inline(never)]
-fn api_solve_tau(a: &[f64], count: usize, solver: Solver, iterations: u32, keys: &mut [u64]) -> sparsescan_kernel::Result<sparsescan_kernel::Tau> {
-    solve_tau(a, count, solver, iterations, keys)
+fn api_solve_tau(a: &[f64], options: &Refinement, keys: &mut [u64]) -> sparsescan_kernel::Result<sparsescan_kernel::Tau> {
+    solve_tau(a, options.count, options.solver, options.iterations, keys)
 }
 
 #[inline(never)]
-fn api_select(
-    a: &[f64],
-    count: usize,
-    draw: Draw,
-    solver: Solver,
-    iterations: u32,
-    keys: &mut [u64],
-    selected: &mut [u8],
-) -> sparsescan_kernel::Result<sparsescan_kernel::Tau> {
-    select_representatives(a, count, draw, solver, iterations, keys, selected)
+fn api_select(a: &[f64], options: &Refinement, keys: &mut [u64], selected: &mut [u8]) -> sparsescan_kernel::Result<sparsescan_kernel::Tau> {
+    select_representatives(a, options.count, options.draw, options.solver, options.iterations, keys, selected)
 }
 
 #[inline(never)]
@@ -273,7 +265,7 @@ fn run_case(out: &mut Out, buffers: &mut Buffers, frame: &Frame<'_>, case: &Case
         Kind::TwoPass(solver) => {
             let options = Refinement { count: case.count, neighbourhood: Neighbourhood::Square, draw, solver, iterations: case.iterations };
             let work = Workspace { gradient: &mut gradient[..], keys: &mut keys[..] };
-            let refined = measure(out, name, b"refine_knn", || api_refine_knn(x1, &grid, &options, work, selected, s2));
+            let refined = measure(out, name, b"refine_knn", || api_refine_knn(x1, &grid, &options, work, Pattern { selected, s2 }));
             let Ok(refined) = refined else { return Err(Failure::Pattern) };
             let fused = same_pattern(out, name, case, selected, &s2[..refined.s2_len], refined.tau.tau);
 
@@ -281,8 +273,8 @@ fn run_case(out: &mut Out, buffers: &mut Buffers, frame: &Frame<'_>, case: &Case
             // solves tau again, so the draw's count is select minus tau), the expansion.
             let gradient = &mut gradient[..m];
             let staged = measure(out, name, b"gradient", || api_gradient(x1, nh, nw, gradient));
-            let tau = measure(out, name, b"tau", || api_solve_tau(gradient, case.count, solver, case.iterations, keys));
-            let drawn = measure(out, name, b"select", || api_select(gradient, case.count, draw, solver, case.iterations, keys, selected));
+            let tau = measure(out, name, b"tau", || api_solve_tau(gradient, &options, keys));
+            let drawn = measure(out, name, b"select", || api_select(gradient, &options, keys, selected));
             let expanded = measure(out, name, b"expand", || api_expand(selected, &grid, s2));
             let (Ok(()), Ok(tau), Ok(drawn), Ok(len)) = (staged, tau, drawn, expanded) else { return Err(Failure::Pattern) };
             let stages = same_pattern(out, name, case, selected, &s2[..len], drawn.tau);
