@@ -20,11 +20,15 @@ HERE = Path(__file__).resolve().parent
 BENCHMARKS = {
     "native": ("bench_native.py", ["--quick"], []),
     "sampling": ("bench_sampling.py", ["--quick"], []),
+    "no_returns": ("bench_no_returns.py", ["--quick"], []),
     "contourlet": ("bench_contourlet.py", ["--repeats", "5"], []),
     "reconstruct": ("bench_reconstruct.py", ["--quick"], []),
     "container": ("bench_container.py", ["--fuzz-seconds", "5", "--fuzz-iterations", "3000"], []),
     "realtime": ("bench_realtime.py", ["--quick"], []),
+    "pipeline": ("bench_pipeline.py", ["--quick"], []),
     "kitti": ("bench_kitti.py", ["--quick"], []),
+    "sequences": ("bench_sequences.py", ["--quick"], ["--ablation", "--streaming-tau"]),
+    "import": ("bench_import.py", ["--runs", "5"], []),
     # Instruction counts under QEMU of what .ci/embedded.sh built (skipped, saying so, without it).
     "embedded": ("bench_embedded.py", ["--target", "riscv32imc"], ["--timing"]),
 }

@@ -12,7 +12,7 @@ import os
 import sys
 import warnings
 from collections.abc import Iterable
-from typing import TypeVar, overload
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -106,15 +106,34 @@ def check_depth_array(array: ArrayLike, *, name: str, allow_nan: bool = True) ->
     return arr
 
 
-def make_rng(rng: RngLike) -> np.random.Generator:
-    """A numpy Generator from a Generator, an int seed or None (fresh entropy)."""
-    if isinstance(rng, np.random.Generator):
+def add_entry(table: dict[str, _T], entry: object, *, kind: type[_T], what: str) -> _T:
+    """Add ``entry`` (a ``kind`` with a ``name``) to a registry ``table``, refusing another type
+    (TypeError) or a name already taken (ValueError); ``what`` names the entry in messages."""
+    if not isinstance(entry, kind):
+        raise TypeError(f"entry must be a {kind.__name__}; got {type(entry).__name__}")
+    name = entry.name  # type: ignore[attr-defined]  # every registry entry is named
+    if name in table:
+        raise ValueError(f"a {what} named {name!r} is already registered")
+    table[name] = entry
+    return entry
+
+
+def check_rng(rng: RngLike) -> RngLike:
+    """``rng`` itself when it is a numpy Generator, a non-negative int seed or None; else a TypeError
+    (also where it would go unused: a deterministic sampler refuses a bad one as a random one does)."""
+    if rng is None or isinstance(rng, np.random.Generator):
         return rng
-    if rng is None:
-        return np.random.default_rng()
     if isinstance(rng, bool) or not isinstance(rng, numbers.Integral) or rng < 0:
         raise TypeError(f"rng must be a numpy Generator, a non-negative int seed or None; got {rng!r}")
-    return np.random.default_rng(int(rng))
+    return rng
+
+
+def make_rng(rng: RngLike) -> np.random.Generator:
+    """A numpy Generator from a Generator, an int seed or None (fresh entropy)."""
+    rng = check_rng(rng)
+    if isinstance(rng, np.random.Generator):
+        return rng
+    return np.random.default_rng() if rng is None else np.random.default_rng(int(rng))
 
 
 def seed_from_rng(rng: RngLike) -> int:
@@ -145,29 +164,3 @@ def check_flat_indices(indices: ArrayLike, *, size: int, name: str = "indices") 
         bad = idx[(idx < 0) | (idx >= size)][0]
         raise ValueError(f"{name} must be in [0, {size}); got {bad}")
     return idx
-
-
-@overload
-def renamed_keyword(value: _T | None, old_value: _T | None, *, name: str, old_name: str, default: _T) -> _T: ...
-
-
-@overload
-def renamed_keyword(value: _T | None, old_value: _T | None, *, name: str, old_name: str,
-                    default: None = None) -> _T | None: ...
-
-
-def renamed_keyword(value: _T | None, old_value: _T | None, *, name: str, old_name: str,
-                    default: _T | None = None) -> _T | None:
-    """The value of keyword ``name``, also given under its deprecated old name ``old_name``.
-
-    The old name still works for one release, with a DeprecationWarning; giving both with
-    different values is refused.
-    """
-    if old_value is None:
-        return default if value is None else value
-    warn_at_caller(f"{old_name}= is deprecated and will be removed in the next release; use {name}=",
-                   DeprecationWarning)
-    if value is not None and value != old_value:
-        raise ValueError(f"{name}={value!r} and its deprecated alias {old_name}={old_value!r} disagree; "
-                         f"pass {name}= only")
-    return old_value

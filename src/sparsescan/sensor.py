@@ -17,14 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validate import check_flat_indices
+from .engine import native_function
 from .scene import Scene
 
-_native_measure: Callable[..., bool] | None
-try:  # the Rust check-and-set; without it (no kernel, or an older build) the numpy checks below
-    # do the same, slower.
-    from ._native import sensor_measure as _native_measure
-except ImportError:
-    _native_measure = None
+#: The Rust check-and-set; None without the kernel (the numpy checks below do the same, slower).
+_native_measure: Callable[..., bool] | None = native_function("sensor_measure")
 
 
 @dataclass(frozen=True, slots=True)
@@ -111,6 +108,17 @@ class SimulatedLidar:
     def color(self) -> np.ndarray | None:
         """The colour view: a camera beside the LiDAR sees it without measuring depth."""
         return self._scene.color
+
+    @property
+    def pose(self) -> np.ndarray | None:
+        """The sensor's pose (4 x 4 sensor-to-world, read-only) or None: what an IMU or odometry
+        beside the LiDAR tells it before it measures anything (a temporal sampler's ego-motion)."""
+        return self._scene.pose
+
+    @property
+    def timestamp(self) -> float | None:
+        """The frame's time in seconds, or None: the sensor's own clock, known before measuring."""
+        return self._scene.timestamp
 
     def reset_clock(self) -> None:
         """Start counting t_pos from now (a sampler calls this when it starts work)."""

@@ -17,7 +17,6 @@ import textwrap
 from collections.abc import Mapping
 from pathlib import PurePath
 from typing import TYPE_CHECKING, Any
-from urllib.parse import parse_qsl
 
 import numpy as np
 
@@ -54,22 +53,12 @@ def pattern_rgba(acquisition: Acquisition) -> np.ndarray:
 
 
 def readable_scene_name(scene: Scene) -> str:
-    """The scene's name for a reader: "Aloe (Middlebury 2006)", "KITTI 000000, range image",
-    "synthetic planes (seed 2, n_planes 4)", a file's stem, rather than the raw query string."""
-    name = str(scene.name)
-    base, _, query = name.partition("?")
-    options = ", ".join(f"{key} {value}" for key, value in parse_qsl(query))
-    parts = base.split("/")
-    if len(parts) == 3 and parts[0].lower() == "middlebury":
-        readable = f"{parts[2]} (Middlebury {parts[1]})"
-    elif len(parts) == 3 and parts[0].lower() == "kitti":
-        view = {"range": "range image", "camera": "camera plane"}.get(parts[2], parts[2])
-        readable = f"KITTI {parts[1]}, {view}"
-    elif len(parts) == 2 and parts[0].lower() == "synthetic":
-        readable = f"synthetic {parts[1]}"
-    else:
-        readable = PurePath(base).stem or base
-    return f"{readable} ({options})" if options else readable
+    """The scene's name for a reader (:func:`sparsescan.data.source.readable_name`): "Aloe
+    (Middlebury 2006)", "KITTI 000000, range image", "synthetic planes (seed 2, n_planes 4)", a
+    file's stem, rather than the raw query string."""
+    from ..data.source import readable_name
+
+    return readable_name(str(scene.name))
 
 
 def _wrapped(text: str, width_in: float, font_size: float = TITLE_FONT_SIZE) -> str:
@@ -209,28 +198,29 @@ def _truth_panel(fig, ax, scene, title_width, screen_per_pixel):
                           f"{_enlarged_words(radius)})", title_width), fontsize=TITLE_FONT_SIZE)
 
 
-def pattern_figure(scene: Scene, acquisition: Acquisition) -> Figure:
-    """The figure of `sample -o`: truth | pattern (a matplotlib Figure, Agg)."""
-    rows, columns, size, panel_width = _layout(scene.shape, 2)
+def _truth_and_pattern(scene: Scene, acquisition: Acquisition, panels: int) -> tuple[Figure, Any, float, float]:
+    """A figure of ``panels`` panels whose first two are the truth and the pattern: the figure, its
+    axes, a panel's width (inches) and its drawn width (pixels)."""
+    rows, columns, size, panel_width = _layout(scene.shape, panels)
     fig = _new_figure(size)
     axes = fig.subplots(rows, columns, squeeze=False).ravel()
     panel_width_px = 0.9 * panel_width * DPI
     _truth_panel(fig, axes[0], scene, panel_width, panel_width_px / scene.shape[1])
     drawn = pattern_panel(axes[1], scene, acquisition, panel_width_px=panel_width_px)
     axes[1].set_title(_wrapped(_pattern_title(acquisition, drawn), panel_width), fontsize=TITLE_FONT_SIZE)
+    return fig, axes, panel_width, panel_width_px
+
+
+def pattern_figure(scene: Scene, acquisition: Acquisition) -> Figure:
+    """The figure of `sample -o`: truth | pattern (a matplotlib Figure, Agg)."""
+    fig, axes, _, _ = _truth_and_pattern(scene, acquisition, 2)
     _blank_axes(axes)
     return _settled(fig)
 
 
 def run_figure(scene: Scene, acquisition: Acquisition, depth: np.ndarray, record: Mapping[str, Any]) -> Figure:
     """The figure of `run -o`: truth | pattern | reconstruction | error (a matplotlib Figure)."""
-    rows, columns, size, panel_width = _layout(scene.shape, 4)
-    fig = _new_figure(size)
-    axes = fig.subplots(rows, columns, squeeze=False).ravel()
-    panel_width_px = 0.9 * panel_width * DPI
-    _truth_panel(fig, axes[0], scene, panel_width, panel_width_px / scene.shape[1])
-    drawn = pattern_panel(axes[1], scene, acquisition, panel_width_px=panel_width_px)
-    axes[1].set_title(_wrapped(_pattern_title(acquisition, drawn), panel_width), fontsize=TITLE_FONT_SIZE)
+    fig, axes, panel_width, panel_width_px = _truth_and_pattern(scene, acquisition, 4)
     unit_range = scene.to_original(np.array([0.0, 1.0]))
     image = axes[2].imshow(scene.to_original(depth), cmap="viridis", vmin=float(unit_range.min()),
                            vmax=float(unit_range.max()), interpolation="nearest")

@@ -87,7 +87,7 @@ def sample_for(config: dict[str, Any], scene: Scene, seed: int) -> Acquisition:
     from ..sampling.registry import sampler
 
     options = sampler(config["sampler"]).with_budget(config["ratio"], config["sampler_params"])
-    return sample(scene, sampler=config["sampler"], rng=seed, **options)
+    return sample(scene, config["sampler"], rng=seed, **options)
 
 
 def run_trial(config: dict[str, Any], seed: int) -> dict[str, Any]:
@@ -158,11 +158,9 @@ def run_trial(config: dict[str, Any], seed: int) -> dict[str, Any]:
             rmse=float(rmse(depth, truth, mask=mask)),
         )
         if scene.unit == "m":  # a real scan: KITTI's field metrics over its returns (kept in the store's extra)
-            from ..metrics import field_score
+            from ..metrics import field_scores
 
-            field = field_score(depth, scene.with_unknown_policy("mask"))
-            record.update({key: value for key, value in field.items() if key not in ("psnr_db", "pixels_scored")},
-                          field_pixels_scored=field["pixels_scored"])
+            record.update(field_scores(depth, scene.with_unknown_policy("mask")))
     return record
 
 
