@@ -30,6 +30,8 @@ BENCHMARKS = {
     "sequences": ("bench_sequences.py", ["--quick"], ["--ablation", "--streaming-tau"]),
     "completion": ("bench_completion.py", ["--quick"], []),
     "import": ("bench_import.py", ["--runs", "5"], []),
+    # Instruction counts under QEMU of what .ci/embedded.sh built (skipped, saying so, without it).
+    "embedded": ("bench_embedded.py", ["--target", "riscv32imc"], ["--timing"]),
 }
 
 
