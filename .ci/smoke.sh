@@ -31,8 +31,22 @@ print('library without extras:', info.method, round(sparsescan.psnr(depth, scene
     venv/bin/python -m pip install --quiet "$artifact[cli]"
     expect_native=True ;;
   sdist-without-rust)
-    no_rust_path=$(printf '%s' "$PATH" | tr ':' '\n' | grep -v -e '\.cargo' -e 'rustup' | paste -sd: -)
-    export PATH=$no_rust_path CARGO_HOME=$work/no-cargo RUSTUP_HOME=$work/no-rustup
+    # A PATH of links to every program on it but Rust's: rustup's cargo and rustc live in
+    # ~/.cargo/bin, but Debian's (the embedded step installs them) live in /usr/bin beside
+    # everything else, so no PATH entry can simply be dropped.
+    no_rust_bin=$work/no-rust-bin
+    mkdir -p "$no_rust_bin"
+    IFS=: read -ra path_dirs <<< "$PATH"
+    for dir in "${path_dirs[@]}"; do
+      for program in "$dir"/*; do
+        name=${program##*/}
+        case $name in cargo*|rustc*|rustdoc*|rustup*|rust-*|clippy-driver) continue ;; esac
+        if [ -f "$program" ] && [ -x "$program" ] && [ ! -e "$no_rust_bin/$name" ]; then
+          ln -s "$program" "$no_rust_bin/$name"
+        fi
+      done
+    done
+    export PATH=$no_rust_bin CARGO_HOME=$work/no-cargo RUSTUP_HOME=$work/no-rustup
     unset CARGO RUSTC SPARSESCAN_NATIVE
     if command -v cargo >/dev/null || command -v rustc >/dev/null; then
       echo "smoke: cargo/rustc still on PATH ($(command -v cargo rustc)); cannot test the no-Rust install" >&2
