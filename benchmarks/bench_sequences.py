@@ -14,8 +14,8 @@ by side, frame by frame.
    unpack + reconstruct, median), and against knn: mean RMSE ratio and frames won (frames 1-19:
    frame 0 has no previous frame, every temporal sampler is k-NN there).
 2. ``--ablation``: the temporal planner's hardness (error, bilinear-error, gradient), floor
-   share (0.2, 0.3, 0.5) and rounds (1-3), and the prediction fed to Alg. 1 (temporal-knn),
-   with biharmonic.
+   share (0.2, 0.3, 0.5), rounds (1-3) and border rule (``borders="undecided"``), and the
+   prediction fed to Alg. 1 (temporal-knn), with biharmonic.
 3. ``--streaming-tau``: the budget knn-streaming spends with tau estimated while streaming, with
    the previous frame's tau_end carried, and with its solved tau carried.
 4. Bringing forward alone, median of 50 runs, on a drive frame and an Ouster frame; and the whole
@@ -62,6 +62,7 @@ ABLATION = (("err.5 r1", "temporal", {"floor_share": 0.5, "rounds": 1}),
             ("err.3 r1", "temporal", {"floor_share": 0.3, "rounds": 1}),
             ("err.3 r2", "temporal", {"floor_share": 0.3, "rounds": 2}),
             ("err.3 r3", "temporal", {"floor_share": 0.3, "rounds": 3}),
+            ("err.3 und", "temporal", {"floor_share": 0.3, "borders": "undecided"}),
             ("err.2 r2", "temporal", {"floor_share": 0.2, "rounds": 2}),
             ("bilin.3", "temporal", {"floor_share": 0.3, "hardness": "bilinear-error"}),
             ("grad.3", "temporal", {"floor_share": 0.3, "hardness": "gradient"}),

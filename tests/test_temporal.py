@@ -18,8 +18,9 @@ from sparsescan.metrics import score
 from sparsescan.pipeline import run_frame
 from sparsescan.reconstruct import reconstruct
 from sparsescan.sampling.bring_forward import predict_from_previous
+from sparsescan.sampling.kernel.grid import grid_pattern
 from sparsescan.sampling.registry import SAMPLERS
-from sparsescan.sampling.temporal import budget_count, plan_cells
+from sparsescan.sampling.temporal import budget_count, plan_cells, replan_temporal
 from sparsescan.sensor import SimulatedLidar
 
 OTHER_DRIVE_SCAN = "kitti/object/training/velodyne/000000.bin"
@@ -103,16 +104,52 @@ def test_a_wrong_prediction_stays_within_the_floor_grids_bound(data_dir, drive, 
             assert rmse_of(planned, frame) <= rmse_of(floor, frame)
 
 
-def test_a_receiver_rebuilds_the_plan_from_what_it_holds(frames, previous):
-    scene = frames[1]
-    sent = temporal(scene, previous)
+def prediction_of(scene, previous):
     prediction, reason = predict_from_previous(previous, shape=scene.shape, pose_now=scene.pose,
                                                timestamp_now=scene.timestamp)
     assert reason == ""
+    return prediction
+
+
+@pytest.mark.parametrize("ratio", [0.1, 0.2])
+def test_never_on_a_cell_predicted_to_give_no_return_by_default(frames, previous, ratio):
+    """The issue's letter: the default plans no predicted no-return; "undecided" plans some at the
+    borders of no-return regions (and only there: beside a predicted return in the row)."""
+    scene = frames[1]
+    no_return = ~prediction_of(scene, previous).returns.ravel()
+    grid = set(grid_pattern(scene.shape, SAMPLERS["temporal"].options_from({"ratio": ratio}).floor_share * ratio)[2].tolist())
+    for borders in ("no-return", "undecided"):
+        sent = temporal(scene, previous, ratio=ratio, borders=borders)
+        assert sent.params["borders"] == borders and sent.samples == budget_count(ratio, scene.depth.size)
+        planned = np.array(sorted(set(sent.indices.tolist()) - grid), dtype=np.int64)
+        on_no_return = planned[no_return[planned]]
+        if borders == "no-return":
+            assert on_no_return.size == 0
+        else:
+            assert on_no_return.size > 0
+            width = scene.shape[1]
+            col = on_no_return % width
+            left = np.where(col > 0, on_no_return - 1, on_no_return)
+            right = np.where(col < width - 1, on_no_return + 1, on_no_return)
+            assert np.all(~no_return[left] | ~no_return[right])
+
+
+def test_the_border_rule_is_a_checked_option(frames, previous):
+    with pytest.raises(ValueError, match="borders"):
+        temporal(frames[1], previous, borders="maybe")
+
+
+@pytest.mark.parametrize("borders", ["no-return", "undecided"])
+def test_a_receiver_rebuilds_the_plan_from_what_it_holds(frames, previous, borders):
+    scene = frames[1]
+    sent = temporal(scene, previous, borders=borders)
     options = sent.params
-    rebuilt, _ = plan_cells(prediction, scene.shape, 0.1, floor_share=options["floor_share"],
-                            hardness=options["hardness"], scale=previous.unit_scale, rounds=options["rounds"])
+    rebuilt, _ = plan_cells(prediction_of(scene, previous), scene.shape, 0.1, floor_share=options["floor_share"],
+                            hardness=options["hardness"], scale=previous.unit_scale, rounds=options["rounds"],
+                            borders=options["borders"])
     assert np.array_equal(rebuilt, sent.indices)
+    assert np.array_equal(replan_temporal(scene.shape, options, previous=previous, pose=scene.pose,
+                                          timestamp=scene.timestamp), sent.indices)
 
 
 @pytest.mark.parametrize("name", sorted(name for name, entry in SAMPLERS.items() if not entry.needs_ground_truth))

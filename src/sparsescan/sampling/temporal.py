@@ -5,10 +5,11 @@ sequence the previous frame already predicts the current one (:mod:`.bring_forwa
 planner places the whole budget before it measures anything and measures it in one sweep:
 
 1. a floor share (``floor_share``, default 0.3) of the budget on the uniform grid (eq. 25-26);
-2. the rest on the cells the prediction marks hardest, never inside a region predicted to give no
-   return (unless every other cell is taken already): a no-return cell beside a predicted return
-   in its row is undecided, and planned as a return at its neighbour's depth
-   (:func:`undecided_as_returns`). ``hardness="error"`` (the default)
+2. the rest on the cells the prediction marks hardest, never on a cell predicted to give no
+   return (unless every other cell is taken already). That is ``borders="no-return"``, the
+   default; ``borders="undecided"`` relaxes it at region borders: a no-return cell beside a
+   predicted return in its row is taken for undecided, and planned as a return at its
+   neighbour's depth (:func:`undecided_as_returns`). ``hardness="error"`` (the default)
    is where the real-time reconstruction from the floor grid alone (the biharmonic one,
    :mod:`sparsescan.reconstruct.biharmonic`) would be most wrong on the prediction:
    ``|prediction - biharmonic(prediction at the grid)|``; ``"bilinear-error"`` the same with a
@@ -63,6 +64,8 @@ from .sampler import SamplerResult, declares
 MAX_ROUNDS = 8
 #: The planner's hardness measures (module docstring).
 HARDNESS = ("error", "bilinear-error", "gradient")
+#: What the planner takes a predicted no-return beside a predicted return for (module docstring).
+BORDERS = ("no-return", "undecided")
 
 
 @dataclass(frozen=True)
@@ -77,6 +80,9 @@ class TemporalOptions(OptionsRecord):
                                 "or the prediction's gradient.")
     rounds: int = option(2, check="positive_int",
                          help="Parts the rest is placed in, each against the reconstruction so far (hardness error).")
+    borders: str = option("no-return", check="choice", choices=BORDERS,
+                          help="A predicted no-return beside a predicted return in its row: never planned "
+                               "(no-return), or planned as a return at its neighbour's depth (undecided).")
 
     def check(self) -> None:
         # A round is a reconstruction, by the sender and by every receiver: a frame's header may
@@ -136,19 +142,22 @@ def hardness_map(prediction: Prediction, rows: NDArray[np.int64], cols: NDArray[
 
 
 def plan_cells(prediction: Prediction, shape: tuple[int, int], ratio: float, *, floor_share: float,
-               hardness: str, scale: float, rounds: int = 1) -> tuple[NDArray[np.int64], int]:
+               hardness: str, scale: float, rounds: int = 1,
+               borders: str = "no-return") -> tuple[NDArray[np.int64], int]:
     """The planned cells in raster order (flat indices) and how many of them are the grid's.
 
     Deterministic: the same prediction gives the same plan (ties between equally hard cells go to
     the lower index), so a receiver that holds the prediction (and runs the same reconstruction
-    engine) rebuilds it. ``rounds`` applies to hardness "error" (the others place the rest at once).
+    engine) rebuilds it. ``rounds`` applies to hardness "error" (the others place the rest at once);
+    ``borders`` is one of :data:`BORDERS` (module docstring).
     """
     size = shape[0] * shape[1]
     total = budget_count(ratio, size)
     rows, cols, grid = grid_pattern(shape, floor_share * ratio)
     if grid.size >= total:
         return np.asarray(grid[:total], dtype=np.int64), int(min(grid.size, total))
-    prediction = undecided_as_returns(prediction)
+    if borders == "undecided":
+        prediction = undecided_as_returns(prediction)
     returns = prediction.returns.ravel()
     chosen = np.asarray(grid, dtype=np.int64)
     left = total - grid.size
@@ -170,8 +179,8 @@ def undecided_as_returns(prediction: Prediction) -> Prediction:
     return at its row neighbour's depth (``fill_from_nearest``): where a no-return region ends
     moves with every error of the warp (and a beam's returns come and go at a far surface), so
     such a cell is undecided, not predicted to give no return. Only the interior of a predicted
-    no-return region is never planned. On the shared drive this takes the planner's RMSE from
-    0.710x to 0.700x k-NN's at xi = 0.1 and from 0.616x to 0.554x at 0.2 (unquantised frames)."""
+    no-return region is never planned. The planner's ``borders="undecided"``; README, "Sequences",
+    measures it against the default."""
     returns = prediction.returns
     beside = np.zeros_like(returns)
     beside[:, 1:] |= returns[:, :-1]
@@ -220,7 +229,7 @@ def replan_temporal(shape: tuple[int, int], params: Mapping[str, Any], *, previo
     shape
         The frame's (H, W).
     params
-        The frame's stored params (ratio, floor_share, hardness, rounds, previous_crc).
+        The frame's stored params (ratio, floor_share, hardness, rounds, borders, previous_crc).
     previous
         The receiver's previous decoded frame.
     pose, timestamp
@@ -236,11 +245,12 @@ def replan_temporal(shape: tuple[int, int], params: Mapping[str, Any], *, previo
     ValueError
         Params the planner does not take, another previous frame, or nothing to bring forward.
     """
-    options = TemporalOptions.from_options({key: params[key] for key in ("ratio", "floor_share", "hardness", "rounds")
+    options = TemporalOptions.from_options({key: params[key] for key in ("ratio", "floor_share", "hardness", "rounds", "borders")
                                             if key in params}, owner="a temporal frame's params")
     prediction = predict_for_receiver(shape, params, previous=previous, pose=pose, timestamp=timestamp)
     cells, _ = plan_cells(prediction, shape, options.ratio, floor_share=options.floor_share,
-                          hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds)
+                          hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds,
+                          borders=options.borders)
     return cells
 
 
@@ -277,7 +287,8 @@ def temporal_sampler(lidar: SimulatedLidar, options: TemporalOptions, rng: RngLi
         assert fallback is not None
         return fallback
     cells, grid_count = plan_cells(prediction, lidar.shape, options.ratio, floor_share=options.floor_share,
-                                   hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds)
+                                   hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds,
+                                   borders=options.borders)
     lidar.measure(cells, stage="sweep")
     return SamplerResult(options.ratio, params={"previous_crc": previous.checksum()},
                          info={"fallback": None, "grid_samples": grid_count,
@@ -285,6 +296,6 @@ def temporal_sampler(lidar: SimulatedLidar, options: TemporalOptions, rng: RngLi
                                "predicted_returns": float(prediction.returns.mean())})
 
 
-__all__ = ["HARDNESS", "MAX_ROUNDS", "TemporalOptions", "bilinear_from_grid", "budget_count", "hardness_map",
+__all__ = ["BORDERS", "HARDNESS", "MAX_ROUNDS", "TemporalOptions", "bilinear_from_grid", "budget_count", "hardness_map",
            "plan_cells", "predict_for_receiver", "predict_or_fall_back", "replan_temporal", "temporal_sampler",
            "undecided_as_returns"]
