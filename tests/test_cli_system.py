@@ -140,3 +140,24 @@ def test_unpack_of_a_frame_over_the_sample_limit_is_one_line(tmp_path):
     result = run("unpack", frame)
     assert result.exit_code != 0 and "Traceback" not in result.output
     assert "truncated payload" in result.output or "more than a frame holds" in result.output
+
+
+def test_timing_a_temporal_sampler_on_a_sequence(raw_drive_dir):
+    """The temporal sampler timed on the drive's frame 1 with frame 0 brought forward: one sweep of
+    exactly floor(xi N + 1/2) samples, and less mirror time than k-NN's two sweeps."""
+    result = run("timing", raw_drive_dir, "--sampler", "knn", "--sampler", "temporal", "--ratio", "0.1", "--json")
+    assert result.exit_code == 0, result.output
+    record = json.loads(result.output)
+    assert record["sequence_frame"] == 1 and record["scene"].endswith("0000000001")
+    knn, temporal = record["samplers"]
+    assert temporal["fallback"] is None and knn["fallback"] is None
+    assert temporal["samples"] == int(0.1 * 65 * 502 + 0.5)
+    assert temporal["t_scan_s"] < knn["t_scan_s"]
+    text = run("timing", raw_drive_dir, "--sampler", "temporal", "--ratio", "0.1")
+    assert text.exit_code == 0 and "previous frame its frame 0" in text.output
+
+
+def test_timing_a_temporal_sampler_needs_a_sequence(data_dir):
+    result = run("timing", "middlebury/2006/Aloe", "--data-dir", data_dir, "--sampler", "temporal", "--ratio", "0.1")
+    assert result.exit_code == 2 and "needs a sequence" in result.output and "SCENE" in result.output
+    assert "Traceback" not in result.output

@@ -12,8 +12,10 @@ import click
 import numpy as np
 import numpy.typing as npt
 
-from .common import (SamplerRequest, check_output_path, echo_json, load_scene_or_fail, refuse_options_no_sampler_takes,
-                     sample_from_request, sampler_options, scene_options, writing)
+from ..sampling.registry import SAMPLERS
+from .common import (SamplerRequest, check_output_path, echo_json, library_errors, load_scene_or_fail, open_sequence,
+                     refuse_options_no_sampler_takes, sample_from_request, sampler_options, sampler_request_options,
+                     scene_options, writing)
 
 ORDER_CHOICES = ("stage-serpentine", "stage-raster", "as-measured", "streaming")
 
@@ -120,23 +122,34 @@ def timing(scene, data_dir, unknown, request, fps, order, point_to_point, fov, s
     """Frame-time bounds (eq. 9-11) of each sampler on SCENE and whether they fit T = 1/fps (eq. 12).
 
     Default samplers: grid, random, oracle, knn, twostage. An option goes to each chosen sampler
-    that takes it."""
+    that takes it. With a temporal sampler (temporal, temporal-knn) SCENE is a sequence, as
+    `stream` takes it: every sampler is timed on its second frame, and a temporal sampler is handed
+    its first frame as `stream` hands it on (sampled by the same sampler, which falls back to k-NN
+    there, packed at 8 bits, reconstructed by biharmonic), the layout's tables built (as in a
+    long sequence)."""
     from ..timing import DEMONSTRATION_SAMPLERS, FIT_PARAMETERS, frame_timing, max_fps, scanner_change_to_fit
 
     if not (math.isfinite(fps) and fps > 0):
         raise click.BadParameter(f"--fps must be a positive number; got {fps}", param_hint="--fps")
     scanner = _scanner_from_options(point_to_point, fov, settle_us, depth_range)
-    loaded = load_scene_or_fail(scene, data_dir, unknown)
     budget = 1.0 / fps
     explicit = bool(request.samplers)
     if not explicit:
         request = dataclasses.replace(request, samplers=DEMONSTRATION_SAMPLERS)
     refuse_options_no_sampler_takes(request)
+    temporal = [name for name in request.samplers if SAMPLERS[name].uses_previous]
+    if temporal:
+        loaded, first_frame = _second_frame(scene, data_dir, unknown)
+    else:
+        loaded, first_frame = load_scene_or_fail(scene, data_dir, unknown), None
     ratio = request.ratio
     rows, skipped = [], []
     for name in request.samplers:
         try:
-            acq = sample_from_request(loaded, request, name, strict=False)
+            if name in temporal:
+                acq = _temporal_acquisition(first_frame, loaded, request, name)
+            else:
+                acq = sample_from_request(loaded, request, name, strict=False)
         except ImportError as exc:  # a sampler whose module this install lacks
             if explicit:
                 raise click.ClickException(f"sampler {name!r} is not available: {exc}") from None
@@ -150,9 +163,11 @@ def timing(scene, data_dir, unknown, request, fps, order, point_to_point, fov, s
         rows.append((name, acq, result, changes))
     if as_json:
         echo_json({"scene": loaded.name, "height": loaded.shape[0], "width": loaded.shape[1],
+                   "sequence_frame": None if first_frame is None else 1,
                    "ratio": ratio, "fps": fps, "budget_s": budget, "order": order,
                    "scanner": _scanner_record(scanner), "skipped": skipped,
                    "samplers": [{"sampler": name, "samples": acq.samples, "verdict": result.verdict(budget),
+                                 "fallback": acq.info.get("fallback") if name in temporal else None,
                                  "max_fps_sequential": max_fps(result),
                                  "max_fps_pipelined": max_fps(result, execution="pipelined"),
                                  "to_fit": [change.as_dict() for change in changes],
@@ -160,6 +175,8 @@ def timing(scene, data_dir, unknown, request, fps, order, point_to_point, fov, s
         return
     click.echo(f"{loaded.name} {loaded.shape[0]}x{loaded.shape[1]}, xi={ratio:g}, order {order}, "
                f"budget T = 1/{fps:g} = {1e3 * budget:.2f} ms")
+    if first_frame is not None:
+        click.echo("the sequence's frame 1, the temporal samplers' previous frame its frame 0 as stream hands it on")
     click.echo(f"{'sampler':<14}{'samples':>8}{'t_pos ms':>10}{'t_scan ms':>11}{'lower ms':>10}"
                f"{'upper ms':>10}{'travel deg':>12}{'max fps':>9}  {'bottleneck':<11}verdict")
     for name, acq, result, _ in rows:
@@ -167,6 +184,9 @@ def timing(scene, data_dir, unknown, request, fps, order, point_to_point, fov, s
                    f"{1e3 * result.lower_s:>10.2f}{1e3 * result.upper_s:>10.2f}"
                    f"{result.total_travel_deg:>12.0f}{max_fps(result):>9.1f}  {result.bottleneck:<11}"
                    f"{result.verdict(budget)}")
+    for name, acq, _, _ in rows:
+        if name in temporal and acq.info.get("fallback"):
+            click.echo(f"{name} fell back to k-NN ({acq.info['fallback']}): nothing to bring forward")
     for name, _, _, changes in rows:
         if changes:
             click.echo(f"to fit {name} (sequential): " + "; or ".join(change.describe() for change in changes))
@@ -174,6 +194,37 @@ def timing(scene, data_dir, unknown, request, fps, order, point_to_point, fov, s
         click.echo(f"skipped (not available in this install): {', '.join(skipped)}")
     click.echo("lower = pipelined (eq. 9-b), upper = sequential (eq. 9-c); t_pos is measured on this "
                "machine; eq. 12: lower >= sum of t_pos.")
+
+
+def _second_frame(sequence, data_dir, unknown):
+    """The sequence's frame 1 and its frame 0 (the scene a temporal sampler is timed on, and the
+    frame it brings forward)."""
+    try:
+        _, frames = open_sequence(sequence, data_dir, unknown)
+    except click.BadParameter as exc:
+        raise click.BadParameter(f"a temporal sampler needs a sequence: {exc.message}", param_hint="SCENE") from None
+    first = next(frames)
+    with library_errors():
+        second = next(frames, None)
+    if second is None:
+        raise click.BadParameter("a temporal sampler is timed on a sequence's second frame, with the first as its "
+                                 "previous frame; this sequence has one frame", param_hint="SCENE")
+    return second, first
+
+
+def _temporal_acquisition(first, second, request, name):
+    """The temporal sampler's frame 1 with frame 0 handed on as the frame loop hands it. Frame 1 is
+    sampled twice and the second timed: the first builds the layout's tables, which a sequence
+    builds once, and its t_pos would be theirs."""
+    from ..pipeline import run_frame
+
+    options = sampler_request_options(request, name, strict=False)
+    rng = options.pop("rng")
+    with library_errors():
+        previous = run_frame(first, name, "biharmonic", sampler_options=options, rng=rng, scored=False).previous()
+        runs = [run_frame(second, name, "biharmonic", sampler_options=options, rng=rng, previous=previous,
+                          scored=False, index=1, bits=None) for _ in range(2)]
+    return runs[-1].acquisition
 
 
 def _scanner_from_options(point_to_point, fov, settle_us, depth_range):
