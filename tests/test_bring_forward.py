@@ -116,3 +116,17 @@ def test_the_drive_is_predicted_within_centimetres_at_the_median(raw_drive_dir):
     assert np.median(np.abs(predicted.range_m[both] - truth[both])) < 0.15
     assert np.mean(np.abs(predicted.range_m[both] - truth[both])) < np.mean(np.abs(range_m - truth)[unmoved])
     assert (predicted.returns == np.isfinite(truth)).mean() > 0.8
+
+
+def test_a_no_return_regions_border_is_left_plannable():
+    """Only cells whose whole 3 x 3 neighbourhood is taken for no-returns stay no-returns: the
+    border with the returns is known only to within the sample spacing."""
+    shape = (9, 12)
+    rows, cols = np.mgrid[0:9:2, 0:12:2]
+    indices = (rows * 12 + cols).ravel()
+    values = np.where(cols.ravel() >= 6, np.nan, 0.5)
+    mask = no_returns_from_samples(shape, indices, values)
+    nearest_silent = np.zeros(shape, bool)
+    nearest_silent[:, 6:] = True  # the samples at columns 6, 8, 10 are silent; ties at 5 go to column 4's
+    assert mask[:, 7:].all() and not mask[:, :7].any()  # column 6, beside column 5's returns, is undecided
+    assert np.array_equal(mask | (nearest_silent & ~mask), nearest_silent)

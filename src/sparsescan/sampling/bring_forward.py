@@ -123,13 +123,19 @@ def relative_pose(pose_before: ArrayLike, pose_now: ArrayLike) -> NDArray[np.flo
 
 
 def no_returns_from_samples(shape: tuple[int, int], indices: ArrayLike, values: ArrayLike) -> NDArray[np.bool_]:
-    """The cells of a frame taken for no-returns: those whose nearest sample got no echo (NaN).
+    """The cells of a frame taken for no-returns: those whose nearest sample got no echo (NaN),
+    less the border of each such region (a cell stays a no-return only where its 3 x 3
+    neighbourhood is one too).
 
     This is all a receiver knows of where a frame returned nothing: its samples (a reconstruction
     fills every cell). Nearest in the plane (a Euclidean distance transform): on the shared drive
     it predicts the next frame's no-returns better than the nearest sample along the row (the
     planner with floor share 0.5 and one round: 0.81x k-NN's RMSE at xi = 0.1 with it, 0.88x with
-    the row's).
+    the row's). Where a no-return region ends is known only to within the sample spacing, and a
+    far surface's returns come and go there, so its border cells keep the reconstruction's depth
+    and stay plannable: with the temporal planner's defaults this took its mean RMSE from 0.606x
+    to 0.513x k-NN's at xi = 0.2 on the drive (0.723x to 0.727x at 0.1), and on the Ouster
+    recording, not used to choose it, from 0.764x to 0.687x (0.837x to 0.754x at 0.1).
 
     Parameters
     ----------
@@ -161,7 +167,9 @@ def no_returns_from_samples(shape: tuple[int, int], indices: ArrayLike, values: 
     # 0.681x k-NN's RMSE at xi = 0.2 on the drive against 0.658x (measured before holes were
     # filled with the farther neighbour).
     nearest = ndimage.distance_transform_edt(unsampled.reshape(shape), return_distances=False, return_indices=True)
-    return missing.reshape(shape)[nearest[0], nearest[1]]
+    # Outside the frame counts as a no-return, so that a region reaching the frame's edge keeps it.
+    return ndimage.binary_erosion(missing.reshape(shape)[nearest[0], nearest[1]], structure=np.ones((3, 3), bool),
+                                  border_value=1)
 
 
 def bring_forward(range_m: ArrayLike, no_return: ArrayLike, layout: RangeImageGeometry,
