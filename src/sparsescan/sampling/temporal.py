@@ -20,8 +20,8 @@ planner places the whole budget before it measures anything and measures it in o
    grid misses most, where a few already fix most of the error.
    ``benchmarks/bench_sequences.py --ablation`` measures them on the shared drive, and the
    defaults are chosen there (README, "Sequences"): "error" with floor share 0.3 and 2 rounds
-   gives 0.702x and 0.567x k-NN's mean RMSE at xi = 0.1 and 0.2, where floor share 0.5 gives
-   0.753x / 0.596x but a lower MAE at xi = 0.1 (531 against 692 mm; k-NN's 594) and a stronger
+   gives 0.727x and 0.513x k-NN's mean RMSE at xi = 0.1 and 0.2, where floor share 0.5 gives
+   0.794x / 0.598x but a lower MAE at xi = 0.1 (556 against 716 mm; k-NN's 594) and a stronger
    bound (the grid at 0.5 xi).
 
 The budget is spent exactly: ``floor(xi N + 1/2)`` samples, grid included. On a first frame, a
