@@ -13,7 +13,8 @@ by side, frame by frame.
    of the scan, planner time (the sample stage, median) and whole-frame time (sample + pack +
    unpack + reconstruct, median), and against knn: mean RMSE ratio and frames won (frames 1-19:
    frame 0 has no previous frame, every temporal sampler is k-NN there).
-2. ``--ablation``: the temporal planner's hardness (error, bilinear-error, gradient), floor
+2. ``--ablation``: the temporal planner's hardness (error, bilinear-error, gradient,
+   error+gradient), floor
    share (0.2, 0.3, 0.5), rounds (1-3) and border rule (``borders="undecided"``), and the
    prediction fed to Alg. 1 (temporal-knn), with biharmonic.
 3. ``--streaming-tau``: the budget knn-streaming spends with tau estimated while streaming, with
@@ -66,6 +67,7 @@ ABLATION = (("err.5 r1", "temporal", {"floor_share": 0.5, "rounds": 1}),
             ("err.2 r2", "temporal", {"floor_share": 0.2, "rounds": 2}),
             ("bilin.3", "temporal", {"floor_share": 0.3, "hardness": "bilinear-error"}),
             ("grad.3", "temporal", {"floor_share": 0.3, "hardness": "gradient"}),
+            ("err+grad.3", "temporal", {"floor_share": 0.3, "hardness": "error+gradient"}),
             ("temp-knn", "temporal-knn", {}), ("knn", "knn", {}))
 
 

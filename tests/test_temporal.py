@@ -139,10 +139,14 @@ def test_the_border_rule_is_a_checked_option(frames, previous):
         temporal(frames[1], previous, borders="maybe")
 
 
-@pytest.mark.parametrize("borders", ["no-return", "undecided"])
-def test_a_receiver_rebuilds_the_plan_from_what_it_holds(frames, previous, borders):
+@pytest.mark.parametrize("choice", [{"borders": "no-return"}, {"borders": "undecided"},
+                                    {"hardness": "error+gradient"}, {"hardness": "gradient"}])
+def test_a_receiver_rebuilds_the_plan_from_what_it_holds(frames, previous, choice):
     scene = frames[1]
-    sent = temporal(scene, previous, borders=borders)
+    sent = temporal(scene, previous, **choice)
+    assert all(sent.params[key] == value for key, value in choice.items())
+    if "hardness" in choice:  # another measure places the rest elsewhere
+        assert not np.array_equal(sent.indices, temporal(scene, previous).indices)
     options = sent.params
     rebuilt, _ = plan_cells(prediction_of(scene, previous), scene.shape, 0.1, floor_share=options["floor_share"],
                             hardness=options["hardness"], scale=previous.unit_scale, rounds=options["rounds"],

@@ -14,8 +14,10 @@ planner places the whole budget before it measures anything and measures it in o
    :mod:`sparsescan.reconstruct.biharmonic`) would be most wrong on the prediction:
    ``|prediction - biharmonic(prediction at the grid)|``; ``"bilinear-error"`` the same with a
    bilinear reconstruction (cheaper, blind to the overshoot a smooth fill has at edges);
-   ``"gradient"`` the prediction's gradient magnitude (the paper's own criterion). With "error"
-   the rest is placed in ``rounds`` equal parts (default 2), each against the reconstruction from
+   ``"gradient"`` the prediction's gradient magnitude (the paper's own criterion);
+   ``"error+gradient"`` the sum of the two, in the same unit (normalised depth, per cell). With
+   "error" and "error+gradient" the rest is placed in ``rounds`` equal parts (default 2), each
+   against the reconstruction from
    the grid and the parts placed before it: one pass alone piles every sample on the edges the
    grid misses most, where a few already fix most of the error.
    ``benchmarks/bench_sequences.py --ablation`` measures them on the shared drive, and the
@@ -63,7 +65,7 @@ from .sampler import SamplerResult, declares
 #: The most rounds a plan may take (each one reconstruction of the frame).
 MAX_ROUNDS = 8
 #: The planner's hardness measures (module docstring).
-HARDNESS = ("error", "bilinear-error", "gradient")
+HARDNESS = ("error", "bilinear-error", "gradient", "error+gradient")
 #: What the planner takes a predicted no-return beside a predicted return for (module docstring).
 BORDERS = ("no-return", "undecided")
 
@@ -79,7 +81,8 @@ class TemporalOptions(OptionsRecord):
                            help="Where the rest goes: the grid-only reconstruction's error on the prediction, "
                                 "or the prediction's gradient.")
     rounds: int = option(2, check="positive_int",
-                         help="Parts the rest is placed in, each against the reconstruction so far (hardness error).")
+                         help="Parts the rest is placed in, each against the reconstruction so far "
+                              "(hardness error, error+gradient).")
     borders: str = option("no-return", check="choice", choices=BORDERS,
                           help="A predicted no-return beside a predicted return in its row: never planned "
                                "(no-return), or planned as a return at its neighbour's depth (undecided).")
@@ -128,6 +131,9 @@ def hardness_map(prediction: Prediction, rows: NDArray[np.int64], cols: NDArray[
     returns = prediction.returns
     if not returns.any():
         return np.zeros(returns.shape)
+    if measure == "error+gradient":
+        return (hardness_map(prediction, rows, cols, chosen, measure="error", scale=scale)
+                + hardness_map(prediction, rows, cols, chosen, measure="gradient", scale=scale))
     if measure == "error":
         values = prediction.range_m.ravel()[chosen] / scale  # NaN: a no-return, left out as the sensor's
         estimate, _ = biharmonic(Acquisition(shape=returns.shape, indices=chosen, values=values, stages=(),
@@ -148,7 +154,8 @@ def plan_cells(prediction: Prediction, shape: tuple[int, int], ratio: float, *, 
 
     Deterministic: the same prediction gives the same plan (ties between equally hard cells go to
     the lower index), so a receiver that holds the prediction (and runs the same reconstruction
-    engine) rebuilds it. ``rounds`` applies to hardness "error" (the others place the rest at once);
+    engine) rebuilds it. ``rounds`` applies to hardness "error" and "error+gradient" (the others
+    place the rest at once);
     ``borders`` is one of :data:`BORDERS` (module docstring).
     """
     size = shape[0] * shape[1]
@@ -161,7 +168,7 @@ def plan_cells(prediction: Prediction, shape: tuple[int, int], ratio: float, *, 
     returns = prediction.returns.ravel()
     chosen = np.asarray(grid, dtype=np.int64)
     left = total - grid.size
-    rounds = rounds if hardness == "error" else 1
+    rounds = rounds if hardness in ("error", "error+gradient") else 1
     for part in range(rounds):
         wanted = left // (rounds - part)
         left -= wanted
