@@ -222,6 +222,11 @@ def test_a_receiver_unpacks_the_sequence_with_only_its_previous_frame_and_the_po
     stale = dataclasses.replace(receiver_previous, depth=receiver_previous.depth * 0.5)
     with pytest.raises(FrameFormatError, match="not the one the sender planned from"):
         unpack_frame(data, previous=stale, pose=scene.pose, timestamp=scene.timestamp)
+    # A frame planned by other rules (before plan_version, or a later one) is refused, not rebuilt.
+    for older in ({key: value for key, value in sent.params.items() if key != "plan_version"},
+                  dict(sent.params, plan_version=99)):
+        with pytest.raises(ValueError, match="rules version"):
+            entry.replan(scene.shape, older, previous=receiver_previous, pose=scene.pose, timestamp=scene.timestamp)
 
 
 def test_the_temporal_memory_model_is_the_grids(frames, previous):

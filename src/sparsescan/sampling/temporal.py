@@ -64,6 +64,10 @@ from .sampler import SamplerResult, declares
 
 #: The most rounds a plan may take (each one reconstruction of the frame).
 MAX_ROUNDS = 8
+#: The version of the prediction's and the plan's rules, carried in a temporal frame's params: a
+#: receiver refuses a frame planned by other rules (it would rebuild other cells, silently).
+#: 2: no-returns estimated without their regions' borders, ``borders`` (default "no-return").
+PLAN_VERSION = 2
 #: The planner's hardness measures (module docstring).
 HARDNESS = ("error", "bilinear-error", "gradient", "error+gradient")
 #: What the planner takes a predicted no-return beside a predicted return for (module docstring).
@@ -213,10 +217,14 @@ def _largest(key: NDArray[np.float64], wanted: int) -> NDArray[np.int64]:
 def predict_for_receiver(shape: tuple[int, int], params: Mapping[str, Any], *, previous: PreviousFrame,
                          pose: ArrayLike | None, timestamp: float | None) -> Prediction:
     """The sender's prediction, made again by a receiver from its previous decoded frame and the
-    pose; a receiver whose previous frame is not the sender's (``params["previous_crc"]``) or
-    that has nothing to bring forward is refused (ValueError saying which)."""
+    pose; a frame planned by other rules (``params["plan_version"]``, :data:`PLAN_VERSION`), a
+    receiver whose previous frame is not the sender's (``params["previous_crc"]``) or that has
+    nothing to bring forward is refused (ValueError saying which)."""
     if not isinstance(previous, PreviousFrame):
         raise TypeError(f"previous must be a PreviousFrame; got {type(previous).__name__}")
+    if params.get("plan_version") != PLAN_VERSION:
+        raise ValueError(f"the frame was planned by the temporal planner's rules version "
+                         f"{params.get('plan_version', 1)!r}; this receiver rebuilds version {PLAN_VERSION} only")
     if params.get("previous_crc") != previous.checksum():
         raise ValueError("the previous frame held here is not the one the sender planned from "
                          f"(reconstruction CRC-32 {previous.checksum():08x}, the frame says "
@@ -236,7 +244,8 @@ def replan_temporal(shape: tuple[int, int], params: Mapping[str, Any], *, previo
     shape
         The frame's (H, W).
     params
-        The frame's stored params (ratio, floor_share, hardness, rounds, borders, previous_crc).
+        The frame's stored params (ratio, floor_share, hardness, rounds, borders, previous_crc,
+        plan_version).
     previous
         The receiver's previous decoded frame.
     pose, timestamp
@@ -297,12 +306,12 @@ def temporal_sampler(lidar: SimulatedLidar, options: TemporalOptions, rng: RngLi
                                    hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds,
                                    borders=options.borders)
     lidar.measure(cells, stage="sweep")
-    return SamplerResult(options.ratio, params={"previous_crc": previous.checksum()},
+    return SamplerResult(options.ratio, params={"previous_crc": previous.checksum(), "plan_version": PLAN_VERSION},
                          info={"fallback": None, "grid_samples": grid_count,
                                "planned_samples": int(cells.size - grid_count),
                                "predicted_returns": float(prediction.returns.mean())})
 
 
-__all__ = ["BORDERS", "HARDNESS", "MAX_ROUNDS", "TemporalOptions", "bilinear_from_grid", "budget_count", "hardness_map",
-           "plan_cells", "predict_for_receiver", "predict_or_fall_back", "replan_temporal", "temporal_sampler",
-           "undecided_as_returns"]
+__all__ = ["BORDERS", "HARDNESS", "MAX_ROUNDS", "PLAN_VERSION", "TemporalOptions", "bilinear_from_grid",
+           "budget_count", "hardness_map", "plan_cells", "predict_for_receiver", "predict_or_fall_back",
+           "replan_temporal", "temporal_sampler", "undecided_as_returns"]

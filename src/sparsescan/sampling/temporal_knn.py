@@ -30,7 +30,7 @@ from .kernel.grid import grid_pattern
 from .kernel.pipeline import refine_knn
 from .previous import PreviousFrame
 from .sampler import SamplerResult, declares
-from .temporal import predict_for_receiver, predict_or_fall_back
+from .temporal import PLAN_VERSION, predict_for_receiver, predict_or_fall_back
 
 
 @dataclass(frozen=True)
@@ -91,7 +91,8 @@ def temporal_knn_sampler(lidar: SimulatedLidar, options: TemporalKnnOptions, rng
     seed = seed_from_rng(rng)
     cells, selected, tau, count = _plan(prediction, lidar.shape, options, seed)
     lidar.measure(cells, stage="sweep")
-    return SamplerResult(options.ratio, params={"seed": seed, "previous_crc": previous.checksum()},
+    return SamplerResult(options.ratio,
+                         params={"seed": seed, "previous_crc": previous.checksum(), "plan_version": PLAN_VERSION},
                          info={"fallback": None, "tau": float(tau), "representatives_target": count,
                                "representatives_selected": int(np.count_nonzero(selected))})
 
