@@ -5,22 +5,25 @@ sequence the previous frame already predicts the current one (:mod:`.bring_forwa
 planner places the whole budget before it measures anything and measures it in one sweep:
 
 1. a floor share (``floor_share``, default 0.3) of the budget on the uniform grid (eq. 25-26);
-2. the rest on the cells the prediction marks hardest, never inside a region predicted to give no
-   return (unless every other cell is taken already): a no-return cell beside a predicted return
-   in its row is undecided, and planned as a return at its neighbour's depth
-   (:func:`undecided_as_returns`). ``hardness="error"`` (the default)
+2. the rest on the cells the prediction marks hardest, never on a cell predicted to give no
+   return (unless every other cell is taken already). That is ``borders="no-return"``, the
+   default; ``borders="undecided"`` relaxes it at region borders: a no-return cell beside a
+   predicted return in its row is taken for undecided, and planned as a return at its
+   neighbour's depth (:func:`undecided_as_returns`). ``hardness="error"`` (the default)
    is where the real-time reconstruction from the floor grid alone (the biharmonic one,
    :mod:`sparsescan.reconstruct.biharmonic`) would be most wrong on the prediction:
    ``|prediction - biharmonic(prediction at the grid)|``; ``"bilinear-error"`` the same with a
    bilinear reconstruction (cheaper, blind to the overshoot a smooth fill has at edges);
-   ``"gradient"`` the prediction's gradient magnitude (the paper's own criterion). With "error"
-   the rest is placed in ``rounds`` equal parts (default 2), each against the reconstruction from
+   ``"gradient"`` the prediction's gradient magnitude (the paper's own criterion);
+   ``"error+gradient"`` the sum of the two, in the same unit (normalised depth, per cell). With
+   "error" and "error+gradient" the rest is placed in ``rounds`` equal parts (default 2), each
+   against the reconstruction from
    the grid and the parts placed before it: one pass alone piles every sample on the edges the
    grid misses most, where a few already fix most of the error.
    ``benchmarks/bench_sequences.py --ablation`` measures them on the shared drive, and the
    defaults are chosen there (README, "Sequences"): "error" with floor share 0.3 and 2 rounds
-   gives 0.702x and 0.567x k-NN's mean RMSE at xi = 0.1 and 0.2, where floor share 0.5 gives
-   0.753x / 0.596x but a lower MAE at xi = 0.1 (531 against 692 mm; k-NN's 594) and a stronger
+   gives 0.727x and 0.513x k-NN's mean RMSE at xi = 0.1 and 0.2, where floor share 0.5 gives
+   0.794x / 0.598x but a lower MAE at xi = 0.1 (556 against 716 mm; k-NN's 594) and a stronger
    bound (the grid at 0.5 xi).
 
 The budget is spent exactly: ``floor(xi N + 1/2)`` samples, grid included. On a first frame, a
@@ -61,8 +64,14 @@ from .sampler import SamplerResult, declares
 
 #: The most rounds a plan may take (each one reconstruction of the frame).
 MAX_ROUNDS = 8
+#: The version of the prediction's and the plan's rules, carried in a temporal frame's params: a
+#: receiver refuses a frame planned by other rules (it would rebuild other cells, silently).
+#: 2: no-returns estimated without their regions' borders, ``borders`` (default "no-return").
+PLAN_VERSION = 2
 #: The planner's hardness measures (module docstring).
-HARDNESS = ("error", "bilinear-error", "gradient")
+HARDNESS = ("error", "bilinear-error", "gradient", "error+gradient")
+#: What the planner takes a predicted no-return beside a predicted return for (module docstring).
+BORDERS = ("no-return", "undecided")
 
 
 @dataclass(frozen=True)
@@ -76,7 +85,11 @@ class TemporalOptions(OptionsRecord):
                            help="Where the rest goes: the grid-only reconstruction's error on the prediction, "
                                 "or the prediction's gradient.")
     rounds: int = option(2, check="positive_int",
-                         help="Parts the rest is placed in, each against the reconstruction so far (hardness error).")
+                         help="Parts the rest is placed in, each against the reconstruction so far "
+                              "(hardness error, error+gradient).")
+    borders: str = option("no-return", check="choice", choices=BORDERS,
+                          help="A predicted no-return beside a predicted return in its row: never planned "
+                               "(no-return), or planned as a return at its neighbour's depth (undecided).")
 
     def check(self) -> None:
         # A round is a reconstruction, by the sender and by every receiver: a frame's header may
@@ -122,6 +135,9 @@ def hardness_map(prediction: Prediction, rows: NDArray[np.int64], cols: NDArray[
     returns = prediction.returns
     if not returns.any():
         return np.zeros(returns.shape)
+    if measure == "error+gradient":
+        return (hardness_map(prediction, rows, cols, chosen, measure="error", scale=scale)
+                + hardness_map(prediction, rows, cols, chosen, measure="gradient", scale=scale))
     if measure == "error":
         values = prediction.range_m.ravel()[chosen] / scale  # NaN: a no-return, left out as the sensor's
         estimate, _ = biharmonic(Acquisition(shape=returns.shape, indices=chosen, values=values, stages=(),
@@ -136,23 +152,27 @@ def hardness_map(prediction: Prediction, rows: NDArray[np.int64], cols: NDArray[
 
 
 def plan_cells(prediction: Prediction, shape: tuple[int, int], ratio: float, *, floor_share: float,
-               hardness: str, scale: float, rounds: int = 1) -> tuple[NDArray[np.int64], int]:
+               hardness: str, scale: float, rounds: int = 1,
+               borders: str = "no-return") -> tuple[NDArray[np.int64], int]:
     """The planned cells in raster order (flat indices) and how many of them are the grid's.
 
     Deterministic: the same prediction gives the same plan (ties between equally hard cells go to
     the lower index), so a receiver that holds the prediction (and runs the same reconstruction
-    engine) rebuilds it. ``rounds`` applies to hardness "error" (the others place the rest at once).
+    engine) rebuilds it. ``rounds`` applies to hardness "error" and "error+gradient" (the others
+    place the rest at once);
+    ``borders`` is one of :data:`BORDERS` (module docstring).
     """
     size = shape[0] * shape[1]
     total = budget_count(ratio, size)
     rows, cols, grid = grid_pattern(shape, floor_share * ratio)
     if grid.size >= total:
         return np.asarray(grid[:total], dtype=np.int64), int(min(grid.size, total))
-    prediction = undecided_as_returns(prediction)
+    if borders == "undecided":
+        prediction = undecided_as_returns(prediction)
     returns = prediction.returns.ravel()
     chosen = np.asarray(grid, dtype=np.int64)
     left = total - grid.size
-    rounds = rounds if hardness == "error" else 1
+    rounds = rounds if hardness in ("error", "error+gradient") else 1
     for part in range(rounds):
         wanted = left // (rounds - part)
         left -= wanted
@@ -170,8 +190,8 @@ def undecided_as_returns(prediction: Prediction) -> Prediction:
     return at its row neighbour's depth (``fill_from_nearest``): where a no-return region ends
     moves with every error of the warp (and a beam's returns come and go at a far surface), so
     such a cell is undecided, not predicted to give no return. Only the interior of a predicted
-    no-return region is never planned. On the shared drive this takes the planner's RMSE from
-    0.710x to 0.700x k-NN's at xi = 0.1 and from 0.616x to 0.554x at 0.2 (unquantised frames)."""
+    no-return region is never planned. The planner's ``borders="undecided"``; README, "Sequences",
+    measures it against the default."""
     returns = prediction.returns
     beside = np.zeros_like(returns)
     beside[:, 1:] |= returns[:, :-1]
@@ -197,10 +217,14 @@ def _largest(key: NDArray[np.float64], wanted: int) -> NDArray[np.int64]:
 def predict_for_receiver(shape: tuple[int, int], params: Mapping[str, Any], *, previous: PreviousFrame,
                          pose: ArrayLike | None, timestamp: float | None) -> Prediction:
     """The sender's prediction, made again by a receiver from its previous decoded frame and the
-    pose; a receiver whose previous frame is not the sender's (``params["previous_crc"]``) or
-    that has nothing to bring forward is refused (ValueError saying which)."""
+    pose; a frame planned by other rules (``params["plan_version"]``, :data:`PLAN_VERSION`), a
+    receiver whose previous frame is not the sender's (``params["previous_crc"]``) or that has
+    nothing to bring forward is refused (ValueError saying which)."""
     if not isinstance(previous, PreviousFrame):
         raise TypeError(f"previous must be a PreviousFrame; got {type(previous).__name__}")
+    if params.get("plan_version") != PLAN_VERSION:
+        raise ValueError(f"the frame was planned by the temporal planner's rules version "
+                         f"{params.get('plan_version', 1)!r}; this receiver rebuilds version {PLAN_VERSION} only")
     if params.get("previous_crc") != previous.checksum():
         raise ValueError("the previous frame held here is not the one the sender planned from "
                          f"(reconstruction CRC-32 {previous.checksum():08x}, the frame says "
@@ -220,7 +244,8 @@ def replan_temporal(shape: tuple[int, int], params: Mapping[str, Any], *, previo
     shape
         The frame's (H, W).
     params
-        The frame's stored params (ratio, floor_share, hardness, rounds, previous_crc).
+        The frame's stored params (ratio, floor_share, hardness, rounds, borders, previous_crc,
+        plan_version).
     previous
         The receiver's previous decoded frame.
     pose, timestamp
@@ -236,11 +261,12 @@ def replan_temporal(shape: tuple[int, int], params: Mapping[str, Any], *, previo
     ValueError
         Params the planner does not take, another previous frame, or nothing to bring forward.
     """
-    options = TemporalOptions.from_options({key: params[key] for key in ("ratio", "floor_share", "hardness", "rounds")
+    options = TemporalOptions.from_options({key: params[key] for key in ("ratio", "floor_share", "hardness", "rounds", "borders")
                                             if key in params}, owner="a temporal frame's params")
     prediction = predict_for_receiver(shape, params, previous=previous, pose=pose, timestamp=timestamp)
     cells, _ = plan_cells(prediction, shape, options.ratio, floor_share=options.floor_share,
-                          hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds)
+                          hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds,
+                          borders=options.borders)
     return cells
 
 
@@ -277,14 +303,15 @@ def temporal_sampler(lidar: SimulatedLidar, options: TemporalOptions, rng: RngLi
         assert fallback is not None
         return fallback
     cells, grid_count = plan_cells(prediction, lidar.shape, options.ratio, floor_share=options.floor_share,
-                                   hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds)
+                                   hardness=options.hardness, scale=previous.unit_scale, rounds=options.rounds,
+                                   borders=options.borders)
     lidar.measure(cells, stage="sweep")
-    return SamplerResult(options.ratio, params={"previous_crc": previous.checksum()},
+    return SamplerResult(options.ratio, params={"previous_crc": previous.checksum(), "plan_version": PLAN_VERSION},
                          info={"fallback": None, "grid_samples": grid_count,
                                "planned_samples": int(cells.size - grid_count),
                                "predicted_returns": float(prediction.returns.mean())})
 
 
-__all__ = ["HARDNESS", "MAX_ROUNDS", "TemporalOptions", "bilinear_from_grid", "budget_count", "hardness_map",
-           "plan_cells", "predict_for_receiver", "predict_or_fall_back", "replan_temporal", "temporal_sampler",
-           "undecided_as_returns"]
+__all__ = ["BORDERS", "HARDNESS", "MAX_ROUNDS", "PLAN_VERSION", "TemporalOptions", "bilinear_from_grid",
+           "budget_count", "hardness_map", "plan_cells", "predict_for_receiver", "predict_or_fall_back",
+           "replan_temporal", "temporal_sampler", "undecided_as_returns"]
