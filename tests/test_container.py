@@ -367,7 +367,7 @@ def test_read_frame_refuses_an_oversized_file_unread(tmp_path):
     path = tmp_path / "huge.ssf"
     with open(path, "wb") as handle:
         handle.truncate(MAX_FRAME_BYTES + 1)  # sparse: costs no disk
-    with pytest.raises(FrameFormatError, match="more than any frame"):
+    with pytest.raises(FrameFormatError, match=f"more than the {MAX_FRAME_BYTES} bytes"):
         read_frame(path)
 
 

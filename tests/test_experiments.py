@@ -507,7 +507,7 @@ def test_a_spec_file_larger_than_the_limit_is_refused_unread(tmp_path):
 
     path = tmp_path / "big.toml"
     path.write_text(_BASE_TOML + "#" * MAX_SPEC_BYTES)
-    with pytest.raises(SpecError, match="larger than"):
+    with pytest.raises(SpecError, match="bytes, more than the"):
         load_spec(path)
 
 

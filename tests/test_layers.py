@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1] / "src" / "sparsescan"
 
 #: Lowest first; a module may import from its own layer or any below it, never above.
 LAYERS = (
-    ("_version", "_validate", "options", "limits", "_native"),
+    ("_version", "_validate", "options", "limits", "files", "_native"),
     ("scene", "metrics", "budget", "operators"),
     ("sensor",),
     ("data",),

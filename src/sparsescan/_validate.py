@@ -59,12 +59,25 @@ def check_int_range(value: object, *, name: str, low: int, high: int) -> int:
     return int(value)
 
 
-def check_positive_int(value: object, *, name: str, minimum: int = 1) -> int:
+def check_positive_int(value: object, *, name: str, minimum: int = 1, maximum: int | None = None) -> int:
+    """An integer (not a bool) >= ``minimum`` and, when given, <= ``maximum`` (a limit of
+    :mod:`sparsescan.limits` for a count that sets work)."""
+    allowed = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
     if type(value) is not int and (isinstance(value, bool) or not isinstance(value, numbers.Integral)):
-        raise TypeError(f"{name} must be an integer >= {minimum}; got {value!r}")
-    if int(value) < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}; got {value!r}")
+        raise TypeError(f"{name} must be an integer {allowed}; got {short_repr(value)}")
+    if int(value) < minimum or (maximum is not None and int(value) > maximum):
+        raise ValueError(f"{name} must be an integer {allowed}; got {short_repr(value)}")
     return int(value)
+
+
+def short_repr(value: object, *, limit: int = 40) -> str:
+    """``repr(value)`` for an error message, cut past ``limit`` characters (a 1,000-digit Decimal
+    or a 5,000-character name is not repeated whole)."""
+    try:
+        text = repr(value)
+    except Exception:  # noqa: BLE001 -- a hostile __repr__ must not replace the real error
+        return f"<{type(value).__name__}>"
+    return text if len(text) <= limit else f"{text[:limit // 2]}...({len(text)} characters)"
 
 
 def check_positive_real(value: object, *, name: str, allow_zero: bool = False) -> float:

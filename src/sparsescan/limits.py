@@ -29,6 +29,9 @@ MAX_FRAME_SAMPLES = 1 << 22
 #: The most points of a point cloud (about 1 GiB of float32 x, y, z, reflectance; a 128-beam
 #: sensor gives a few million per turn).
 MAX_POINTS = 1 << 26
+#: The largest point-cloud file (KITTI ``.bin``, PLY, PCD) a reader opens: MAX_POINTS points of
+#: up to 64 bytes each (an ASCII PLY with a few properties).
+MAX_POINT_CLOUD_FILE_BYTES = 64 * MAX_POINTS
 #: The largest samples ``.npz`` file (bytes on disk) ``reconstruct`` reads: int64 indices and
 #: float64 values for MAX_SAMPLES samples, plus the optional arrays ``unpack -o`` writes
 #: (rows, cols, codes) and the zip's own overhead.
@@ -36,6 +39,64 @@ MAX_SAMPLES_FILE_BYTES = 40 * MAX_SAMPLES + (1 << 20)
 #: The largest depth file (PNG, PFM, NPY) a loader reads: a float64 map of MAX_IMAGE_PIXELS
 #: (a colour PFM is 12 bytes a pixel, under this) plus its header.
 MAX_DEPTH_FILE_BYTES = 8 * MAX_IMAGE_PIXELS + (1 << 20)
+
+# --- counts that set work (docs/limits.md, "Work") ------------------------------------------------
+# Each bounds a loop that a number from outside sets; the bound is checked where the library takes
+# the number (options records, specs, executors), so the CLI, specs and the API refuse alike.
+
+#: Iterations of an iterative reconstructor (l1-tv2's and ADMM's ``max_iterations``, the
+#: biharmonic fill's ``iterations`` per pyramid level). l1-tv2 takes 0.2-1 ms an iteration on a
+#: 463 x 370 frame, so the cap is minutes, never days.
+MAX_SOLVER_ITERATIONS = 100_000
+#: Iterations of the tau solver (the kernel's own bound, ``SS_MAX_BISECTION_ITERATIONS``).
+MAX_TAU_ITERATIONS = 4096
+#: Wavelet levels: a transform of L levels pads each side to a multiple of 2^L, so L = 12 already
+#: pads to 4096 and more levels than that only add padding.
+MAX_WAVELET_LEVELS = 12
+#: Local worker processes (``--jobs``) and Dask workers (``--dask-workers``); the executors refuse
+#: more than 4 per core (at least 8) on the machine at hand, and never more than this.
+MAX_WORKERS = 1024
+#: Frames of one stream (a synthetic sequence's ``frames=``, a folder's depth maps).
+MAX_FRAMES = 100_000
+#: Scenes of one experiment spec (each is loaded by every trial that names it).
+MAX_SPEC_SCENES = 1000
+#: Seconds a run waits, without progress, for trials another live run has claimed on a shared
+#: store before it stops with an error naming that run (host and pid, from the claims table).
+STORE_WAIT_S = 600.0
+
+
+def check_count(value: object, *, name: str, maximum: int, minimum: int = 1) -> int:
+    """A count that sets work: an integer in [minimum, maximum].
+
+    Parameters
+    ----------
+    value
+        The count given.
+    name
+        Its name, for the message.
+    maximum
+        The bound of :mod:`sparsescan.limits` it must not pass.
+    minimum
+        The least value allowed.
+
+    Returns
+    -------
+    int
+        ``value``.
+
+    Raises
+    ------
+    TypeError
+        ``value`` is not an integer.
+    ValueError
+        ``value`` is outside [minimum, maximum]; the message names ``name`` and the limit.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer in [{minimum}, {maximum}]; got {type(value).__name__}")
+    if not minimum <= int(value) <= maximum:
+        raise ValueError(f"{name} must be an integer in [{minimum}, {maximum}] (sparsescan.limits); "
+                         f"got {_short(value)}")
+    return int(value)
 
 
 def check_image_size(height: object, width: object, *, what: str = "image") -> tuple[int, int]:
@@ -133,5 +194,7 @@ def _short(number) -> str:
     return text if len(text) <= 24 else f"a {len(text)}-digit number"
 
 
-__all__ = ["MAX_DEPTH_FILE_BYTES", "MAX_FRAME_SAMPLES", "MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE", "MAX_POINTS",
-           "MAX_SAMPLES", "MAX_SAMPLES_FILE_BYTES", "check_file_bytes", "check_image_size", "check_sample_count"]
+__all__ = ["MAX_DEPTH_FILE_BYTES", "MAX_FRAMES", "MAX_FRAME_SAMPLES", "MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE",
+           "MAX_POINTS", "MAX_POINT_CLOUD_FILE_BYTES", "MAX_SAMPLES", "MAX_SAMPLES_FILE_BYTES", "MAX_SOLVER_ITERATIONS",
+           "MAX_SPEC_SCENES", "MAX_TAU_ITERATIONS", "MAX_WAVELET_LEVELS", "MAX_WORKERS", "STORE_WAIT_S", "check_count",
+           "check_file_bytes", "check_image_size", "check_sample_count"]

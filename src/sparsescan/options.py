@@ -46,16 +46,19 @@ class OptionDeclaration(TypedDict, total=False):
     choices: tuple[Any, ...]
     optional: bool
     cli: bool | str
+    maximum: int
 
 
 def option(default: Any = dataclasses.MISSING, *, help: str, check: str = "any", choices: tuple[Any, ...] = (),
-           optional: bool = False, cli: bool | str = True) -> Any:
+           optional: bool = False, cli: bool | str = True, maximum: int | None = None) -> Any:
     """A record field: ``check`` names the rule, ``choices`` the allowed values of a "choice",
     ``optional`` lets None through (the method picks), ``cli`` False keeps it off the command line
-    (arrays, mappings) and a string names its flag where the field's own name would collide."""
+    (arrays, mappings) and a string names its flag where the field's own name would collide;
+    ``maximum`` bounds an integer count (a limit of :mod:`sparsescan.limits`)."""
     if check not in CHECKS:
         raise ValueError(f"check must be one of {CHECKS}; got {check!r}")
-    metadata = {"help": help, "check": check, "choices": tuple(choices), "optional": optional, "cli": cli}
+    metadata = {"help": help, "check": check, "choices": tuple(choices), "optional": optional, "cli": cli,
+                "maximum": maximum}
     if default is dataclasses.MISSING:
         return dataclasses.field(metadata=metadata)
     return dataclasses.field(default=default, metadata=metadata)
@@ -82,36 +85,47 @@ def check_field(where: str, value: Any, metadata: Mapping[str, Any]) -> Any:
         if isinstance(value, bool) or value not in choices:
             allowed = ", ".join(repr(c) for c in choices)
             suffix = " or None" if metadata["optional"] else ""
-            raise ValueError(f"{where} must be one of {allowed}{suffix}; got {value!r}")
+            raise ValueError(f"{where} must be one of {allowed}{suffix}; got {_shown(value)}")
         return value
     if check == "flag":
         if not isinstance(value, bool):
-            raise TypeError(f"{where} must be True or False; got {value!r}")
+            raise TypeError(f"{where} must be True or False; got {_shown(value)}")
         return value
     if check == "text":
         if not isinstance(value, str) or not value:
-            raise TypeError(f"{where} must be a non-empty string; got {value!r}")
+            raise TypeError(f"{where} must be a non-empty string; got {_shown(value)}")
         return value
     if check == "mapping":
         if not isinstance(value, Mapping):
             raise TypeError(f"{where} must be a mapping of keyword options; got {type(value).__name__}")
         return dict(value)
     if check in ("positive_int", "nonnegative_int"):
-        low = 1 if check == "positive_int" else 0
-        if not _is_int(value) or value < low:
-            raise ValueError(f"{where} must be an integer >= {low}; got {value!r}")
+        low, high = 1 if check == "positive_int" else 0, metadata.get("maximum")
+        if not _is_int(value) or value < low or (high is not None and value > high):
+            allowed = f">= {low}" if high is None else f"in [{low}, {high}] (sparsescan.limits)"
+            raise ValueError(f"{where} must be an integer {allowed}; got {_shown(value)}")
         return int(value)
-    if not _is_real(value) or not math.isfinite(float(value)):
+    try:
+        real = float(value) if _is_real(value) else math.nan
+    except OverflowError:  # an int or Fraction past the largest float
+        real = math.inf
+    if not math.isfinite(real):
         allowed = _REAL_RANGES.get(check, "")
-        raise ValueError(f"{where} must be a finite real number{allowed}; got {value!r}")
-    value = float(value)
+        raise ValueError(f"{where} must be a finite real number{allowed}; got {_shown(value)}")
+    value = real
     if check == "fraction" and not 0.0 < value < 1.0:
-        raise ValueError(f"{where} must be in (0, 1); got {value!r}")
+        raise ValueError(f"{where} must be in (0, 1); got {_shown(value)}")
     if check == "positive" and not value > 0.0:
-        raise ValueError(f"{where} must be > 0; got {value!r}")
+        raise ValueError(f"{where} must be > 0; got {_shown(value)}")
     if check == "nonnegative" and not value >= 0.0:
-        raise ValueError(f"{where} must be >= 0; got {value!r}")
+        raise ValueError(f"{where} must be >= 0; got {_shown(value)}")
     return value
+
+
+def _shown(value: object) -> str:
+    """``repr(value)`` for a message, a long one cut: a 400-digit number is not repeated whole."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:20]}...({len(text)} characters)"
 
 
 #: What a real-valued check allows, for the message when the value is no finite real at all.

@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from .acquisition import Acquisition
-from .limits import MAX_SAMPLES_FILE_BYTES, check_file_bytes, check_image_size
+from .files import FileRefusedError, open_input
+from .limits import MAX_SAMPLES_FILE_BYTES, check_image_size
 
 REQUIRED_SAMPLE_KEYS = ("shape", "indices", "values")
 #: The longest sampler name read from a samples file (longer ones are reported as "external").
@@ -60,42 +61,50 @@ def read_samples(path: str | os.PathLike[str]) -> Acquisition:
         The file cannot be read, is too large, is damaged or foreign, holds pickled members, or
         declares sizes over the limits; one line naming the file and what is wrong.
     """
-    path = Path(path)
     try:
-        size = os.path.getsize(path)
-    except OSError as exc:
-        raise SamplesFileError(f"{path}: cannot read it ({exc.strerror or exc})") from None
-    try:
-        check_file_bytes(size, MAX_SAMPLES_FILE_BYTES, what=f"samples file {path}")
-    except ValueError as exc:
+        stream = open_input(path, what="samples file", max_bytes=MAX_SAMPLES_FILE_BYTES)
+    except FileRefusedError as exc:
         raise SamplesFileError(str(exc)) from None
-    try:
-        archive = zipfile.ZipFile(path)
-    except _DAMAGE as exc:
-        raise SamplesFileError(f"{path}: not a readable .npz archive ({_reason(exc)}); a samples file is "
-                               "the .npz `sparsescan unpack -o` writes") from None
-    with archive:
-        members = {name[:-4]: name for name in archive.namelist() if name.endswith(".npy")}
-        missing = [key for key in REQUIRED_SAMPLE_KEYS if key not in members]
-        if missing:
-            raise SamplesFileError(f"{path}: missing array(s) {', '.join(missing)}; a samples file holds "
-                                   f"{', '.join(REQUIRED_SAMPLE_KEYS)} (as written by `sparsescan unpack -o`)")
-        reader = _MemberReader(path, archive, members)
-        shape = reader.read("shape", kinds="iu", max_items=16, describe="two positive integers [H, W]")
-        if shape.shape != (2,) or np.any(shape < 1):
-            raise SamplesFileError(f"{path}: 'shape' must be two positive integers [H, W]; "
-                                   f"got {_preview(shape)} of dtype {shape.dtype}")
+    path = Path(path)
+    with stream:
         try:
-            height, width = check_image_size(int(shape[0]), int(shape[1]), what="the samples' image")
-        except ValueError as exc:
-            raise SamplesFileError(f"{path}: {exc}") from None
-        pixels = height * width
-        indices = reader.read("indices", kinds="iu", max_items=pixels, ndim=1, describe="a 1-D integer array",
-                              why=f"one per pixel of {height}x{width} at most")
-        values = reader.read("values", kinds="f", max_items=indices.size, ndim=1,
-                             describe=f"a float array of the indices' length {indices.size}",
-                             why=f"one per index ({indices.size})")
-        sampler = reader.sampler()
+            archive = zipfile.ZipFile(stream)
+        except _DAMAGE as exc:
+            raise SamplesFileError(f"{path}: not a readable .npz archive ({_reason(exc)}); a samples file is "
+                                   "the .npz `sparsescan unpack -o` writes") from None
+        with archive:
+            return _read_archive(path, archive)
+
+
+def _read_archive(path: Path, archive: zipfile.ZipFile) -> Acquisition:
+    """The Acquisition of an open samples archive (see :func:`read_samples`)."""
+    names = archive.namelist()
+    repeated = sorted({name for name in names if names.count(name) > 1}) if len(set(names)) < len(names) else []
+    if repeated:
+        # zipfile reads the last of two members of one name, numpy the first: refuse the ambiguity.
+        raise SamplesFileError(f"{path}: the archive holds {len(repeated)} member name(s) twice "
+                               f"({', '.join(map(repr, repeated[:3]))}); a samples file holds each array once")
+    members = {name[:-4]: name for name in names if name.endswith(".npy")}
+    missing = [key for key in REQUIRED_SAMPLE_KEYS if key not in members]
+    if missing:
+        raise SamplesFileError(f"{path}: missing array(s) {', '.join(missing)}; a samples file holds "
+                               f"{', '.join(REQUIRED_SAMPLE_KEYS)} (as written by `sparsescan unpack -o`)")
+    reader = _MemberReader(path, archive, members)
+    shape = reader.read("shape", kinds="iu", max_items=16, describe="two positive integers [H, W]")
+    if shape.shape != (2,) or np.any(shape < 1):
+        raise SamplesFileError(f"{path}: 'shape' must be two positive integers [H, W]; "
+                               f"got {_preview(shape)} of dtype {shape.dtype}")
+    try:
+        height, width = check_image_size(int(shape[0]), int(shape[1]), what="the samples' image")
+    except ValueError as exc:
+        raise SamplesFileError(f"{path}: {exc}") from None
+    pixels = height * width
+    indices = reader.read("indices", kinds="iu", max_items=pixels, ndim=1, describe="a 1-D integer array",
+                          why=f"one per pixel of {height}x{width} at most")
+    values = reader.read("values", kinds="f", max_items=indices.size, ndim=1,
+                         describe=f"a float array of the indices' length {indices.size}",
+                         why=f"one per index ({indices.size})")
+    sampler = reader.sampler()
     if values.shape != indices.shape:
         raise SamplesFileError(f"{path}: 'values' must be a float array of the indices' length "
                                f"{indices.size}; got shape {values.shape}")

@@ -374,23 +374,17 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
 def check_output_path(path: str | None, suffixes: Sequence[str], *, option: str = "-o/--output") -> None:
-    """Refuse, before any work, an output whose extension is not one of ``suffixes`` or whose
-    folder does not exist (or is not a folder): one-line usage errors, nothing written."""
+    """Refuse, before any work, an output :func:`sparsescan.files.check_output` refuses (a wrong
+    extension, a missing folder, a link, a folder, a pipe, a device): one-line usage errors,
+    nothing written."""
     if path is None:
         return
-    from pathlib import Path
+    from ..files import FileRefusedError, check_output
 
-    target = Path(path)
-    if target.suffix.lower() not in suffixes:
-        raise click.BadParameter(f"the output must end in {' or '.join(suffixes)}; got {str(path)!r}",
-                                 param_hint=option)
-    folder = target.parent
-    if not folder.is_dir():
-        what = "is not a folder" if folder.exists() else "does not exist"
-        raise click.BadParameter(f"the folder {str(folder)!r} of {str(path)!r} {what}; create it first",
-                                 param_hint=option)
-    if target.is_dir():
-        raise click.BadParameter(f"{str(path)!r} is a folder; give a file name", param_hint=option)
+    try:
+        check_output(path, what="the output", suffixes=suffixes)
+    except FileRefusedError as exc:
+        raise click.BadParameter(str(exc), param_hint=option) from None
 
 
 def load_samples(path: str | os.PathLike[str]) -> Acquisition:

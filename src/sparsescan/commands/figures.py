@@ -304,8 +304,12 @@ def _settled(fig):
 
 
 def save_figure(fig: Figure, path: str | os.PathLike[str]) -> None:
-    """Write ``fig`` as a PNG (OSError when the file cannot be written)."""
-    fig.savefig(path, dpi=DPI)
+    """Write ``fig`` as a PNG by :func:`sparsescan.files.written_output` (OSError when the file
+    cannot be written)."""
+    from ..files import written_output
+
+    with written_output(path) as scratch:
+        fig.savefig(scratch, dpi=DPI)
 
 
 def save_pattern_figure(scene: Scene, acquisition: Acquisition, path: str | os.PathLike[str]) -> None:

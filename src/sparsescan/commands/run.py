@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import click
 import numpy as np
 
+from ..files import written_output
 from .common import (FIGURE_SUFFIXES, ReconstructorRequest, SamplerRequest, check_output_path, echo_json,
                      load_samples, load_scene_or_fail, reconstructor_options, run_reconstruction,
                      sample_from_request, sampler_options, scene_options)
@@ -214,14 +215,16 @@ def save_depth(depth: np.ndarray, path: str, png_bits: int) -> str:
     """DEPTH.npy: float64 as is; DEPTH.png: round(clip(z, 0, 1) * (2**bits - 1)), gray."""
     suffix = Path(path).suffix.lower()
     if suffix == ".npy":
-        np.save(path, depth)
+        with written_output(path) as scratch:
+            np.save(scratch, depth)
         return "npy float64 (normalised depth)"
     if suffix == ".png":
         import imageio.v3 as iio
 
         peak = 2**png_bits - 1
         scaled = np.rint(np.clip(depth, 0.0, 1.0) * peak).astype(np.uint8 if png_bits == 8 else np.uint16)
-        iio.imwrite(path, scaled)
+        with written_output(path) as scratch:
+            iio.imwrite(scratch, scaled)
         return f"png {png_bits}-bit (value / {peak} = normalised depth)"
     raise click.BadParameter(f"the output must end in .png or .npy; got {path!r}", param_hint="-o/--output")
 

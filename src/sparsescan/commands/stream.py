@@ -9,6 +9,7 @@ is a miss; misses are counted and listed, never dropped.
 
 from __future__ import annotations
 
+import logging
 import math
 import statistics
 import time
@@ -18,9 +19,12 @@ from urllib.parse import parse_qs
 
 import click
 
+from ..limits import MAX_FRAMES  # the most frames a sequence may have, checked before any frame is made
 from .common import (FIGURE_SUFFIXES, check_output_path, echo_json, load_scene_or_fail, reconstructor_options,
                      run_reconstruction, sample_from_request, sampler_request_options)
 from .common import sampler_options
+
+logger = logging.getLogger(__name__)
 
 #: The built-in moving scene, and the synthetic names that are sequences (they take frame=).
 DEFAULT_SEQUENCE = "synthetic/planes-moving?frames=60&seed=0"
@@ -30,8 +34,6 @@ _SEQUENCE_PREFIXES = ("synthetic/planes-moving",)
 _FRAME_SUFFIXES = (".png", ".pfm", ".npy", ".bin", ".ply", ".pcd")
 #: The stages of a frame's total, in pipeline order.
 STAGES = ("sample", "pack", "unpack", "reconstruct")
-#: Most frames a sequence may have (a folder or frames=); checked before any frame is made.
-MAX_FRAMES = 100_000
 
 
 def sequence_frames(source: str | None, data_dir, unknown) -> tuple[int, Iterator]:
@@ -60,7 +62,7 @@ def sequence_frames(source: str | None, data_dir, unknown) -> tuple[int, Iterato
     if not folder.is_dir():
         raise click.BadParameter(f"{source!r} is neither a folder of depth maps nor a sequence name "
                                  f"({', '.join(_SEQUENCE_PREFIXES)}?frames=N&seed=S)", param_hint="SEQUENCE")
-    files = sorted(path for path in folder.iterdir() if path.is_file() and path.suffix.lower() in _FRAME_SUFFIXES)
+    files = list_frame_files(folder)
     if not files:
         raise click.BadParameter(f"folder {source!r} holds no depth map ({', '.join(_FRAME_SUFFIXES)})",
                                  param_hint="SEQUENCE")
@@ -69,6 +71,24 @@ def sequence_frames(source: str | None, data_dir, unknown) -> tuple[int, Iterato
                                  param_hint="SEQUENCE")
     first = load_scene_or_fail(str(files[0]), data_dir, unknown)
     return len(files), _lazy(first, [str(path) for path in files[1:]], data_dir, unknown)
+
+
+def list_frame_files(folder: Path) -> list[Path]:
+    """The depth maps of a folder sequence in name order (:func:`sparsescan.files.folder_entries`);
+    each entry skipped as no regular file (a pipe, a device, a link loop, ...) is one warning line
+    naming it and why; files of another extension are listed at -v."""
+    from ..files import FileRefusedError, folder_entries, shown
+
+    try:
+        listing = folder_entries(folder, suffixes=_FRAME_SUFFIXES, what="sequence folder", max_entries=4 * MAX_FRAMES)
+    except FileRefusedError as exc:
+        raise click.BadParameter(str(exc), param_hint="SEQUENCE") from None
+    for path, reason in listing.skipped:
+        logger.warning("%s: skipped %s: %s", shown(folder), shown(path.name), reason)
+    if listing.others:
+        logger.info("%s: skipped %d file(s) of another extension than %s", shown(folder), len(listing.others),
+                    ", ".join(_FRAME_SUFFIXES))
+    return list(listing.files)
 
 
 def _lazy(first, names, data_dir, unknown) -> Iterator:
@@ -257,5 +277,8 @@ def save_stream_plot(records: list, budget: float, path, *, title: str) -> None:
     bottom.plot(frames, [r["psnr_db"] for r in records], marker=".", color="tab:purple")
     bottom.set_ylabel("PSNR (dB)")
     bottom.set_xlabel("frame")
-    fig.savefig(path, dpi=110)
+    from ..files import written_output
+
+    with written_output(path) as scratch:
+        fig.savefig(scratch, dpi=110)
     plt.close(fig)

@@ -12,6 +12,7 @@ import click
 import numpy as np
 import numpy.typing as npt
 
+from ..files import write_output_bytes, written_output
 from .common import (SamplerRequest, check_output_path, echo_json, load_scene_or_fail, refuse_options_no_sampler_takes,
                      sample_from_request, sampler_options, scene_options)
 
@@ -45,8 +46,7 @@ def pack(scene: str | None, data_dir: str | None, unknown: str, request: Sampler
     except ValueError as exc:
         raise click.ClickException(str(exc)) from None
     try:
-        with open(output, "wb") as handle:
-            handle.write(data)
+        write_output_bytes(output, data)
     except OSError as exc:
         raise click.ClickException(f"cannot write {output}: {exc}") from None
     g = acq.memory_bits(bits)
@@ -87,7 +87,7 @@ def unpack(frame: str, output: str | None, as_json: bool) -> None:
         if decoded.pattern_code is not None:
             arrays["pattern_code"] = decoded.pattern_code
         try:
-            with open(output, "wb") as handle:
+            with written_output(output) as scratch, open(scratch, "wb") as handle:
                 # mypy also matches **arrays against savez's allow_pickle: bool; every key is an array's name
                 np.savez(handle, **arrays)  # type: ignore[arg-type]
         except OSError as exc:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 from ..acquisition import Acquisition
+from ..files import FileRefusedError, read_input, write_output_bytes
 from .codec import Frame, pack_frame, unpack_frame
 from .header import MAX_FRAME_BYTES, FrameFormatError
 
@@ -26,10 +27,7 @@ def write_frame(path: str | os.PathLike[str], acquisition: Acquisition, *, bits:
     int
         The number of bytes written.
     """
-    data = pack_frame(acquisition, bits=bits)
-    with open(path, "wb") as handle:
-        handle.write(data)
-    return len(data)
+    return write_output_bytes(path, pack_frame(acquisition, bits=bits), what="frame file")
 
 
 def read_frame(path: str | os.PathLike[str]) -> Frame:
@@ -48,14 +46,12 @@ def read_frame(path: str | os.PathLike[str]) -> Frame:
     Raises
     ------
     FrameFormatError
-        A file larger than any valid frame (refused unread), or any defect of its content.
-    OSError
-        The file cannot be read.
+        A file larger than any valid frame (refused unread), anything but a regular file (a pipe,
+        a device, a folder, a link loop: :func:`sparsescan.files.read_input`), or any defect of
+        its content.
     """
-    size = os.path.getsize(path)
-    if size > MAX_FRAME_BYTES:
-        raise FrameFormatError(f"{os.fspath(path)} is {size} bytes, more than any frame "
-                               f"({MAX_FRAME_BYTES} bytes at most)")
-    with open(path, "rb") as handle:
-        data = handle.read(MAX_FRAME_BYTES + 1)
+    try:
+        data = read_input(path, what="frame file", max_bytes=MAX_FRAME_BYTES)
+    except FileRefusedError as exc:
+        raise FrameFormatError(str(exc)) from None
     return unpack_frame(data)

@@ -8,6 +8,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..files import FileRefusedError, check_input
 from ..limits import MAX_DEPTH_FILE_BYTES, check_file_bytes, check_image_size
 from ..scene import UNKNOWN_POLICIES
 from .errors import CorruptFileError, DataError, SceneNotFoundError
@@ -76,15 +77,17 @@ def check_crop(crop: Sequence[int] | None, shape: tuple[int, int]) -> tuple[int,
     return row0, col0, height, width
 
 
-def _existing_file(path: PathLike, *, what: str) -> Path:
+def _existing_file(path: PathLike, *, what: str, max_bytes: int | None = None) -> Path:
+    """``path`` when :func:`sparsescan.files.check_input` accepts it: a regular file once links
+    are followed (pipes, devices, folders, sockets and link loops refused), of a name the system
+    takes and at most ``max_bytes`` bytes."""
     if not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"path must be a str or os.PathLike; got {type(path).__name__}")
-    path = Path(path)
-    if not path.exists():
-        raise SceneNotFoundError(f"{what} not found: {path}")
-    if not path.is_file():
-        raise DataError(f"{what} is not a regular file: {path}")
-    return path
+    try:
+        return check_input(path, what=what, max_bytes=max_bytes)
+    except FileRefusedError as exc:
+        error = {"missing": SceneNotFoundError, "size": CorruptFileError}.get(exc.reason, DataError)
+        raise error(str(exc)) from None
 
 
 def _check_sizes(path: Path, height, width, *, what: str) -> None:

@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 from ..scene import Scene
 from .errors import CorruptFileError, DataError
+from ..files import write_output_bytes
 from .loader_checks import PathLike, _check_file_bytes, _check_sizes, _existing_file, check_unknown_policy
 from .normalised_scene import _default_name, _scene_from_normalised
 
@@ -129,7 +130,7 @@ def write_pfm(path: PathLike, data: npt.ArrayLike, *, scale: float = 1.0, little
     header = f"{kind}\n{array.shape[1]} {array.shape[0]}\n{signed_scale:g}\n".encode("ascii")
     body = np.flipud(array).astype("<f4" if little_endian else ">f4").tobytes()
     path = Path(path)
-    path.write_bytes(header + body)
+    write_output_bytes(path, header + body, what="PFM file")
     return path
 
 

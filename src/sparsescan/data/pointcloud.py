@@ -27,8 +27,10 @@ from numpy.typing import ArrayLike, NDArray
 #: A file path as the readers take it.
 StrPath = str | os.PathLike[str]
 
-from ..limits import MAX_POINTS  # the most points a cloud may hold (docs/limits.md)
-from .errors import CorruptFileError, DataError, SceneNotFoundError
+from ..files import written_output
+from ..limits import MAX_POINT_CLOUD_FILE_BYTES, MAX_POINTS  # the most points a cloud may hold (docs/limits.md)
+from .errors import CorruptFileError, DataError
+from .loader_checks import _existing_file
 
 #: Bytes per point of a KITTI Velodyne ``.bin``: float32 x, y, z, reflectance, little-endian.
 KITTI_BIN_POINT_BYTES = 16
@@ -81,12 +83,7 @@ class PointCloud:
 
 
 def _existing(path: object, *, what: str) -> Path:
-    if not isinstance(path, (str, os.PathLike)):
-        raise TypeError(f"path must be a str or os.PathLike; got {type(path).__name__}")
-    found = Path(path)
-    if not found.is_file():
-        raise SceneNotFoundError(f"{what} not found: {found}")
-    return found
+    return _existing_file(path, what=what, max_bytes=MAX_POINT_CLOUD_FILE_BYTES)  # type: ignore[arg-type]
 
 
 def _check_count(count: int, *, path: Path, what: str) -> int:
@@ -371,7 +368,8 @@ def write_ply(path: StrPath, xyz: ArrayLike, *, properties: Mapping[str, ArrayLi
     for (name, _), values in zip(fields, columns):
         table[name] = values
     path = Path(path)
-    PlyData([PlyElement.describe(table, "vertex")], text=text).write(str(path))
+    with written_output(path) as scratch:
+        PlyData([PlyElement.describe(table, "vertex")], text=text).write(str(scratch))
     return path
 
 

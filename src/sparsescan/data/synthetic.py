@@ -17,6 +17,7 @@ import numbers
 import numpy as np
 
 from .._validate import check_positive_int
+from ..limits import MAX_FRAMES
 from ..scene import Scene
 
 DEFAULT_SHAPE = (240, 320)
@@ -175,7 +176,7 @@ def moving_planes(shape=DEFAULT_SHAPE, *, seed: int = 0, frames: int = 60, frame
     """
     height, width = _check_shape(shape, minimum=8)
     seed = _check_seed(seed)
-    frames = check_positive_int(frames, name="frames")
+    frames = check_positive_int(frames, name="frames", maximum=MAX_FRAMES)
     if frames > 100_000:
         raise ValueError(f"frames must be in [1, 100000]; got {frames}")
     if isinstance(frame, bool) or not isinstance(frame, numbers.Integral) or not 0 <= frame < frames:

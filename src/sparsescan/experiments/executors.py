@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any, Iterable, Iterator, Protocol
 
 from .._validate import check_positive_int
+from ..limits import MAX_WORKERS
 from .spec_grid import Trial
 from .trial import execute
 
@@ -82,7 +83,7 @@ def max_local_workers() -> int:
 
 
 def _check_worker_count(value, *, name: str) -> int:
-    value = check_positive_int(value, name=name)
+    value = check_positive_int(value, name=name, maximum=MAX_WORKERS)
     if value > max_local_workers():
         raise ValueError(f"{name} must be at most {max_local_workers()} on this machine (4 per core, at least 8); "
                          f"got {value}")
@@ -468,6 +469,6 @@ def make_executor(*, jobs: int | None = None, scheduler: str | None = None,
         return DaskExecutor(address=scheduler)
     if dask_workers is not None:
         return DaskExecutor(workers=dask_workers)
-    if jobs is not None and check_positive_int(jobs, name="jobs") == 1:
+    if jobs is not None and check_positive_int(jobs, name="jobs", maximum=MAX_WORKERS) == 1:
         return SerialExecutor()
     return ProcessExecutor(jobs=jobs)

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..files import written_output
 from .published import column_label, published_lookup
 from .report_paths import image_labels, output_file, paper_image
 
@@ -86,7 +87,8 @@ def psnr_vs_ratio(path: Path, table: ComparisonTable, *, paper_table: str | None
     fig.tight_layout(rect=(0, 0, 1, 0.88))
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.95), ncol=min(len(labels), 6),
                fontsize=8, frameon=False)
-    fig.savefig(path, dpi=110)
+    with written_output(path) as scratch:
+        fig.savefig(scratch, dpi=110)
     plt.close(fig)
     return str(path)
 
@@ -131,7 +133,8 @@ def fig11_bars(path: Path, table: ComparisonTable) -> str:
     ax_mean.set_title("average gain", fontsize=9)
     ax_mean.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with written_output(path) as scratch:
+        fig.savefig(scratch, dpi=110)
     plt.close(fig)
     return str(path)
 
@@ -252,7 +255,8 @@ def cells_figure(path: Path, spec: ExperimentSpec, cells: Sequence[CellResult], 
     fig.tight_layout(rect=(0, 0, 1, 0.86 if rows == 1 else 0.92))
     fig.legend(handles, legend, loc="upper center", bbox_to_anchor=(0.5, 0.93 if rows == 1 else 0.965),
                ncol=min(len(legend), 4), fontsize=7, frameon=False)
-    fig.savefig(path, dpi=110)
+    with written_output(path) as scratch:
+        fig.savefig(scratch, dpi=110)
     plt.close(fig)
     return str(path)
 
@@ -282,7 +286,8 @@ def _fig11_psnr(path: Path, table) -> str:
     axes[0].set_ylabel("PSNR (dB)")
     axes[1].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with written_output(path) as scratch:
+        fig.savefig(scratch, dpi=110)
     plt.close(fig)
     return str(path)
 
@@ -377,7 +382,8 @@ def pattern_panels(out: Path, spec: ExperimentSpec, *, stem: str) -> list[str]:
     else:
         return []
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with written_output(path) as scratch:
+        fig.savefig(scratch, dpi=110)
     plt.close(fig)
     return [str(path)]
 

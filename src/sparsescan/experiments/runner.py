@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import time
 from collections.abc import Callable, Iterator
@@ -9,10 +10,13 @@ from dataclasses import dataclass
 from typing import Any
 from pathlib import Path
 
+from .. import limits
 from .executors import Executor, SerialExecutor, make_executor
 from .spec_grid import ExperimentSpec, Trial
-from .store import ResultStore
+from .store import ResultStore, StoreError
 from .store_claims import CLAIMED, FINISHED
+
+logger = logging.getLogger(__name__)
 
 #: How often a run waiting for trials another run has claimed looks at the store again.
 CLAIM_POLL_S = 0.5
@@ -161,7 +165,12 @@ def run_experiment(spec: ExperimentSpec, store: ResultStore | str | os.PathLike[
 
 def _wait_for_held(store: ResultStore, held: list, started_unix: float, counts: dict, report) -> list:
     """Wait until the trials other runs held are finished (counted as theirs) or claimable by this
-    run (their claim went stale); returns the ones this run must compute now, claimed."""
+    run (their claim went stale); returns the ones this run must compute now, claimed.
+
+    The wait says whom it waits for (the claims table's host and pid) and ends with a
+    :class:`StoreError` when none of those trials moves for ``limits.STORE_WAIT_S`` seconds (a
+    live but hung run keeps its claims fresh forever)."""
+    deadline, announced = time.monotonic() + limits.STORE_WAIT_S, False
     while held:
         ours, waiting = [], []
         for trial in held:
@@ -176,10 +185,29 @@ def _wait_for_held(store: ResultStore, held: list, started_unix: float, counts: 
         if ours:
             # What is still held goes round again behind them: claimed when the executor asks.
             return ours + waiting
+        if len(waiting) < len(held):
+            deadline = time.monotonic() + limits.STORE_WAIT_S  # progress: another run finished one
         held = waiting
-        if held:
-            time.sleep(CLAIM_POLL_S)
+        if not held:
+            break
+        if not announced:
+            logger.warning("%s: waiting for %d trial(s) that %s computes (at most %g s without progress)",
+                           store.path, len(held), _holders(store, held), limits.STORE_WAIT_S)
+            announced = True
+        if time.monotonic() > deadline:
+            raise StoreError(f"{store.path}: {len(held)} trial(s) stayed claimed by {_holders(store, held)} for "
+                             f"{limits.STORE_WAIT_S:g} s without progress; stop that run or wait for it, then run again")
+        time.sleep(CLAIM_POLL_S)
     return []
+
+
+def _holders(store: ResultStore, held: list) -> str:
+    """Who holds the claims on ``held``, from the claims table: "host h, pid p" for each owner."""
+    keys = {(trial.key, trial.seed) for trial in held}
+    owners = sorted({(claim["host"], claim["pid"]) for claim in store.claims()
+                     if (claim["config_hash"], claim["seed"]) in keys})
+    shown = ", ".join(f"host {host}, pid {pid}" for host, pid in owners[:3])
+    return (f"another run ({shown}{', ...' if len(owners) > 3 else ''})" if owners else "another run")
 
 
 def _summary(spec, store: ResultStore, executor, planned, skipped, counts, interrupted, started) -> RunSummary:

@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import os
 import tomllib
-from pathlib import Path
 
 # The spec is split by concern (spec_limits, spec_fields, spec_hashing, spec_axes, spec_grid); this
 # module reads specs from TOML.
+from ..files import FileRefusedError, read_input
 from .spec_fields import SpecError
 from .spec_grid import ExperimentSpec
 from .spec_limits import MAX_SPEC_BYTES
@@ -48,14 +48,10 @@ def load_spec(path: str | os.PathLike[str]) -> ExperimentSpec:
         The file cannot be read, is too large, is not TOML, or a field is wrong: the message
         names the file and the field.
     """
-    path = Path(path)
     try:
-        with path.open("rb") as stream:  # at most one byte past the limit, whatever the file is
-            text = stream.read(MAX_SPEC_BYTES + 1)
-    except OSError as exc:
-        raise SpecError(f"cannot read spec file {path}: {exc.strerror or exc}") from None
-    if len(text) > MAX_SPEC_BYTES:
-        raise SpecError(f"spec file {path} is larger than {MAX_SPEC_BYTES} bytes, the most a spec may take")
+        text = read_input(path, what="spec file", max_bytes=MAX_SPEC_BYTES)
+    except FileRefusedError as exc:
+        raise SpecError(str(exc)) from None
     return spec_from_toml(text, source=str(path))
 
 

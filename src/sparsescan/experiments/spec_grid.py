@@ -12,6 +12,7 @@ from ..budget import check_bits
 from .spec_axes import Budget, ReconstructorSpec, SamplerSpec, _budgets_from, ratio_for
 from .spec_fields import SpecError, _check_label, _check_spec_name, _plain, _require, _short
 from .spec_hashing import canonical_json, config_hash
+from ..limits import MAX_SPEC_SCENES
 from .spec_limits import MAX_CELLS, MAX_EXPANDED_TRIALS, MAX_SEED, MAX_TRIALS
 
 #: The trial function every spec runs unless it names another ("module:function").
@@ -92,6 +93,9 @@ class ExperimentSpec:
                             f"(write scenes = [{_short(self.scenes)}] for one scene)")
         if not isinstance(self.scenes, (list, tuple)) or not self.scenes:
             raise SpecError(f"scenes must be a non-empty list of scene sources; got {_short(self.scenes)}")
+        if len(self.scenes) > MAX_SPEC_SCENES:
+            raise SpecError(f"scenes lists {len(self.scenes)} scenes; a spec takes at most {MAX_SPEC_SCENES} "
+                            "(sparsescan.limits): split the spec")
         for scene in self.scenes:
             _check_label(scene, name="scene")
         object.__setattr__(self, "scenes", tuple(self.scenes))

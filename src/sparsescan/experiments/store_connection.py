@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 from .._version import __version__
+from ..files import FileRefusedError, check_input, check_name, check_output
 from .spec_limits import MAX_SEED
 from .store_schema import _CLAIMS_SCHEMA, _EXPECTED_TABLES, _SCHEMA, STORE_FORMAT, STORE_VERSION, TRIAL_COLUMNS
 
@@ -39,16 +40,7 @@ class StoreConnection:
         # The pid alone could be reused after a crash; the token makes every opened store its own owner.
         self.owner = f"{self.host}:{os.getpid()}:{secrets.token_hex(6)}"
         self._connection: sqlite3.Connection | None = None
-        exists = self.path.exists()
-        if readonly and not exists:
-            raise StoreError(f"results store {self.path} does not exist")
-        if exists and self.path.is_dir():
-            raise StoreError(f"results store {self.path} is a directory, not a file")
-        if not readonly and not exists:
-            try:
-                self.path.parent.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                raise StoreError(f"cannot create the folder of results store {self.path}: {exc.strerror or exc}") from None
+        self._check_file()
         try:
             if readonly:
                 self._connection = self._connect_readonly()
@@ -72,6 +64,28 @@ class StoreConnection:
                                  "and can be read)") from None
             raise StoreError(f"{self.path} is not a readable results store: {exc} "
                              "(a corrupt or foreign file; move it away or pass another path)") from None
+
+    def _check_file(self) -> None:
+        """The store's file, and the -wal, -shm and -journal files SQLite keeps beside it, before
+        SQLite opens anything (:mod:`sparsescan.files`): a store read is a regular file; a store
+        written is a regular file or a new name, never a link, device or pipe, and neither is any
+        of its companions."""
+        try:
+            if self.readonly:
+                check_input(self.path, what="results store")
+            else:
+                check_name(self.path, what="results store")
+                if not self.path.parent.exists():
+                    try:
+                        self.path.parent.mkdir(parents=True, exist_ok=True)
+                    except OSError as exc:
+                        raise StoreError(f"cannot create the folder of results store {self.path}: "
+                                         f"{exc.strerror or exc}") from None
+                check_output(self.path, what="results store")
+                for suffix in ("-wal", "-shm", "-journal"):
+                    check_output(self.path.with_name(self.path.name + suffix), what="results store's companion")
+        except FileRefusedError as exc:
+            raise StoreError(str(exc)) from None
 
     def _connect_readonly(self) -> sqlite3.Connection:
         """A connection that never creates or changes a file.

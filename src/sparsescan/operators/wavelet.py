@@ -26,6 +26,7 @@ import numpy as np
 import pywt
 
 from .._validate import check_positive_int
+from ..limits import MAX_WAVELET_LEVELS
 from .base import ImageOperator, check_image_shape
 
 __all__ = ["Wavelet2D"]
@@ -47,7 +48,7 @@ class Wavelet2D(ImageOperator):
         if not self._wavelet.orthogonal:
             raise ValueError(f"wavelet must be orthogonal (db*, sym*, coif*, haar) so that the transform "
                              f"is orthonormal; {wavelet!r} is biorthogonal")
-        self.levels = check_positive_int(levels, name="levels")
+        self.levels = check_positive_int(levels, name="levels", maximum=MAX_WAVELET_LEVELS)
         block = 2 ** self.levels
         height, width = image_shape
         self.padded_shape = (-(-height // block) * block, -(-width // block) * block)

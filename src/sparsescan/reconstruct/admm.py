@@ -102,6 +102,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import check_choice, check_positive_int, check_positive_real
+from ..limits import MAX_SOLVER_ITERATIONS, MAX_WAVELET_LEVELS
 from ..acquisition import Acquisition
 from ..operators.wavelet import Wavelet2D
 from .admm_multiscale import MIN_COARSE_SIDE, MULTISCALE_FACTORS, run, sample_images, sparsity_terms
@@ -284,7 +285,8 @@ def admm_objective(acquisition: Acquisition, estimate: ArrayLike, *, method: str
     options: dict[str, Any] = {"lambda1": check_positive_real(lambda1, name="lambda1", allow_zero=True),
                "lambda2": check_positive_real(lambda2, name="lambda2", allow_zero=True),
                "beta": check_positive_real(beta, name="beta", allow_zero=True),
-               "wavelet": wavelet, "wavelet_levels": check_positive_int(wavelet_levels, name="wavelet_levels"),
+               "wavelet": wavelet, "wavelet_levels": check_positive_int(wavelet_levels, name="wavelet_levels",
+                                                                                  maximum=MAX_WAVELET_LEVELS),
                "dfb_levels": _check_dfb_levels(dfb_levels), "fan_filters": fan_filters,
                "contourlet_step": "inverse",
                "rho1": 1.0, "rho2": 1.0}
@@ -309,7 +311,7 @@ def _common_options(*, lambda1: float, beta: float, rho1: float, mu: float, gamm
     if not isinstance(multiscale, (bool, np.bool_)):
         raise TypeError(f"multiscale must be True or False; got {multiscale!r}")
     check_choice(coarse_data, name="coarse_data", choices=COARSE_DATA)
-    levels = check_positive_int(wavelet_levels, name="wavelet_levels")
+    levels = check_positive_int(wavelet_levels, name="wavelet_levels", maximum=MAX_WAVELET_LEVELS)
     Wavelet2D((2 ** levels, 2 ** levels), wavelet=wavelet, levels=levels)  # validates the name
     return {
         "lambda1": check_positive_real(lambda1, name="lambda1", allow_zero=True),
@@ -320,7 +322,7 @@ def _common_options(*, lambda1: float, beta: float, rho1: float, mu: float, gamm
         "penalty_decay": penalty_decay,
         "residual_growth": residual_growth,
         "tol": check_positive_real(tol, name="tol"),
-        "max_iterations": check_positive_int(max_iterations, name="max_iterations"),
+        "max_iterations": check_positive_int(max_iterations, name="max_iterations", maximum=MAX_SOLVER_ITERATIONS),
         "wavelet": wavelet,
         "wavelet_levels": levels,
         "multiscale": bool(multiscale),

@@ -63,6 +63,7 @@ import time
 import numpy as np
 
 from .._validate import check_choice, check_positive_int, check_positive_real
+from ..limits import MAX_SOLVER_ITERATIONS
 from ..acquisition import Acquisition
 from .engine import choose_engine
 from .multigrid import block_sums, harmonic_fill, repeated_blocks
@@ -328,7 +329,7 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = DEF
         ``iterations`` steps per level); the info's ``engine`` says which ran. A second-order
         energy carries the slopes at the edges deep into such holes. "off": always biharmonic.
     """
-    iterations = check_positive_int(iterations, name="iterations")
+    iterations = check_positive_int(iterations, name="iterations", maximum=MAX_SOLVER_ITERATIONS)
     if edge is not None:
         edge = check_positive_real(edge, name="edge")
     engine = resolve_engine(engine)

@@ -52,6 +52,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .._validate import check_choice, check_positive_int, check_positive_real
+from ..limits import MAX_SOLVER_ITERATIONS
 from ..acquisition import Acquisition
 from ..operators.base import check_image_shape
 from ..operators.second_order import TV2, TV2_VARIANTS
@@ -297,7 +298,7 @@ def l1_tv2(acquisition: Acquisition, *, variant: str = "L1", epsilon: float = 0.
     tol = check_positive_real(tol, name="tol")
     if tol >= 1.0:
         raise ValueError(f"tol must be in (0, 1); got {tol!r}")
-    max_iterations = check_positive_int(max_iterations, name="max_iterations")
+    max_iterations = check_positive_int(max_iterations, name="max_iterations", maximum=MAX_SOLVER_ITERATIONS)
     engine = resolve_engine(engine)
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable or None; got {type(callback).__name__}")

@@ -15,6 +15,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from .._validate import check_choice
+from ..limits import MAX_SOLVER_ITERATIONS, MAX_WAVELET_LEVELS
 from ..options import OptionsRecord, option
 from .engine import ENGINES
 
@@ -30,7 +31,7 @@ class L1TV2Options(OptionsRecord):
                                    help="Constraint half-width on the normalised depth (default 0: exact).")
     tol: float | None = option(None, check="fraction", optional=True,
                                help="Stop when the mean relative change is below this.")
-    max_iterations: int | None = option(None, check="positive_int", optional=True,
+    max_iterations: int | None = option(None, check="positive_int", optional=True, maximum=MAX_SOLVER_ITERATIONS,
                                         help="Iteration cap (default: the method's own).")
     sigma: float | None = option(None, check="positive", optional=True, help="Dual step of the primal-dual solver.")
     initial: object = option(None, optional=True, cli=False, help="Starting depth (H, W); None: the biharmonic fill.")
@@ -51,10 +52,11 @@ class AdmmWTOptions(OptionsRecord):
     residual_growth: float | None = option(None, check="positive", optional=True,
                                            help="Residual growth that triggers the penalty update.")
     tol: float | None = option(None, check="fraction", optional=True, help="Relative-change stopping tolerance.")
-    max_iterations: int | None = option(None, check="positive_int", optional=True,
+    max_iterations: int | None = option(None, check="positive_int", optional=True, maximum=MAX_SOLVER_ITERATIONS,
                                         help="Iteration cap per scale (default: the method's own).")
     wavelet: str | None = option(None, check="text", optional=True, help="PyWavelets wavelet name (default db2).")
-    wavelet_levels: int | None = option(None, check="positive_int", optional=True, help="Wavelet levels.")
+    wavelet_levels: int | None = option(None, check="positive_int", optional=True, maximum=MAX_WAVELET_LEVELS,
+                                        help="Wavelet levels.")
     multiscale: bool | None = option(None, check="flag", optional=True, help="Coarse-to-fine driver.")
     coarse_data: str | None = option(None, check="text", optional=True, help="How the coarse scales see the data.")
     initial: object = option(None, optional=True, cli=False, help="Starting depth (H, W).")
@@ -74,7 +76,7 @@ class AdmmWTCTOptions(AdmmWTOptions):
 class BiharmonicOptions(OptionsRecord):
     """The real-time reconstructor's options; their defaults live in ``reconstruct.biharmonic``."""
 
-    iterations: int | None = option(None, check="positive_int", optional=True,
+    iterations: int | None = option(None, check="positive_int", optional=True, maximum=MAX_SOLVER_ITERATIONS,
                                     cli="--biharmonic-iterations",  # --iterations is the samplers'
                                     help="Conjugate-gradient steps per pyramid level (default 10).")
     edge: float | None = option(None, check="positive", optional=True,

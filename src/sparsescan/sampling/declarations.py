@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import TypeVar
 
+from ..limits import MAX_TAU_ITERATIONS
 from ..options import OptionDeclaration, OptionsRecord
 from .engine import ENGINES
 from .kernel.draw import DRAWS
@@ -35,7 +36,8 @@ ENGINE: OptionDeclaration = dict(check="choice", choices=ENGINES, optional=True,
 PHASE: OptionDeclaration = dict(check="choice", choices=GRID_PHASES,
                                 help="(Pilot) grid start: centred (Sec. IV-C) or origin (ceil(i*step), Table V's grid).")
 SOLVER: OptionDeclaration = dict(check="choice", choices=SOLVERS, help="How tau of eq. 8 is solved.")
-ITERATIONS: OptionDeclaration = dict(check="positive_int", help="Iteration cap of the tau solver.")
+ITERATIONS: OptionDeclaration = dict(check="positive_int", maximum=MAX_TAU_ITERATIONS,
+                                     help="Iteration cap of the tau solver.")
 DRAW: OptionDeclaration = dict(check="choice", choices=DRAWS,
                                help="Bernoulli draw of the representatives, or the largest gradients.")
 K: OptionDeclaration = dict(check="choice", choices=(4, 8), help="k-NN expansion: 4 or 8 neighbours.")
