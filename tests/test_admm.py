@@ -292,12 +292,12 @@ def test_no_returned_sample_is_refused():
     ("beta", float("nan"), "beta must be a finite real number >= 0"),
     ("mu", 0.0, "mu must be a finite real number > 0"),
     ("tol", 0.0, "tol must be a finite real number > 0"),
-    ("max_iterations", 0, "max_iterations must be an integer >= 1"),
+    ("max_iterations", 0, r"max_iterations must be an integer in \[1, 100000\]"),
     ("penalty_decay", 1.5, r"penalty_decay must be in \(0, 1\]"),
     ("residual_growth", 0.5, "residual_growth must be a real number >= 1"),
     ("coarse_data", "bilinear", "coarse_data must be one of"),
     ("wavelet", "bior2.2", "wavelet must be orthogonal"),
-    ("wavelet_levels", 0, "wavelet_levels must be an integer >= 1"),
+    ("wavelet_levels", 0, r"wavelet_levels must be an integer in \[1, 12\]"),
 ])
 def test_options_are_validated(option, value, message):
     acq = acquisition_of(planes((16, 16), seed=0), 0.3)

@@ -134,7 +134,7 @@ def test_wavelet_validates():
         Wavelet2D((8, 8), wavelet="nope")
     with pytest.raises(ValueError, match="wavelet must be orthogonal"):
         Wavelet2D((8, 8), wavelet="bior2.2")
-    with pytest.raises(ValueError, match="levels must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"levels must be an integer in \[1, 12\]"):
         Wavelet2D((8, 8), levels=0)
     with pytest.raises(ValueError, match="adjoint expects input of shape"):
         Wavelet2D((8, 8)).adjoint(np.zeros(10))

@@ -29,6 +29,29 @@ from .commands.system import pack, timing, unpack
 from .sampling.engine import native_available
 
 LIBRARY_LOGGER = "sparsescan"
+#: The longest error message the command line prints; a longer one (a value repeated whole, a
+#: path of thousands of characters) is cut in its middle.
+MAX_ERROR_CHARS = 600
+
+
+class RootGroup(CommandGroup):
+    """The ``sparsescan`` group: every error line it lets out is at most MAX_ERROR_CHARS long."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except click.ClickException as exc:
+            exc.message = bounded_message(exc.message)
+            raise
+
+
+def bounded_message(message: str) -> str:
+    """``message`` on one line of at most MAX_ERROR_CHARS characters, cut in its middle."""
+    message = " ".join(str(message).split())
+    if len(message) <= MAX_ERROR_CHARS:
+        return message
+    half = MAX_ERROR_CHARS // 2 - 20
+    return f"{message[:half]} [... {len(message) - 2 * half} characters cut ...] {message[-half:]}"
 
 
 class ProgressSafeHandler(logging.Handler):
@@ -79,7 +102,7 @@ def configure_logging(level: int) -> Callable[[], None]:
     return undo
 
 
-@click.group(cls=CommandGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=RootGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="sparsescan", message="%(prog)s, version %(version)s" + (
     "" if native_available() else " (native kernel not built: numpy engine)"))
 @click.option("-v", "--verbose", count=True, help="Also show what the library reports as it works; -vv: details.")

@@ -14,6 +14,8 @@ This module is a leaf: it imports nothing from sparsescan, so every layer may re
 from __future__ import annotations
 
 import numbers
+import os
+import re
 
 #: The most pixels (H x W) of an image any reader, sampler or frame accepts: 8192 x 8192. A
 #: float64 map of this size is 512 MiB.
@@ -39,6 +41,83 @@ MAX_SAMPLES_FILE_BYTES = 40 * MAX_SAMPLES + (1 << 20)
 #: The largest depth file (PNG, PFM, NPY) a loader reads: a float64 map of MAX_IMAGE_PIXELS
 #: (a colour PFM is 12 bytes a pixel, under this) plus its header.
 MAX_DEPTH_FILE_BYTES = 8 * MAX_IMAGE_PIXELS + (1 << 20)
+
+# --- memory (docs/limits.md, "Memory") -------------------------------------------------------------
+# A size the readers accept (up to 2^26 pixels) may still need more memory than the machine has;
+# each stage below checks its image against the memory budget before it allocates anything.
+
+#: The memory budget by default: 2 GiB for a whole process, its ~100 MiB of Python and libraries
+#: included. ``SPARSESCAN_MEMORY_BUDGET`` (bytes, or with KiB, MiB, GiB, TiB) sets another.
+DEFAULT_MEMORY_BUDGET_BYTES = 2 << 30
+MEMORY_BUDGET_ENV = "SPARSESCAN_MEMORY_BUDGET"
+#: What a process holds before any image: the interpreter, numpy, scipy and the kernel (measured
+#: 95-100 MiB by benchmarks/bench_memory.py at 256 x 256, rounded up).
+PROCESS_BASE_BYTES = 128 << 20
+#: Peak resident bytes per pixel of a process through each stage, the scene it works on included
+#: (``python benchmarks/bench_memory.py``: the slope of VmHWM between 256 x 256 and 768 x 768,
+#: rounded up by a sixth or more). "scene": making a synthetic scene or resizing one (a PNG
+#: loads at 37); "sample": any sampler with its scene; each reconstructor with its scene and
+#: acquisition.
+MEMORY_BYTES_PER_PIXEL = {
+    "scene": 104, "sample": 88, "nearest": 88, "linear": 304, "cubic": 304, "biharmonic": 136,
+    "l1-tv2": 136, "l1-tv2-diag": 152, "admm-wt": 288, "admm-wtct": 848,
+}
+_UNITS = {"": 1, "b": 1, "k": 1 << 10, "kb": 1 << 10, "kib": 1 << 10, "m": 1 << 20, "mb": 1 << 20, "mib": 1 << 20,
+          "g": 1 << 30, "gb": 1 << 30, "gib": 1 << 30, "t": 1 << 40, "tb": 1 << 40, "tib": 1 << 40}
+
+
+def memory_budget() -> int:
+    """The memory budget in bytes: ``$SPARSESCAN_MEMORY_BUDGET`` when set, else 2 GiB.
+
+    Returns
+    -------
+    int
+        The budget.
+
+    Raises
+    ------
+    ValueError
+        The variable is set to anything but a size of at least 256 MiB ("8GiB", "3000MiB", bytes).
+    """
+    text = os.environ.get(MEMORY_BUDGET_ENV, "").strip()
+    if not text:
+        return DEFAULT_MEMORY_BUDGET_BYTES
+    match = re.fullmatch(r"(\d{1,15}(?:\.\d{1,6})?)\s*([a-zA-Z]{0,3})", text)
+    unit = _UNITS.get(match.group(2).lower()) if match else None
+    if match is None or unit is None or float(match.group(1)) * unit < 256 << 20:
+        raise ValueError(f"{MEMORY_BUDGET_ENV} must be a size of at least 256MiB such as 8GiB or 3000MiB; "
+                         f"got {_short(text)}")
+    return int(float(match.group(1)) * unit)
+
+
+def check_memory(height: int, width: int, *, stage: str, what: str) -> None:
+    """Refuse, before it allocates, a stage whose image needs more than the memory budget.
+
+    Parameters
+    ----------
+    height, width
+        The image's sides (already checked by :func:`check_image_size`).
+    stage
+        A key of MEMORY_BYTES_PER_PIXEL ("scene", "sample" or a reconstructor's name).
+    what
+        What is made, for the message.
+
+    Raises
+    ------
+    ValueError
+        The estimate ``PROCESS_BASE_BYTES + pixels * MEMORY_BYTES_PER_PIXEL[stage]`` is over
+        :func:`memory_budget`; the message names both and how to raise the budget.
+    """
+    pixels = int(height) * int(width)
+    need = PROCESS_BASE_BYTES + pixels * MEMORY_BYTES_PER_PIXEL[stage]
+    budget = memory_budget()
+    if need > budget:
+        most = (budget - PROCESS_BASE_BYTES) // MEMORY_BYTES_PER_PIXEL[stage]
+        raise ValueError(f"{what} of {height}x{width} pixels needs about {need / 2**30:.1f} GiB "
+                         f"({MEMORY_BYTES_PER_PIXEL[stage]} bytes a pixel), more than the memory budget of "
+                         f"{budget / 2**30:.1f} GiB (at most {max(most, 0)} pixels; set {MEMORY_BUDGET_ENV}, "
+                         "docs/limits.md)")
+
 
 # --- counts that set work (docs/limits.md, "Work") ------------------------------------------------
 # Each bounds a loop that a number from outside sets; the bound is checked where the library takes
@@ -194,7 +273,8 @@ def _short(number) -> str:
     return text if len(text) <= 24 else f"a {len(text)}-digit number"
 
 
-__all__ = ["MAX_DEPTH_FILE_BYTES", "MAX_FRAMES", "MAX_FRAME_SAMPLES", "MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE",
+__all__ = ["DEFAULT_MEMORY_BUDGET_BYTES", "MEMORY_BUDGET_ENV", "MEMORY_BYTES_PER_PIXEL", "PROCESS_BASE_BYTES",
+           "check_memory", "memory_budget", "MAX_DEPTH_FILE_BYTES", "MAX_FRAMES", "MAX_FRAME_SAMPLES", "MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE",
            "MAX_POINTS", "MAX_POINT_CLOUD_FILE_BYTES", "MAX_SAMPLES", "MAX_SAMPLES_FILE_BYTES", "MAX_SOLVER_ITERATIONS",
            "MAX_SPEC_SCENES", "MAX_TAU_ITERATIONS", "MAX_WAVELET_LEVELS", "MAX_WORKERS", "STORE_WAIT_S", "check_count",
            "check_file_bytes", "check_image_size", "check_sample_count"]

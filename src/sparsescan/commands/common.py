@@ -387,6 +387,16 @@ def check_output_path(path: str | None, suffixes: Sequence[str], *, option: str 
         raise click.BadParameter(str(exc), param_hint=option) from None
 
 
+def frame_budget_or_fail(fps: float) -> float:
+    """The frame budget 1/fps (:func:`sparsescan.timing.frame_budget_s`); a bad --fps is one line."""
+    from ..timing import frame_budget_s
+
+    try:
+        return frame_budget_s(fps)
+    except (ValueError, TypeError) as exc:
+        raise click.BadParameter(str(exc), param_hint="--fps") from None
+
+
 def load_samples(path: str | os.PathLike[str]) -> Acquisition:
     """The Acquisition of a samples ``.npz`` (:mod:`sparsescan.samples_file`); errors as one line."""
     from ..samples_file import SamplesFileError, read_samples

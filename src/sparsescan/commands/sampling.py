@@ -66,15 +66,20 @@ def budget(chi: str, bits: int, alpha: float, size: str | None, samplers: tuple[
     from ..budget import budget as method_budget, format_percent
     from ..limits import check_image_size
 
-    try:
-        chis = [float(c) for c in chi.split(",") if c.strip()]
-    except ValueError:
-        raise click.BadParameter(f"expected comma-separated numbers; got {chi!r}", param_hint="--chi") from None
-    if not chis:
+    items = chi.split(",")
+    if not chi.replace(",", "").strip():
         raise click.BadParameter("give at least one compression ratio, such as 0.1 or 0.05,0.25",
                                  param_hint="--chi")
+    empty = [str(number) for number, item in enumerate(items, 1) if not item.strip()]
+    if empty:
+        raise click.BadParameter(f"item {', '.join(empty)} of {len(items)} is empty; give comma-separated numbers "
+                                 "such as 0.05,0.25", param_hint="--chi")
+    try:
+        chis = [float(c) for c in items]
+    except ValueError:
+        raise click.BadParameter(f"expected comma-separated numbers; got {chi!r}", param_hint="--chi") from None
     pixels = None
-    if size:
+    if size is not None:
         try:
             height, width = (int(v) for v in size.lower().split("x"))
         except ValueError:

@@ -22,7 +22,7 @@ import click
 from ..limits import MAX_FRAMES  # the most frames a sequence may have, checked before any frame is made
 from .common import (FIGURE_SUFFIXES, check_output_path, echo_json, load_scene_or_fail, reconstructor_options,
                      run_reconstruction, sample_from_request, sampler_request_options)
-from .common import sampler_options
+from .common import frame_budget_or_fail, sampler_options
 
 logger = logging.getLogger(__name__)
 
@@ -157,11 +157,9 @@ def stream(sequence, data_dir, unknown, request, reconstruction, fps, bits, bar,
     are not part of it), the fps it allows and the PSNR. A frame whose total exceeds 1/fps is a
     miss. The reconstructor defaults to biharmonic here (the real-time one).
     """
-    if not (math.isfinite(fps) and fps > 0):
-        raise click.BadParameter(f"--fps must be a positive number; got {fps}", param_hint="--fps")
+    budget = frame_budget_or_fail(fps)
     check_output_path(output, FIGURE_SUFFIXES)
     check_output_path(points, (".ply",), option="--points")
-    budget = 1.0 / fps
     sampler_request_options(request, request.sampler)  # every option checked before the first frame
     count, scenes = sequence_frames(sequence, data_dir, unknown)
     records = []

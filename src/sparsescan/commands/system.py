@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..files import write_output_bytes, written_output
-from .common import (SamplerRequest, check_output_path, echo_json, load_scene_or_fail, refuse_options_no_sampler_takes,
+from .common import (SamplerRequest, check_output_path, echo_json, frame_budget_or_fail, load_scene_or_fail, refuse_options_no_sampler_takes,
                      sample_from_request, sampler_options, scene_options)
 
 ORDER_CHOICES = ("stage-serpentine", "stage-raster", "as-measured", "streaming")
@@ -127,11 +127,9 @@ def timing(scene, data_dir, unknown, request, fps, order, point_to_point, fov, s
     that takes it."""
     from ..timing import DEMONSTRATION_SAMPLERS, FIT_PARAMETERS, frame_timing, max_fps, scanner_change_to_fit
 
-    if not (math.isfinite(fps) and fps > 0):
-        raise click.BadParameter(f"--fps must be a positive number; got {fps}", param_hint="--fps")
+    budget = frame_budget_or_fail(fps)
     scanner = _scanner_from_options(point_to_point, fov, settle_us, depth_range)
     loaded = load_scene_or_fail(scene, data_dir, unknown)
-    budget = 1.0 / fps
     explicit = bool(request.samplers)
     if not explicit:
         request = dataclasses.replace(request, samplers=DEMONSTRATION_SAMPLERS)

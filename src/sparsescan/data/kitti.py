@@ -133,6 +133,8 @@ def _parse_query(query: str, allowed: dict, *, source: str) -> dict:
         key, equals, text = part.partition("=")
         if key not in allowed or not equals:
             raise ValueError(f"scene {source!r}: option {part!r} must be key=value with key one of {', '.join(allowed)}")
+        if allowed[key] in options:
+            raise ValueError(f"scene {source!r}: {key} is given twice; give each option once")
         value: tuple[float, float] | int | float
         try:
             if key == "fov":

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..files import FileRefusedError, check_input
-from ..limits import MAX_DEPTH_FILE_BYTES, check_file_bytes, check_image_size
+from ..limits import MAX_DEPTH_FILE_BYTES, check_file_bytes, check_image_size, check_memory
 from ..scene import UNKNOWN_POLICIES
 from .errors import CorruptFileError, DataError, SceneNotFoundError
 
@@ -93,9 +93,10 @@ def _existing_file(path: PathLike, *, what: str, max_bytes: int | None = None) -
 def _check_sizes(path: Path, height, width, *, what: str) -> None:
     """The limits of :mod:`sparsescan.limits` on a file's declared size, before its pixels are read."""
     try:
-        check_image_size(height, width, what=f"{what} {path}")
+        height, width = check_image_size(height, width, what=f"{what} {path}")
     except (ValueError, TypeError) as exc:
         raise CorruptFileError(str(exc)) from None
+    check_memory(height, width, stage="scene", what=f"the scene of {what} {path}")
 
 
 def _check_file_bytes(path: Path, *, what: str) -> None:

@@ -239,7 +239,10 @@ class SceneStatus:
 
 
 def scene_status(name: str, *, data_dir: str | os.PathLike[str] | None = None, verify: bool = False) -> SceneStatus:
-    """Which of a scene's files are present, and (``verify=True``) whether their sha256 match."""
+    """Which of a scene's files are present, and (``verify=True``) whether their sha256 match.
+
+    A file of another size than the registry's is a mismatch without being read (a sparse file
+    of enormous apparent size costs nothing); only a file of the right size is hashed."""
     entry = lookup_scene(name)
     directory = entry.local_dir(data_dir)
     missing, mismatched = [], []
@@ -247,7 +250,7 @@ def scene_status(name: str, *, data_dir: str | os.PathLike[str] | None = None, v
         path = directory / file.name
         if not path.is_file():
             missing.append(file.name)
-        elif verify and sha256_file(path) != file.sha256:
+        elif verify and (path.stat().st_size != file.size_bytes or sha256_file(path) != file.sha256):
             mismatched.append(file.name)
     return SceneStatus(entry=entry, directory=directory, missing=tuple(missing),
                        mismatched=tuple(mismatched), verified=verify)

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..limits import check_image_size, check_memory
 from ..scene import Scene
 
 #: The resampling kernels a resize takes, the first the default.
@@ -153,7 +154,8 @@ def resize_scene(scene: Scene, request: ResizeRequest) -> Scene:
                          "its pixels are rays and cannot be resized")
     if scene.metadata.get("crop") is not None:
         raise ValueError(f"scene {scene.name!r} is already cropped; resize first, then crop")
-    shape = request.target_shape(scene.shape)
+    shape = check_image_size(*request.target_shape(scene.shape), what="resized scene")
+    check_memory(*shape, stage="scene", what="a resized scene")
     original_valid = np.asarray(scene.metadata.get("original_valid", scene.valid), dtype=bool)
     known = np.where(original_valid, np.nan_to_num(scene.depth, nan=0.0), 0.0)
     filled = _fill_unknown_with_nearest_known(known, original_valid)

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..files import check_name
 from ..scene import Scene
 from . import synthetic
 from .errors import SceneNotFoundError
@@ -76,6 +77,7 @@ def load_scene(source: str | os.PathLike | Scene | None = None, *, data_dir: str
         return load_depth_file(source, unknown=unknown, crop=crop)
     if not isinstance(source, str):
         raise TypeError(f"source must be None, a str, an os.PathLike or a Scene; got {type(source).__name__}")
+    check_name(source, what="scene source")  # a 100,000-character name is refused, never passed to the OS
     rest, request = split_resize_query(source)
     if request is not None:
         resized = resize_scene(load_scene(rest, data_dir=data_dir, unknown=unknown), request)
@@ -164,6 +166,8 @@ def _synthetic_from_name(source: str) -> Scene:
                 f"synthetic scene {source!r}: option {part!r} must be key=value with key one of "
                 f"{', '.join(allowed) or '(none)'}"
             )
+        if key in options:
+            raise ValueError(f"synthetic scene {source!r}: {key} is given twice; give each option once")
         options[key] = _convert(text, allowed[key], key=key, source=source)
     return generator(**options)
 

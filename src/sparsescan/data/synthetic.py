@@ -16,8 +16,8 @@ import numbers
 
 import numpy as np
 
-from .._validate import check_positive_int
-from ..limits import MAX_FRAMES
+from .._validate import check_positive_int, short_repr
+from ..limits import MAX_FRAMES, check_image_size, check_memory
 from ..scene import Scene
 
 DEFAULT_SHAPE = (240, 320)
@@ -29,8 +29,10 @@ def _check_shape(shape, *, minimum: int = 4) -> tuple[int, int]:
     if not all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in shape):
         raise TypeError(f"shape must hold two integers (height, width); got {shape!r}")
     height, width = int(shape[0]), int(shape[1])
-    if height < minimum or width < minimum or height * width > 2**26:
-        raise ValueError(f"shape must have height, width >= {minimum} and at most 2**26 pixels; got {shape!r}")
+    if height < minimum or width < minimum:
+        raise ValueError(f"shape must have height, width >= {minimum}; got {short_repr(shape)}")
+    height, width = check_image_size(height, width, what="synthetic scene")
+    check_memory(height, width, stage="scene", what="a synthetic scene")
     return height, width
 
 

@@ -78,12 +78,13 @@ def require_dask() -> None:
 
 def max_local_workers() -> int:
     """The most worker processes this machine is asked to start: 4 per core, at least 8. Each is a
-    Python interpreter with numpy (about 100 MB); more than this only queues for the cores."""
-    return max(8, 4 * (os.cpu_count() or 1))
+    Python interpreter with numpy (about 100 MB); more than this only queues for the cores. Never
+    more than ``sparsescan.limits.MAX_WORKERS``."""
+    return min(MAX_WORKERS, max(8, 4 * (os.cpu_count() or 1)))
 
 
 def _check_worker_count(value, *, name: str) -> int:
-    value = check_positive_int(value, name=name, maximum=MAX_WORKERS)
+    value = check_positive_int(value, name=name)
     if value > max_local_workers():
         raise ValueError(f"{name} must be at most {max_local_workers()} on this machine (4 per core, at least 8); "
                          f"got {value}")
@@ -469,6 +470,6 @@ def make_executor(*, jobs: int | None = None, scheduler: str | None = None,
         return DaskExecutor(address=scheduler)
     if dask_workers is not None:
         return DaskExecutor(workers=dask_workers)
-    if jobs is not None and check_positive_int(jobs, name="jobs", maximum=MAX_WORKERS) == 1:
+    if jobs is not None and _check_worker_count(jobs, name="jobs") == 1:
         return SerialExecutor()
     return ProcessExecutor(jobs=jobs)

@@ -11,6 +11,7 @@ from typing import Any
 
 from .._validate import RngLike
 from ..acquisition import Acquisition
+from ..limits import check_memory
 from ..scene import Scene
 from ..sensor import SimulatedLidar
 from .grid import sample_grid
@@ -79,6 +80,7 @@ def sample(scene: Scene, *, sampler: str = "knn", rng: RngLike = None, **options
         raise ValueError(f"sampler must be one of {', '.join(SAMPLERS)}; got {sampler!r}")
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a sparsescan.Scene (see sparsescan.load_scene); got {type(scene).__name__}")
+    check_memory(*scene.shape, stage="sample", what=f"sampling {sampler}")
     return entry.run(SimulatedLidar(scene), entry.options_from(options), rng)
 
 

@@ -29,7 +29,7 @@ budget test of eq. 11), :mod:`.sampler_timing` (eq. 12 sampler by sampler) and
 
 from __future__ import annotations
 
-from .frame_time import EXECUTIONS, FrameTiming, StageTiming, frame_timing, max_fps
+from .frame_time import EXECUTIONS, FrameTiming, StageTiming, frame_budget_s, frame_timing, max_fps
 from .sampler_timing import DEMONSTRATION_SAMPLERS, SamplerTiming, timing_by_sampler
 from .scan_orders import ORDERS, scan_order
 from .scanner import ScannerModel

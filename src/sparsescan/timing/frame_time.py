@@ -16,6 +16,33 @@ from .scanner import ScannerModel, _profile_time
 EXECUTIONS = ("sequential", "pipelined")
 
 
+
+def frame_budget_s(fps: object) -> float:
+    """The frame budget T = 1/fps in seconds (eq. 12).
+
+    Parameters
+    ----------
+    fps
+        The frame rate, a finite real number > 0.
+
+    Returns
+    -------
+    float
+        ``1 / fps``.
+
+    Raises
+    ------
+    ValueError
+        ``fps`` is not a finite number > 0, or so small that 1/fps is no finite number of seconds
+        (5e-324 gives inf).
+    """
+    fps = check_positive_real(fps, name="fps")
+    budget = 1.0 / fps
+    if not math.isfinite(budget):
+        raise ValueError(f"fps must be at least {1.0 / 1.7976931348623157e308:.3g} (its frame budget 1/fps must be "
+                         f"a finite number of seconds); got {fps!r}")
+    return budget
+
 @dataclass(frozen=True)
 class StageTiming:
     """The share of one stage (pilot, refinement, ...) in the frame time."""
