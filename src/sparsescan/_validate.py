@@ -39,13 +39,22 @@ def check_fraction(value: object, *, name: str, closed_low: bool = False, closed
     """A real number inside (0, 1), with either end closed on request."""
     # The exact-type test first: the ABC check is slow, and this runs on every sample().
     if type(value) is not float and (isinstance(value, bool) or not isinstance(value, numbers.Real)):
-        raise TypeError(f"{name} must be a real number in {_interval(closed_low, closed_high)}; got {value!r}")
-    value = float(value)
+        raise TypeError(f"{name} must be a real number in {_interval(closed_low, closed_high)}; "
+                        f"got {short_repr(value)}")
+    value = _as_float(value)
     low_ok = value >= 0.0 if closed_low else value > 0.0
     high_ok = value <= 1.0 if closed_high else value < 1.0
     if not (math.isfinite(value) and low_ok and high_ok):
-        raise ValueError(f"{name} must be in {_interval(closed_low, closed_high)}; got {value!r}")
+        raise ValueError(f"{name} must be in {_interval(closed_low, closed_high)}; got {short_repr(value)}")
     return value
+
+
+def _as_float(value: numbers.Real) -> float:
+    """``float(value)``, inf for a number past the largest float (an int of 400 digits)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
 
 
 def _interval(closed_low: bool, closed_high: bool) -> str:
@@ -55,7 +64,7 @@ def _interval(closed_low: bool, closed_high: bool) -> str:
 def check_int_range(value: object, *, name: str, low: int, high: int) -> int:
     """An integer (not a bool) in [low, high], as an int."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not low <= int(value) <= high:
-        raise ValueError(f"{name} must be an integer in [{low}, {high}]; got {value!r}")
+        raise ValueError(f"{name} must be an integer in [{low}, {high}]; got {short_repr(value)}")
     return int(value)
 
 
@@ -82,10 +91,10 @@ def short_repr(value: object, *, limit: int = 40) -> str:
 
 def check_positive_real(value: object, *, name: str, allow_zero: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number {'>=' if allow_zero else '>'} 0; got {value!r}")
-    value = float(value)
+        raise TypeError(f"{name} must be a real number {'>=' if allow_zero else '>'} 0; got {short_repr(value)}")
+    value = _as_float(value)
     if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        raise ValueError(f"{name} must be a finite real number {'>=' if allow_zero else '>'} 0; got {value!r}")
+        raise ValueError(f"{name} must be a finite real number {'>=' if allow_zero else '>'} 0; got {short_repr(value)}")
     return value
 
 
@@ -93,7 +102,7 @@ def check_choice(value: _T, *, name: str, choices: Iterable[object]) -> _T:
     allowed_values = tuple(choices)
     if value not in allowed_values:
         allowed = ", ".join(repr(c) for c in allowed_values)
-        raise ValueError(f"{name} must be one of {allowed}; got {value!r}")
+        raise ValueError(f"{name} must be one of {allowed}; got {short_repr(value)}")
     return value
 
 

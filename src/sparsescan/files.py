@@ -252,6 +252,11 @@ def write_output_bytes(path: PathLike, data: bytes, *, what: str = "output") -> 
     return len(data)
 
 
+def write_output_text(path: PathLike, text: str, *, what: str = "output") -> int:
+    """Write ``text`` as UTF-8 to ``path`` by :func:`written_output`; returns the bytes written."""
+    return write_output_bytes(path, text.encode("utf-8"), what=what)
+
+
 # --- inputs --------------------------------------------------------------------------------------
 
 def check_input(path: object, *, what: str, max_bytes: int | None = None) -> Path:
@@ -434,4 +439,4 @@ def folder_entries(folder: PathLike, *, suffixes: Sequence[str], what: str = "fo
 
 __all__ = ["MAX_NAME_BYTES", "MAX_PATH_CHARS", "FileRefusedError", "FolderEntries", "check_input", "check_name",
            "check_output", "check_output_folder", "folder_entries", "open_input", "read_input", "shown",
-           "write_output_bytes", "written_output"]
+           "write_output_bytes", "write_output_text", "written_output"]

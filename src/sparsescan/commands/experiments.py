@@ -136,6 +136,8 @@ def reproduce(name: str, quick: bool, store: str, unknown: str | None, report_di
               dask_workers: int | None, data_dir: str | None, allow_spec_change: bool) -> None:
     """Reproduce a table or figure of the paper (NAME: table1..table6, fig8, fig11, all; beyond: k-NN
     against [13], not in the paper)."""
+    if report_dir is not None:
+        check_report_folder(report_dir, option="--report")
     from ..experiments.presets import preset_specs
     from ..experiments.report import table4_comparison
 
@@ -202,11 +204,22 @@ def experiment(spec_file: str, store: str | None, jobs: int | None, scheduler: s
     _finish(failed, store)
 
 
+def check_report_folder(out_dir: str, *, option: str = "-o/--output") -> None:
+    """Refuse, before any work, a report folder :func:`sparsescan.files.check_output_folder`
+    refuses (an empty name, a link, a file or device in its place)."""
+    from ..files import FileRefusedError, check_output_folder
+
+    try:
+        check_output_folder(out_dir, what="the report folder")
+    except FileRefusedError as exc:
+        raise click.BadParameter(str(exc), param_hint=option) from None
+
+
 def _write_report(store, out_dir, *, figures, panels):
     from ..experiments.report import write_report
     from ..experiments.spec import SpecError
     from ..experiments.store import StoreError
-
+    check_report_folder(out_dir)
     try:
         summary = write_report(store, out_dir, figures=figures, panels=panels,
                                progress=lambda message: click.echo(message, err=True))

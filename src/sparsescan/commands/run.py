@@ -184,10 +184,9 @@ def field_line(record: dict) -> str:
 
 
 def check_points_target(scene: Scene, path: str) -> None:
-    """Refuse --points before any work when the scene has no way back to points or the file is no .ply."""
-    if Path(path).suffix.lower() != ".ply":
-        raise click.BadParameter(f"the point cloud is written as PLY: the file must end in .ply; got {path!r}",
-                                 param_hint="--points")
+    """Refuse --points before any work when the scene has no way back to points or the file is no
+    .ply, a link, a pipe or a device (:func:`check_output_path`)."""
+    check_output_path(path, (".ply",), option="--points")
     if scene.geometry is None:
         raise click.ClickException(f"--points needs a scene made from a point cloud (a range image or a camera "
                                    f"plane, such as kitti/000000/range); {scene.name} has no geometry")

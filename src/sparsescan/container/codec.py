@@ -9,6 +9,7 @@ entry) and :mod:`.frame` (the decoded frame).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import struct
@@ -16,6 +17,7 @@ import zlib
 
 import numpy as np
 
+from .._validate import short_repr
 from ..acquisition import Acquisition
 from .frame import Frame
 from .header import (_FIXED, CRC_BYTES, FLAG_NO_ECHO, HEADER_BYTES, MAGIC, MAX_METADATA_BYTES, MAX_PIXELS,
@@ -146,6 +148,7 @@ def unpack_frame(data: bytes | bytearray | memoryview) -> Frame:
     start = HEADER_BYTES
     metadata = _parse_metadata(bytes(view[start:start + header.metadata_bytes]))
     params = metadata["params"]
+    _check_params(metadata["sampler"], params)
     start += header.metadata_bytes
     payload = np.frombuffer(view[start:start + header.payload_bytes], dtype=np.uint8)
     used = header.pattern_bits + header.sample_count * header.bits
@@ -173,6 +176,28 @@ def unpack_frame(data: bytes | bytearray | memoryview) -> Frame:
                  ratio_target=metadata["ratio_target"], params=params, pattern_kind=kind,
                  pattern_code=pattern, indices=indices, codes=codes, values=values,
                  no_echo_reserved=no_echo, pilot_count=pilot)
+
+
+def _check_params(sampler: str, params: dict) -> None:
+    """Each of the header's params that is a field of the sampler's options record, checked by
+    that field's rule (a draw or solver it knows, k in its choices, ...), and a ``seed`` in
+    [0, 2**64) as the kernel's SplitMix64 takes it; a sampler the registry does not know is left
+    to the pattern's layout."""
+    from ..options import check_field
+    from ..sampling.registry import SAMPLERS
+
+    seed = params.get("seed")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**64):
+        raise FrameFormatError(f"the header's seed must be an integer in [0, 2**64); got {short_repr(seed)}")
+    entry = SAMPLERS.get(sampler)
+    if entry is None:
+        return
+    for item in dataclasses.fields(entry.options):
+        if item.name in params:
+            try:
+                check_field(f"the header's params[{item.name!r}]", params[item.name], item.metadata)
+            except (ValueError, TypeError) as exc:
+                raise FrameFormatError(str(exc)) from None
 
 
 def _unpack_codes(payload: np.ndarray, offset: int, count: int, bits: int) -> np.ndarray:

@@ -25,6 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..files import write_output_text, written_output
 from .cells import (CELLS_CSV_HEADER, FIELD_METRIC_KEYS, CellResult, cell_results, cells_csv_rows, cells_markdown,
                     markdown_text)
 from .comparison import CSV_HEADER, Comparison, ComparisonTable
@@ -150,14 +151,14 @@ def write_report(store_path: str | os.PathLike[str], out_dir: str | os.PathLike[
                 report.figures += plots.pattern_panels(out, report.spec, stem=report.stem)
             files += report.figures
     index = output_file(out, "README.md")
-    index.write_text(_index(reports, files), encoding="utf-8")
+    write_output_text(index, _index(reports, files))
     files.append(str(index))
     if html:
         from .html_report import render_report
 
         say("index.html")
         page = output_file(out, "index.html")
-        page.write_text(render_report(reports, table4, store_name=Path(store_path).name), encoding="utf-8")
+        write_output_text(page, render_report(reports, table4, store_name=Path(store_path).name))
         files.append(str(page))
     return ReportSummary(str(out), tuple(files), tuple(r.spec.name for r in reports), missing)
 
@@ -172,7 +173,7 @@ def _spec_header(report: SpecReport) -> list[str]:
 
 
 def _write_csv(path: Path, header, rows) -> None:
-    with path.open("w", newline="", encoding="utf-8") as handle:
+    with written_output(path) as scratch, scratch.open("w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
         writer.writerow(header)
         writer.writerows(rows)
@@ -185,7 +186,7 @@ def _write_spec_tables(out: Path, report: SpecReport) -> list[str]:
         parts += [t.to_markdown() for t in report.tables]
     else:
         parts.append(cells_markdown(report.spec, report.cells))
-    markdown.write_text("\n".join(parts), encoding="utf-8")
+    write_output_text(markdown, "\n".join(parts))
     main_csv = output_file(out, f"{report.stem}.csv")
     written = [str(markdown), str(main_csv)]
     if report.preset:
@@ -200,7 +201,7 @@ def _write_spec_tables(out: Path, report: SpecReport) -> list[str]:
 
 def _write_table4(out: Path, table: ComparisonTable) -> list[str]:
     markdown, table_csv = output_file(out, "table4.md"), output_file(out, "table4.csv")
-    markdown.write_text("\n".join(["## table4", "", table.to_markdown()]), encoding="utf-8")
+    write_output_text(markdown, "\n".join(["## table4", "", table.to_markdown()]))
     _write_csv(table_csv, CSV_HEADER, table.csv_rows())
     return [str(markdown), str(table_csv)]
 

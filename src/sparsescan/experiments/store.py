@@ -47,6 +47,7 @@ from .spec_hashing import canonical_json
 # The store is split by concern (store_schema, store_connection, store_claims); this module holds the trials.
 from .store_claims import StoreClaims
 from .store_connection import StoreError, _check_seed
+from .store_integrity import check_trial_row, stored_json
 from .store_schema import _INPUT_COLUMNS, _RESULT_COLUMNS, _RUN_COLUMNS, TRIAL_COLUMNS
 
 
@@ -83,7 +84,8 @@ class ResultStore(StoreClaims):
 
     def specs(self) -> list[StoredSpec]:
         rows = self._db.execute("SELECT name, fingerprint, spec, package_version FROM specs ORDER BY created_unix")
-        return [StoredSpec(r["name"], r["fingerprint"], json.loads(r["spec"]), r["package_version"]) for r in rows]
+        return [StoredSpec(r["name"], r["fingerprint"], stored_json(r["spec"], what=f"{self.path}: spec {r['name']!r}"),
+                           r["package_version"]) for r in rows]
 
     def stored_spec(self, name: str) -> StoredSpec | None:
         """The spec of this name as the store recorded it.
@@ -261,7 +263,7 @@ class ResultStore(StoreClaims):
             query += " WHERE spec_name=?"
             args.append(spec_name)
         query += " ORDER BY rowid"
-        rows = [dict(r) for r in self._db.execute(query, args)]
+        rows = [check_trial_row(dict(r), store=self.path) for r in self._db.execute(query, args)]
         if keys is not None:
             rows = [r for r in rows if r["config_hash"] in keys]
         return rows
