@@ -142,6 +142,9 @@ MAX_SPEC_SCENES = 1000
 #: Seconds a run waits, without progress, for trials another live run has claimed on a shared
 #: store before it stops with an error naming that run (host and pid, from the claims table).
 STORE_WAIT_S = 600.0
+#: Seconds a write to a results store waits for the lock another process holds (after a warning
+#: naming the runs with claims on it) before it stops with an error.
+STORE_LOCK_WAIT_S = 30.0
 
 
 def check_count(value: object, *, name: str, maximum: int, minimum: int = 1) -> int:
@@ -276,5 +279,5 @@ def _short(number) -> str:
 __all__ = ["DEFAULT_MEMORY_BUDGET_BYTES", "MEMORY_BUDGET_ENV", "MEMORY_BYTES_PER_PIXEL", "PROCESS_BASE_BYTES",
            "check_memory", "memory_budget", "MAX_DEPTH_FILE_BYTES", "MAX_FRAMES", "MAX_FRAME_SAMPLES", "MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE",
            "MAX_POINTS", "MAX_POINT_CLOUD_FILE_BYTES", "MAX_SAMPLES", "MAX_SAMPLES_FILE_BYTES", "MAX_SOLVER_ITERATIONS",
-           "MAX_SPEC_SCENES", "MAX_TAU_ITERATIONS", "MAX_WAVELET_LEVELS", "MAX_WORKERS", "STORE_WAIT_S", "check_count",
+           "MAX_SPEC_SCENES", "MAX_TAU_ITERATIONS", "MAX_WAVELET_LEVELS", "MAX_WORKERS", "STORE_LOCK_WAIT_S", "STORE_WAIT_S", "check_count",
            "check_file_bytes", "check_image_size", "check_sample_count"]

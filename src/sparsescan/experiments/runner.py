@@ -158,7 +158,10 @@ def run_experiment(spec: ExperimentSpec, store: ResultStore | str | os.PathLike[
                                                  started)) from None
         return _summary(spec, results, executor, planned, skipped, counts, False, started)
     finally:
-        results.release_claims()
+        try:
+            results.release_claims()
+        except StoreError as exc:  # a store locked by another process: the claims go stale by themselves
+            logger.warning("%s", exc)
         if owns_store:
             results.close()
 

@@ -195,7 +195,7 @@ class ResultStore(StoreClaims):
                 extra[name] = value
         row["extra"] = canonical_json(extra) if extra else None
         names = [name for name, _ in TRIAL_COLUMNS]
-        with self._db:
+        with self._immediate():
             cursor = self._db.execute(
                 f"INSERT OR IGNORE INTO trials ({', '.join(names)}) VALUES ({', '.join('?' * len(names))})",
                 [row[name] for name in names])
@@ -220,7 +220,7 @@ class ResultStore(StoreClaims):
         """
         self._writable()
         _check_seed(seed)
-        with self._db:
+        with self._immediate():
             self._db.execute(
                 "INSERT OR REPLACE INTO failures (config_hash, seed, spec_name, config, error, package_version, failed_unix) "
                 "VALUES (?, ?, ?, ?, ?, ?, ?)",

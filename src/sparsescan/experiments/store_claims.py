@@ -19,6 +19,9 @@ CLAIMED, FINISHED, HELD = "claimed", "finished", "held"
 class StoreClaims(StoreConnection):
     """The claims of a results store (a base of :class:`~sparsescan.experiments.store.ResultStore`)."""
 
+    #: Whether this owner has claimed a trial (else there is nothing to release).
+    holds_claims = False
+
     # ---------------------------------------------------------------- claims
 
     def claim(self, key: str, seed: int, *, failed_since_unix: float | None = None) -> str:
@@ -59,6 +62,7 @@ class StoreClaims(StoreConnection):
                 return HELD
             db.execute("INSERT OR REPLACE INTO claims (config_hash, seed, owner, host, pid, claimed_unix, heartbeat_unix) "
                        "VALUES (?, ?, ?, ?, ?, ?, ?)", (key, seed, self.owner, self.host, os.getpid(), now, now))
+            self.holds_claims = True
             return CLAIMED
 
     def _stale(self, claim, now: float) -> bool:
@@ -69,9 +73,9 @@ class StoreClaims(StoreConnection):
 
     def release_claims(self) -> int:
         """Drop this owner's claims (trials it will not finish); returns how many."""
-        if self._connection is None or self.readonly:
+        if self._connection is None or self.readonly or not self.holds_claims:
             return 0
-        with self._db:
+        with self._immediate():
             return self._db.execute("DELETE FROM claims WHERE owner=?", (self.owner,)).rowcount
 
     def claims(self) -> list[dict]:

@@ -5,6 +5,7 @@ write transaction."""
 from __future__ import annotations
 
 import contextlib
+import logging
 import numbers
 import os
 import platform
@@ -15,11 +16,16 @@ from pathlib import Path
 
 from .._version import __version__
 from ..files import FileRefusedError, check_input, check_name, check_output
+from ..limits import STORE_LOCK_WAIT_S
 from .spec_limits import MAX_SEED
 from .store_schema import _CLAIMS_SCHEMA, _EXPECTED_TABLES, _SCHEMA, STORE_FORMAT, STORE_VERSION, TRIAL_COLUMNS
 
+logger = logging.getLogger(__name__)
+
 #: A claim without a heartbeat for this long is taken over (its run is gone or hung).
 CLAIM_STALE_S = 60.0
+#: How long a write first waits for the store's lock before it says who holds it (ms).
+_FIRST_TRY_MS = 500
 
 
 class StoreError(RuntimeError):
@@ -30,7 +36,7 @@ class StoreConnection:
     """The open SQLite file of a results store, checked against the layout (the base of
     :class:`~sparsescan.experiments.store.ResultStore`)."""
 
-    def __init__(self, path: str | os.PathLike[str], *, readonly: bool = False, timeout_s: float = 30.0,
+    def __init__(self, path: str | os.PathLike[str], *, readonly: bool = False, timeout_s: float = STORE_LOCK_WAIT_S,
                  claim_stale_s: float = CLAIM_STALE_S) -> None:
         self.path = Path(path)
         self.readonly = bool(readonly)
@@ -196,14 +202,55 @@ class StoreConnection:
 
     @contextlib.contextmanager
     def _immediate(self):
-        """One write transaction, taking the write lock at its start (no lost check-then-insert race)."""
-        self._db.execute("BEGIN IMMEDIATE")
+        """One write transaction, taking the write lock at its start (no lost check-then-insert race).
+
+        When another process holds the lock, a warning names who (the runs with claims on the store,
+        from its claims table) and the wait is at most ``timeout_s``; then a :class:`StoreError`."""
+        self._begin_immediate()
         try:
             yield
         except BaseException:
             self._db.rollback()
             raise
         self._db.commit()
+
+    def _begin_immediate(self) -> None:
+        db = self._db
+        try:
+            db.execute(f"PRAGMA busy_timeout = {_FIRST_TRY_MS}")
+            try:
+                db.execute("BEGIN IMMEDIATE")
+                return
+            except sqlite3.OperationalError as exc:
+                if not _is_locked_error(exc):
+                    raise
+            holders = self.lock_holders()
+            logger.warning("results store %s is locked by %s; waiting at most %g s", self.path, holders, self.timeout_s)
+            db.execute(f"PRAGMA busy_timeout = {max(1, int(1000 * self.timeout_s) - _FIRST_TRY_MS)}")
+            try:
+                db.execute("BEGIN IMMEDIATE")
+            except sqlite3.OperationalError as exc:
+                if not _is_locked_error(exc):
+                    raise
+                raise StoreError(f"results store {self.path} stayed locked by {self.lock_holders()} for "
+                                 f"{self.timeout_s:g} s; wait for that run to finish or stop it, or pass another "
+                                 "path") from None
+        finally:
+            db.execute(f"PRAGMA busy_timeout = {int(1000 * self.timeout_s)}")
+
+    def lock_holders(self) -> str:
+        """Who holds this store, as its claims table knows: "another process (host h, pid p, ...)"
+        for the runs with live claims, or a plain "another process" when no run holds one."""
+        try:
+            rows = self._db.execute("SELECT host, pid, MAX(heartbeat_unix) FROM claims GROUP BY owner "
+                                    "ORDER BY 3 DESC LIMIT 4").fetchall()
+        except sqlite3.Error:
+            rows = []
+        now = time.time()
+        runs = [f"host {row[0]}, pid {row[1]}, heartbeat {max(0.0, now - float(row[2])):.0f} s ago" for row in rows[:3]]
+        if not runs:
+            return "another process (no run holds claims on it)"
+        return f"another process (runs with claims: {'; '.join(runs)}{'; ...' if len(rows) > 3 else ''})"
 
     def _close_quietly(self) -> None:
         db = getattr(self, "_connection", None)
