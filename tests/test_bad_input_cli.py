@@ -14,10 +14,14 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from corpus.build import SCENE, build_corpus
+from corpus.build import SCENE, STORE_DAMAGE, build_corpus
 from sparsescan.cli import main
 
 LONG = "9" * 160
+#: The longest error line a case may print (the CLI cuts at 600 characters).
+MAX_ERROR_LINE = 700
+#: Seconds a case may take: a refusal comes before any work.
+CASE_SECONDS = 10
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +127,110 @@ def _cases():
     # data: a file given as the data folder, an unknown scene (refused before any download)
     add("data", lambda c, o: ["data", "list", "--data-dir", str(c["valid"]["samples"])], "data-dir-is-a-file")
     add("data", lambda c, o: ["data", "fetch", "NoSuchScene", "--data-dir", str(o / "data")], "fetch-unknown")
+    _hostile_cases(add)
     return cases
+
+
+def _link(folder: Path, name: str, target) -> str:
+    """A symbolic link ``folder/name`` to ``target``, made by the case in its own output folder."""
+    link = folder / name
+    os.symlink(target, link)
+    return str(link)
+
+
+def _hostile_cases(add) -> None:
+    """Issue 23's kinds: writes through links and into devices, inputs that never end, sizes past
+    the memory budget, work without a bound, values that overflowed into tracebacks, and the
+    cases that were silently accepted."""
+    run = ["--ratio", "0.2", "--reconstructor", "nearest"]
+    valid_frame = lambda c: str(c["valid"]["frame"])  # noqa: E731
+    valid_samples = lambda c: str(c["valid"]["samples"])  # noqa: E731
+    # outputs: a link to a file elsewhere (even one that exists), a dangling link, a pipe, a device
+    outputs = {
+        "sample": lambda c, target: ["sample", SCENE, "--ratio", "0.2", "-o", target],
+        "run": lambda c, target: ["run", SCENE, *run, "-o", target],
+        "pack": lambda c, target: ["pack", SCENE, "--ratio", "0.2", "-o", target],
+        "unpack": lambda c, target: ["unpack", valid_frame(c), "-o", target],
+        "reconstruct": lambda c, target: ["reconstruct", valid_samples(c), "--reconstructor", "nearest", "-o", target],
+        "stream": lambda c, target: ["stream", "synthetic/planes-moving?frames=2&shape=24x32", "--ratio", "0.2",
+                                     "-o", target],
+    }
+    suffixes = {"sample": ".png", "run": ".png", "pack": ".ssf", "unpack": ".npz", "reconstruct": ".npy",
+                "stream": ".png"}
+    for verb, build in outputs.items():
+        suffix = suffixes[verb]
+        add(verb, lambda c, o, b=build, s=suffix: b(c, _link(o, "x" + s, c["hostile"]["elsewhere"])), "output-link")
+        add(verb, lambda c, o, b=build, s=suffix: b(c, _link(o, "x" + s, o / "nowhere" / "y")), "output-dangling-link")
+        add(verb, lambda c, o, b=build: b(c, str(o / ("x" * 5000 + ".png"))), "output-name-5000-characters")
+    for verb, suffix in (("unpack", ".npz"), ("pack", ".ssf"), ("reconstruct", ".npy")):
+        add(verb, lambda c, o, b=outputs[verb], s=suffix: b(c, str(c["hostile"][f"pipe{s}"])), "output-pipe")
+    add("pack", lambda c, o: outputs["pack"](c, _link(o, "null.ssf", "/dev/null")), "output-link-to-dev-null")
+    for verb in ("reproduce", "experiment"):
+        spec = (lambda c: ["reproduce", "table1", "--quick"]) if verb == "reproduce" else (
+            lambda c: ["experiment", str(c["specs"]["valid"])])
+        for name, store in (("dev-zero", lambda c, o: "/dev/zero"), ("pipe", lambda c, o: str(c["hostile"]["pipe.sqlite"])),
+                            ("link", lambda c, o: _link(o, "s.sqlite", c["hostile"]["elsewhere"]))):
+            add(verb, lambda c, o, s=spec, st=store: [*s(c), "--store", st(c, o)], f"store-{name}")
+    add("report", lambda c, o: ["report", str(c["stores"]["npz"]), "-o", ""], "output-empty-name")
+    add("report", lambda c, o: ["report", str(c["stores"]["npz"]), "-o",
+                                _link(o, "r", c["hostile"]["elsewhere-folder"])], "output-link-to-folder")
+    add("reproduce", lambda c, o: ["reproduce", "table1", "--quick", "--report", "", "--store",
+                                   str(o / "s.sqlite")], "report-empty-name")
+    # inputs that never end: pipes, devices, link loops
+    add("unpack", lambda c, o: ["unpack", str(c["hostile"]["pipe.ssf"])], "pipe")
+    for name in ("pipe.npz", "zero.npz", "urandom.npz", "loop.npz"):
+        add("reconstruct", lambda c, o, n=name: ["reconstruct", str(c["hostile"][n]), "--reconstructor", "nearest",
+                                                 "-o", str(o / "d.npy")], name.replace(".npz", ""))
+    add("report", lambda c, o: ["report", str(c["hostile"]["pipe.sqlite"]), "-o", str(o / "r")], "pipe")
+    add("experiment", lambda c, o: ["experiment", str(c["hostile"]["pipe.toml"]), "--store", str(o / "s.sqlite")], "pipe")
+    for name in ("pipe.png", "zero.npy", "pipe.ply"):
+        add("sample", lambda c, o, n=name: ["sample", str(c["hostile"][n]), "--ratio", "0.2"], f"scene-{name}")
+    add("stream", lambda c, o: ["stream", str(c["hostile"]["hostile-frames"]), "--ratio", "0.2"], "folder-of-pipes-and-loops")
+    for name, folder in (("dev-null", lambda c: "/dev/null"), ("pipe", lambda c: str(c["hostile"]["pipe.npz"]))):
+        add("data", lambda c, o, f=folder: ["data", "list", "--data-dir", f(c)], f"data-dir-{name}")
+    # sizes past the limits, or past the memory budget
+    for name, scene in (("resize-2^28", "synthetic/planes?shape=24x32&size=16384x16384"),
+                        ("resize-2^26", "synthetic/planes?shape=24x32&size=16384x4096"),
+                        ("synthetic-8192x8192", "synthetic/planes?shape=8192x8192")):
+        add("sample", lambda c, o, s=scene: ["sample", s, "--ratio", "0.2"], name)
+    # work without a bound
+    for name, extra in (("biharmonic-iterations-2^31", ["--reconstructor", "biharmonic", "--biharmonic-iterations",
+                                                        "2147483648"]),
+                        ("max-iterations-2^63", ["--reconstructor", "l1-tv2", "--max-iterations", str(2**63)]),
+                        ("wavelet-levels-100", ["--reconstructor", "admm-wt", "--wavelet-levels", "100"]),
+                        ("wavelet-levels-2^63-1", ["--reconstructor", "admm-wt", "--wavelet-levels", str(2**63 - 1)]),
+                        ("gamma-1e308", ["--reconstructor", "admm-wt", "--gamma", "1e308", "--max-iterations", "3"])):
+        add("run", lambda c, o, e=extra: ["run", SCENE, "--ratio", "0.2", *e], name)
+    add("sample", lambda c, o: ["sample", SCENE, "--ratio", "0.2", "--iterations", str(2**63)], "iterations-2^63")
+    for name, extra in (("jobs-2^63", ["--jobs", str(2**63)]), ("dask-workers-2^63", ["--dask-workers", str(2**63)])):
+        add("reproduce", lambda c, o, e=extra: ["reproduce", "table1", "--quick", *e, "--store", str(o / "s.sqlite")],
+            name)
+    add("experiment", lambda c, o: ["experiment", str(c["specs"]["1001-scenes"]), "--store", str(o / "s.sqlite")],
+        "1001-scenes")
+    # values that ended in tracebacks
+    for verb in ("timing", "stream"):
+        scene = SCENE if verb == "timing" else "synthetic/planes-moving?frames=2&shape=24x32"
+        add(verb, lambda c, o, v=verb, s=scene: [v, s, "--ratio", "0.2", "--fps", "5e-324"], "fps-5e-324")
+    for name, extra in (("timeout-0", ["--timeout", "0"]), ("timeout-nan", ["--timeout", "nan"]),
+                        ("timeout-negative", ["--timeout", "-1"]), ("timeout-inf", ["--timeout", "inf"]),
+                        ("timeout-1e308", ["--timeout", "1e308"]), ("deadline-0", ["--deadline", "0"]),
+                        ("mirror-empty", ["--mirror", ""]), ("mirror-bad-ipv6", ["--mirror", "http://[::1"]),
+                        ("mirror-bad-port", ["--mirror", "http://127.0.0.1:99999/"]),
+                        ("mirror-ftp", ["--mirror", "ftp://127.0.0.1/"])):
+        add("data", lambda c, o, e=extra: ["data", "fetch", "Aloe", *e, "--data-dir", str(o / "data")], f"fetch-{name}")
+    add("sample", lambda c, o: ["sample", "a" * 100_000 + ".png", "--ratio", "0.2"], "scene-name-100000-characters")
+    for name in STORE_DAMAGE:
+        add("report", lambda c, o, n=name: ["report", str(c["stores"][n]), "-o", str(o / "r")], f"store-{name}")
+    # silently accepted before
+    for name, scene in (("seed-twice", "synthetic/planes?seed=1&seed=2&shape=24x32"),
+                        ("columns-twice", "kitti/000000/range?columns=5&columns=6")):
+        add("sample", lambda c, o, s=scene: ["sample", s, "--ratio", "0.2"], f"query-{name}")
+    add("budget", lambda c, o: ["budget", "--chi", "0.1,,0.2"], "chi-empty-item")
+    add("budget", lambda c, o: ["budget", "--size", ""], "size-empty")
+    for name in ("seed-2^64", "k-5", "draw-unknown"):
+        add("unpack", lambda c, o, n=name: ["unpack", str(c["frames"][n]), "-o", str(o / "s.npz")], name)
+    add("reconstruct", lambda c, o: ["reconstruct", str(c["samples"]["duplicate-member"]), "--reconstructor",
+                                     "nearest", "-o", str(o / "d.npy")], "duplicate-member")
 
 
 def _with_output(argv: list[str], output: str) -> list[str]:
@@ -150,7 +257,9 @@ def test_bad_input_gives_one_line_error_and_writes_nothing(corpus, tmp_path, mon
     corpus_root = corpus["valid"]["samples"].parent
     before = {**_files(corpus_root), **_files(tmp_path)}
     argv = build(corpus, out)
-    result = CliRunner().invoke(main, argv, catch_exceptions=True)
+    before = {**before, **_files(tmp_path)}  # the links a case makes in its own folder
+    result, seconds = _invoke_bounded(argv)
+    assert seconds < CASE_SECONDS, f"{_shown(argv)} took {seconds:.1f} s"
     stderr = result.stderr
     assert not isinstance(result.exception, Exception) or isinstance(result.exception, SystemExit), (
         f"{argv}: {type(result.exception).__name__}: {result.exception}")
@@ -159,8 +268,34 @@ def test_bad_input_gives_one_line_error_and_writes_nothing(corpus, tmp_path, mon
     lines = [line for line in stderr.splitlines() if line.strip()]
     errors = [line for line in lines if line.startswith("Error:")]
     assert len(errors) == 1 and lines[-1] == errors[0], f"{argv}: not one error line:\n{stderr}"
+    assert len(errors[0]) <= MAX_ERROR_LINE, f"{_shown(argv)}: an error line of {len(errors[0])} characters"
     after = {**_files(corpus_root), **_files(tmp_path)}
     assert after == before, f"{argv} wrote or changed {sorted(set(after.items()) ^ set(before.items()))}"
+
+
+def _invoke_bounded(argv):
+    """``main(argv)`` in this process, stopped by SIGALRM if it blocks (a pipe opened for reading
+    waits forever); returns the result and the seconds it took."""
+    import signal
+    import time
+
+    def hung(signum, frame):
+        raise TimeoutError(f"{_shown(argv)} still running after {2 * CASE_SECONDS} s")
+
+    previous = signal.signal(signal.SIGALRM, hung)
+    signal.alarm(2 * CASE_SECONDS)
+    start = time.monotonic()
+    try:
+        result = CliRunner().invoke(main, argv, catch_exceptions=True)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    assert not isinstance(result.exception, TimeoutError), str(result.exception)
+    return result, time.monotonic() - start
+
+
+def _shown(argv) -> list[str]:
+    return [item if len(item) <= 80 else f"{item[:40]}...({len(item)} characters)" for item in map(str, argv)]
 
 
 def test_every_verb_has_bad_input_cases():

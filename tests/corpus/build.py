@@ -7,10 +7,13 @@ few KB at most, yet several of them *declare* sizes (a 30000 x 30000 image, 10^1
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
+import os
 import pickle
 import struct
+import warnings
 import zipfile
 import zlib
 from pathlib import Path
@@ -215,5 +218,96 @@ def build_corpus(folder: Path) -> dict[str, dict[str, Path]]:
         path.write_bytes(data)
         stores[name] = path
 
+    samples["duplicate-member"] = _npz(folder / "samples-duplicate-member.npz", {
+        "shape": _npy_bytes(np.array(acq.shape)), "indices": _npy_bytes(acq.indices), "values": _npy_bytes(acq.values)})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # zipfile warns of the duplicate name it is asked to write
+        with zipfile.ZipFile(samples["duplicate-member"], "a") as archive:
+            archive.writestr("values.npy", _npy_bytes(np.full(acq.samples, 0.25)))
+    put_frame("seed-2^64", _with_params(frame, seed=2**64))
+    put_frame("k-5", _with_params(frame, k=5))
+    put_frame("draw-unknown", _with_params(frame, draw="zzz"))
+
+    specs["valid"] = folder / "spec-valid.toml"
+    specs["valid"].write_text(VALID_SPEC, encoding="utf-8")
+    specs["1001-scenes"] = folder / "spec-1001-scenes.toml"
+    specs["1001-scenes"].write_text(VALID_SPEC.replace(f'scenes = ["{SCENE}"]', "scenes = [" + ", ".join(
+        f'"synthetic/planes?seed={seed}&shape=24x32"' for seed in range(1001)) + "]"), encoding="utf-8")
+    _damaged_stores(folder, specs["valid"], stores)
     return {"samples": samples, "frames": frames, "scenes": scenes, "specs": specs, "stores": stores,
-            "valid": {"samples": good_samples, "frame": good_frame}}
+            "valid": {"samples": good_samples, "frame": good_frame}, "hostile": _hostile(folder)}
+
+
+#: A spec of one trial that runs in well under a second (nearest on the grid of the tiny scene).
+VALID_SPEC = f"""name = "tiny"
+scenes = ["{SCENE}"]
+trials = 1
+[[samplers]]
+name = "grid"
+[budgets]
+xi = [0.2]
+[[reconstructors]]
+method = "nearest"
+"""
+
+#: What each damaged store's one trial row is changed to (SQL run on a copy of a sound store).
+STORE_DAMAGE = {
+    "text-in-psnr": "UPDATE trials SET psnr = 'abc'",
+    "huge-height": "UPDATE trials SET height = 9223372036854775807",
+    "nested-spec": "UPDATE specs SET spec = '" + "[" * 100_000 + "]" * 100_000 + "'",
+    "config-not-its-hash": "UPDATE trials SET config = '{\"sampler\": 5}'",
+    "ratio-outside": "UPDATE trials SET ratio = -5",
+    "extra-nested": "UPDATE trials SET extra = '" + "[" * 100_000 + "]" * 100_000 + "'",
+}
+
+
+def _damaged_stores(folder: Path, spec: Path, stores: dict[str, Path]) -> None:
+    import shutil
+    import sqlite3
+
+    from sparsescan.experiments.runner import run_serial
+    from sparsescan.experiments.spec import load_spec
+
+    sound = folder / "store-sound.sqlite"
+    run_serial(load_spec(spec), sound)
+    for name, statement in STORE_DAMAGE.items():
+        path = folder / f"store-{name}.sqlite"
+        shutil.copy(sound, path)
+        with contextlib.closing(sqlite3.connect(path)) as db:
+            with db:
+                db.execute(statement)
+            db.execute("PRAGMA journal_mode=DELETE")  # so that reading it creates no -wal or -shm beside it
+        stores[name] = path
+
+
+def _with_params(frame: bytes, **params) -> bytes:
+    """``frame`` with its header's params changed and its CRC made right again."""
+    length = struct.unpack_from(">H", frame, 22)[0]
+    meta = json.loads(bytes(frame[32:32 + length]))
+    meta["params"].update(params)
+    text = json.dumps(meta, sort_keys=True, separators=(",", ":")).encode()
+    body = bytes(frame[:22]) + struct.pack(">H", len(text)) + bytes(frame[24:32]) + text + bytes(frame[32 + length:-4])
+    return body + struct.pack(">I", zlib.crc32(body))
+
+
+def _hostile(folder: Path) -> dict[str, Path]:
+    """Named pipes, links to devices, a loop of links, and a file a link may point at
+    ("elsewhere": it must never change); links made inside a case's own folder are made by the
+    case (see tests/test_bad_input_cli.py)."""
+    hostile = {"elsewhere": folder / "elsewhere.txt", "elsewhere-folder": folder / "elsewhere-folder"}
+    hostile["elsewhere"].write_text("not to be overwritten")
+    hostile["elsewhere-folder"].mkdir()
+    for suffix in (".ssf", ".npz", ".sqlite", ".toml", ".png", ".npy", ".ply"):
+        path = hostile[f"pipe{suffix}"] = folder / f"pipe{suffix}"
+        os.mkfifo(path)
+    for name, target in (("zero.npz", "/dev/zero"), ("zero.npy", "/dev/zero"), ("urandom.npz", "/dev/urandom")):
+        os.symlink(target, folder / name)
+        hostile[name] = folder / name
+    hostile["loop.npz"] = folder / "loop.npz"
+    os.symlink(hostile["loop.npz"], hostile["loop.npz"])
+    frames = hostile["hostile-frames"] = folder / "hostile-frames"
+    frames.mkdir()
+    os.mkfifo(frames / "a.png")
+    os.symlink(frames / "b.npy", frames / "b.npy")
+    os.symlink("/dev/zero", frames / "c.npy")
+    return hostile
