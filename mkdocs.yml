@@ -67,3 +67,5 @@ nav:
       - sparsescan.metrics: api/metrics.md
       - sparsescan.data: api/data.md
       - sparsescan.experiments: api/experiments.md
+      - sparsescan.limits: api/limits.md
+      - sparsescan.files: api/files.md

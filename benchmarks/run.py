@@ -25,6 +25,7 @@ BENCHMARKS = {
     "container": ("bench_container.py", ["--fuzz-seconds", "5", "--fuzz-iterations", "3000"], []),
     "realtime": ("bench_realtime.py", ["--quick"], []),
     "kitti": ("bench_kitti.py", ["--quick"], []),
+    "memory": ("bench_memory.py", ["--sizes", "128", "384"], []),
 }
 
 
