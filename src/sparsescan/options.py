@@ -19,7 +19,7 @@ import numbers
 from collections.abc import Mapping
 from typing import Any, ClassVar, Self, TypedDict
 
-from ._validate import warn_at_caller
+from ._validate import short_repr, warn_at_caller
 
 #: What a field may hold, by the ``check`` name given to :func:`option`.
 CHECKS = ("any", "fraction", "positive", "nonnegative", "positive_int", "nonnegative_int", "choice", "flag",
@@ -85,15 +85,15 @@ def check_field(where: str, value: Any, metadata: Mapping[str, Any]) -> Any:
         if isinstance(value, bool) or value not in choices:
             allowed = ", ".join(repr(c) for c in choices)
             suffix = " or None" if metadata["optional"] else ""
-            raise ValueError(f"{where} must be one of {allowed}{suffix}; got {_shown(value)}")
+            raise ValueError(f"{where} must be one of {allowed}{suffix}; got {short_repr(value)}")
         return value
     if check == "flag":
         if not isinstance(value, bool):
-            raise TypeError(f"{where} must be True or False; got {_shown(value)}")
+            raise TypeError(f"{where} must be True or False; got {short_repr(value)}")
         return value
     if check == "text":
         if not isinstance(value, str) or not value:
-            raise TypeError(f"{where} must be a non-empty string; got {_shown(value)}")
+            raise TypeError(f"{where} must be a non-empty string; got {short_repr(value)}")
         return value
     if check == "mapping":
         if not isinstance(value, Mapping):
@@ -103,7 +103,7 @@ def check_field(where: str, value: Any, metadata: Mapping[str, Any]) -> Any:
         low, high = 1 if check == "positive_int" else 0, metadata.get("maximum")
         if not _is_int(value) or value < low or (high is not None and value > high):
             allowed = f">= {low}" if high is None else f"in [{low}, {high}] (sparsescan.limits)"
-            raise ValueError(f"{where} must be an integer {allowed}; got {_shown(value)}")
+            raise ValueError(f"{where} must be an integer {allowed}; got {short_repr(value)}")
         return int(value)
     try:
         real = float(value) if _is_real(value) else math.nan
@@ -111,21 +111,15 @@ def check_field(where: str, value: Any, metadata: Mapping[str, Any]) -> Any:
         real = math.inf
     if not math.isfinite(real):
         allowed = _REAL_RANGES.get(check, "")
-        raise ValueError(f"{where} must be a finite real number{allowed}; got {_shown(value)}")
+        raise ValueError(f"{where} must be a finite real number{allowed}; got {short_repr(value)}")
     value = real
     if check == "fraction" and not 0.0 < value < 1.0:
-        raise ValueError(f"{where} must be in (0, 1); got {_shown(value)}")
+        raise ValueError(f"{where} must be in (0, 1); got {short_repr(value)}")
     if check == "positive" and not value > 0.0:
-        raise ValueError(f"{where} must be > 0; got {_shown(value)}")
+        raise ValueError(f"{where} must be > 0; got {short_repr(value)}")
     if check == "nonnegative" and not value >= 0.0:
-        raise ValueError(f"{where} must be >= 0; got {_shown(value)}")
+        raise ValueError(f"{where} must be >= 0; got {short_repr(value)}")
     return value
-
-
-def _shown(value: object) -> str:
-    """``repr(value)`` for a message, a long one cut: a 400-digit number is not repeated whole."""
-    text = repr(value)
-    return text if len(text) <= 40 else f"{text[:20]}...({len(text)} characters)"
 
 
 #: What a real-valued check allows, for the message when the value is no finite real at all.
