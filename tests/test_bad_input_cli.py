@@ -165,6 +165,8 @@ def _hostile_cases(add) -> None:
     for verb, suffix in (("unpack", ".npz"), ("pack", ".ssf"), ("reconstruct", ".npy")):
         add(verb, lambda c, o, b=outputs[verb], s=suffix: b(c, str(c["hostile"][f"pipe{s}"])), "output-pipe")
     add("pack", lambda c, o: outputs["pack"](c, _link(o, "null.ssf", "/dev/null")), "output-link-to-dev-null")
+    add("run", lambda c, o: ["run", "kitti/000000/range", *run, "--points", str(c["hostile"]["pipe.ply"])],
+        "points-pipe")  # with SPARSESCAN_DATA the scan loads and --points is refused; without, the scene is
     for verb in ("reproduce", "experiment"):
         spec = (lambda c: ["reproduce", "table1", "--quick"]) if verb == "reproduce" else (
             lambda c: ["experiment", str(c["specs"]["valid"])])
@@ -317,3 +319,20 @@ def test_a_bad_input_in_a_real_process_prints_no_traceback(corpus, tmp_path):
     assert completed.stderr.strip().splitlines() == [completed.stderr.strip()]
     assert "30000x30000" in completed.stderr and "sparsescan.limits" in completed.stderr
     assert not (tmp_path / "d.npy").exists()
+
+
+def test_a_folder_of_frames_streams_its_maps_and_names_each_entry_it_skips(tmp_path):
+    import numpy as np
+
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    np.save(frames / "a.npy", np.linspace(0.2, 0.8, 24 * 32).reshape(24, 32))
+    os.mkfifo(frames / "b.png")
+    os.symlink(frames / "c.npy", frames / "c.npy")
+    os.symlink("/dev/zero", frames / "d.npy")
+    result, seconds = _invoke_bounded(["stream", str(frames), "--ratio", "0.2", "--reconstructor", "nearest"])
+    assert result.exit_code == 0, result.output
+    skipped = [line for line in result.stderr.splitlines() if "skipped" in line]
+    assert [line.split("skipped ")[1] for line in skipped] == [
+        "'b.png': a named pipe", "'c.npy': a loop of symbolic links", "'d.npy': a link to a device"]
+    assert seconds < CASE_SECONDS

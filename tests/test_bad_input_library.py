@@ -440,3 +440,18 @@ def test_trials_another_live_run_keeps_claimed_end_the_wait_with_its_name(tmp_pa
         runner.run_experiment(spec, path, executor=SerialExecutor())
     assert time.monotonic() - start < 5
     assert "waiting for 1 trial(s)" in caplog.text
+
+
+def test_a_real_8192_by_8192_png_is_refused_by_the_budget_before_decoding(tmp_path, monkeypatch):
+    import tracemalloc
+
+    from sparsescan.limits import MEMORY_BUDGET_ENV
+
+    monkeypatch.delenv(MEMORY_BUDGET_ENV, raising=False)
+    path = tmp_path / "d.png"
+    path.write_bytes(_png_declaring(8192, 8192))
+    tracemalloc.start()
+    with pytest.raises(ValueError, match=r"8192x8192 pixels needs about 6\.6 GiB .* memory budget of 2\.0 GiB"):
+        load_depth_file(path)
+    assert tracemalloc.get_traced_memory()[1] < 8 << 20
+    tracemalloc.stop()

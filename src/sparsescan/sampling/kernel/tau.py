@@ -20,7 +20,6 @@ import math
 import numpy as np
 
 from ..._validate import check_choice, check_positive_int
-from ...limits import MAX_TAU_ITERATIONS
 
 SOLVERS = ("exact", "bisection", "fixed")
 
@@ -58,7 +57,7 @@ def solve_tau(a: np.typing.ArrayLike, count: int, *, solver: str = "exact", iter
     a = check_gradient(a)
     count = check_count(count, a.size)
     check_choice(solver, name="solver", choices=SOLVERS)
-    iterations = check_positive_int(iterations, name="iterations", maximum=MAX_TAU_ITERATIONS)
+    iterations = check_positive_int(iterations, name="iterations")
     positive = a[a > 0]
     if count == 0:
         return 0.0, 0
