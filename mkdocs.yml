@@ -49,10 +49,10 @@ nav:
   - Guide: index.md
   - Experiments and the result store: experiments.md
   - Adding a sampler: adding-a-sampler.md
+  - Scene sources and families: scene-sources.md
+  - The frame loop from Python: frame-loop.md
   - Limits: limits.md
   - The frame container (.ssf): container.md
-  - Limits: limits.md
-  - Adding a sampler: adding-a-sampler.md
   - The native kernel: kernel.md
   - The Rust workspace: native.md
   - API reference:
@@ -66,6 +66,7 @@ nav:
       - sparsescan.container: api/container.md
       - sparsescan.metrics: api/metrics.md
       - sparsescan.data: api/data.md
+      - sparsescan.pipeline: api/pipeline.md
       - sparsescan.experiments: api/experiments.md
       - sparsescan.limits: api/limits.md
       - sparsescan.files: api/files.md

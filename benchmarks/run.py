@@ -24,7 +24,9 @@ BENCHMARKS = {
     "reconstruct": ("bench_reconstruct.py", ["--quick"], []),
     "container": ("bench_container.py", ["--fuzz-seconds", "5", "--fuzz-iterations", "3000"], []),
     "realtime": ("bench_realtime.py", ["--quick"], []),
+    "pipeline": ("bench_pipeline.py", ["--quick"], []),
     "kitti": ("bench_kitti.py", ["--quick"], []),
+    "import": ("bench_import.py", ["--runs", "5"], []),
     "memory": ("bench_memory.py", ["--sizes", "128", "384"], []),
 }
 

@@ -277,7 +277,7 @@ def test_a_spec_with_too_many_scenes_and_a_scene_query_with_a_key_twice_are_refu
     many = ", ".join(f'"synthetic/planes?seed={seed}"' for seed in range(MAX_SPEC_SCENES + 1))
     with pytest.raises(SpecError, match=f"{MAX_SPEC_SCENES + 1} scenes; a spec takes at most {MAX_SPEC_SCENES}"):
         spec_from_toml(VALID_SPEC.replace(f'scenes = ["{SCENE}"]', f"scenes = [{many}]"))
-    with pytest.raises(ValueError, match="seed is given twice"):
+    with pytest.raises(ValueError, match="seed must be given once"):
         load_scene("synthetic/planes?seed=1&seed=2")
 
 
