@@ -19,18 +19,20 @@ import sys
 STAGES = {
     "scene:synthetic": ("", "scene = load_scene(f'synthetic/planes?shape={N}x{N}')"),
     "scene:resize": ("", "scene = load_scene(f'synthetic/planes?shape=64x64&size={N}x{N}')"),
-    "scene:png": ("import numpy as np, imageio.v3 as iio, tempfile, os; path = os.path.join(tempfile.mkdtemp(), 'd.png'); "
+    "scene:png": ("import numpy as np, imageio.v3 as iio, tempfile, os; "
+                  "path = os.path.join(tempfile.mkdtemp(), 'd.png'); "
                   "iio.imwrite(path, (np.random.default_rng(0).random((N, N)) * 254 + 1).astype(np.uint8))",
                   "scene = load_scene(path)"),
-    "sample:grid": ("scene = load_scene(f'synthetic/planes?shape={N}x{N}')", "acq = sample(scene, sampler='grid', ratio=0.2)"),
-    "sample:knn": ("scene = load_scene(f'synthetic/planes?shape={N}x{N}')", "acq = sample(scene, sampler='knn', ratio=0.2, rng=0)"),
-    "sample:oracle": ("scene = load_scene(f'synthetic/planes?shape={N}x{N}')", "acq = sample(scene, sampler='oracle', ratio=0.2, rng=0)"),
 }
+_SCENE = "scene = load_scene(f'synthetic/planes?shape={N}x{N}')"
+for _sampler in ("grid", "knn", "oracle"):
+    STAGES[f"sample:{_sampler}"] = (_SCENE, f"acq = sample(scene, sampler='{_sampler}', ratio=0.2, rng=0)"
+                                    if _sampler != "grid" else "acq = sample(scene, sampler='grid', ratio=0.2)")
 for _method, _options in (("nearest", ""), ("linear", ""), ("cubic", ""), ("biharmonic", ""),
                           ("l1-tv2", ", max_iterations=5"), ("l1-tv2-diag", ", max_iterations=5"),
                           ("admm-wt", ", max_iterations=3"), ("admm-wtct", ", max_iterations=3")):
     STAGES[f"reconstruct:{_method}"] = (
-        "scene = load_scene(f'synthetic/planes?shape={N}x{N}'); acq = sample(scene, sampler='knn', ratio=0.2, rng=0)",
+        _SCENE + "; acq = sample(scene, sampler='knn', ratio=0.2, rng=0)",
         f"depth, info = reconstruct(acq, method='{_method}'{_options})")
 
 _RUNNER = """

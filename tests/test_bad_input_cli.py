@@ -172,7 +172,8 @@ def _hostile_cases(add) -> None:
     for verb in ("reproduce", "experiment"):
         spec = (lambda c: ["reproduce", "table1", "--quick"]) if verb == "reproduce" else (
             lambda c: ["experiment", str(c["specs"]["valid"])])
-        for name, store in (("dev-zero", lambda c, o: "/dev/zero"), ("pipe", lambda c, o: str(c["hostile"]["pipe.sqlite"])),
+        for name, store in (("dev-zero", lambda c, o: "/dev/zero"),
+                            ("pipe", lambda c, o: str(c["hostile"]["pipe.sqlite"])),
                             ("link", lambda c, o: _link(o, "s.sqlite", c["hostile"]["elsewhere"]))):
             add(verb, lambda c, o, s=spec, st=store: [*s(c), "--store", st(c, o)], f"store-{name}")
     add("report", lambda c, o: ["report", str(c["stores"]["npz"]), "-o", ""], "output-empty-name")
@@ -186,10 +187,12 @@ def _hostile_cases(add) -> None:
         add("reconstruct", lambda c, o, n=name: ["reconstruct", str(c["hostile"][n]), "--reconstructor", "nearest",
                                                  "-o", str(o / "d.npy")], name.replace(".npz", ""))
     add("report", lambda c, o: ["report", str(c["hostile"]["pipe.sqlite"]), "-o", str(o / "r")], "pipe")
-    add("experiment", lambda c, o: ["experiment", str(c["hostile"]["pipe.toml"]), "--store", str(o / "s.sqlite")], "pipe")
+    add("experiment", lambda c, o: ["experiment", str(c["hostile"]["pipe.toml"]), "--store", str(o / "s.sqlite")],
+        "pipe")
     for name in ("pipe.png", "zero.npy", "pipe.ply"):
         add("sample", lambda c, o, n=name: ["sample", str(c["hostile"][n]), "--ratio", "0.2"], f"scene-{name}")
-    add("stream", lambda c, o: ["stream", str(c["hostile"]["hostile-frames"]), "--ratio", "0.2"], "folder-of-pipes-and-loops")
+    add("stream", lambda c, o: ["stream", str(c["hostile"]["hostile-frames"]), "--ratio", "0.2"],
+        "folder-of-pipes-and-loops")
     for name, folder in (("dev-null", lambda c: "/dev/null"), ("pipe", lambda c: str(c["hostile"]["pipe.npz"]))):
         add("data", lambda c, o, f=folder: ["data", "list", "--data-dir", f(c)], f"data-dir-{name}")
     # sizes past the limits, or past the memory budget

@@ -242,7 +242,8 @@ def test_a_reconstruction_that_overflows_is_an_error_not_an_estimate():
     from sparsescan.reconstruct import reconstruct
 
     acq = sample(load_scene("synthetic/planes?shape=24x32"), sampler="grid", ratio=0.2)
-    with pytest.raises(ValueError, match=r"admm-wt diverged: \d+ pixels of its estimate are not finite \(gamma=1e\+308"):
+    with pytest.raises(ValueError, match=r"admm-wt diverged: \d+ pixels of its estimate are not finite "
+                                         r"\(gamma=1e\+308"):
         reconstruct(acq, method="admm-wt", gamma=1e308, max_iterations=3)
 
 
@@ -435,8 +436,8 @@ def test_trials_another_live_run_keeps_claimed_end_the_wait_with_its_name(tmp_pa
                                time.time() + 3600))
         store._db.commit()
     start = time.monotonic()
-    with pytest.raises(StoreError, match=rf"stayed claimed by another run \(host {platform.node()}, pid {os.getpid()}\) "
-                                         r"for 0.5 s without progress"):
+    with pytest.raises(StoreError, match=rf"stayed claimed by another run \(host {platform.node()}, "
+                                         rf"pid {os.getpid()}\) for 0.5 s without progress"):
         runner.run_experiment(spec, path, executor=SerialExecutor())
     assert time.monotonic() - start < 5
     assert "waiting for 1 trial(s)" in caplog.text

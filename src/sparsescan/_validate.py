@@ -12,7 +12,7 @@ import os
 import sys
 import warnings
 from collections.abc import Iterable
-from typing import TypeVar, overload
+from typing import Any, TypeVar, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -49,7 +49,7 @@ def check_fraction(value: object, *, name: str, closed_low: bool = False, closed
     return value
 
 
-def _as_float(value: numbers.Real) -> float:
+def _as_float(value: Any) -> float:
     """``float(value)``, inf for a number past the largest float (an int of 400 digits)."""
     try:
         return float(value)
@@ -94,7 +94,8 @@ def check_positive_real(value: object, *, name: str, allow_zero: bool = False) -
         raise TypeError(f"{name} must be a real number {'>=' if allow_zero else '>'} 0; got {short_repr(value)}")
     value = _as_float(value)
     if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        raise ValueError(f"{name} must be a finite real number {'>=' if allow_zero else '>'} 0; got {short_repr(value)}")
+        raise ValueError(f"{name} must be a finite real number {'>=' if allow_zero else '>'} 0; "
+                         f"got {short_repr(value)}")
     return value
 
 

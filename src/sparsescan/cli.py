@@ -37,7 +37,8 @@ class RootGroup(LazyCommandGroup):
         try:
             return super().invoke(ctx)
         except click.ClickException as exc:
-            exc.message = bounded_message(exc.message)
+            # click types ``message`` as final; the one line it prints is what is bounded here
+            setattr(exc, "message", bounded_message(exc.message))  # noqa: B010
             raise
 
 

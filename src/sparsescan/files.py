@@ -360,11 +360,11 @@ def read_input(path: object, *, what: str, max_bytes: int) -> bytes:
     FileRefusedError
         As :func:`check_input`, or a file that grew past ``max_bytes`` while it was read.
     """
-    with open_input(path, what=what, max_bytes=max_bytes) as handle:
+    source = check_name(path, what=what)
+    with open_input(source, what=what, max_bytes=max_bytes) as handle:
         data = handle.read(max_bytes + 1)
     if len(data) > max_bytes:
-        raise FileRefusedError(f"{what} {shown(path)} grew past {max_bytes} bytes while it was read",  # type: ignore[arg-type]
-                               reason="size")
+        raise FileRefusedError(f"{what} {shown(source)} grew past {max_bytes} bytes while it was read", reason="size")
     return data
 
 

@@ -276,8 +276,9 @@ def _short(number) -> str:
     return text if len(text) <= 24 else f"a {len(text)}-digit number"
 
 
-__all__ = ["DEFAULT_MEMORY_BUDGET_BYTES", "MEMORY_BUDGET_ENV", "MEMORY_BYTES_PER_PIXEL", "PROCESS_BASE_BYTES",
-           "check_memory", "memory_budget", "MAX_DEPTH_FILE_BYTES", "MAX_FRAMES", "MAX_FRAME_SAMPLES", "MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE",
-           "MAX_POINTS", "MAX_POINT_CLOUD_FILE_BYTES", "MAX_SAMPLES", "MAX_SAMPLES_FILE_BYTES", "MAX_SOLVER_ITERATIONS",
-           "MAX_SPEC_SCENES", "MAX_TAU_ITERATIONS", "MAX_WAVELET_LEVELS", "MAX_WORKERS", "STORE_LOCK_WAIT_S", "STORE_WAIT_S", "check_count",
-           "check_file_bytes", "check_image_size", "check_sample_count"]
+__all__ = ["DEFAULT_MEMORY_BUDGET_BYTES", "MAX_DEPTH_FILE_BYTES", "MAX_FRAMES", "MAX_FRAME_SAMPLES",
+           "MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE", "MAX_POINTS", "MAX_POINT_CLOUD_FILE_BYTES", "MAX_SAMPLES",
+           "MAX_SAMPLES_FILE_BYTES", "MAX_SOLVER_ITERATIONS", "MAX_SPEC_SCENES", "MAX_TAU_ITERATIONS",
+           "MAX_WAVELET_LEVELS", "MAX_WORKERS", "MEMORY_BUDGET_ENV", "MEMORY_BYTES_PER_PIXEL", "PROCESS_BASE_BYTES",
+           "STORE_LOCK_WAIT_S", "STORE_WAIT_S", "check_count", "check_file_bytes", "check_image_size", "check_memory",
+           "check_sample_count", "memory_budget"]

@@ -13,8 +13,8 @@ import numpy as np
 import numpy.typing as npt
 
 from ..files import write_output_bytes, written_output
-from .common import (SamplerRequest, check_output_path, echo_json, frame_budget_or_fail, load_scene_or_fail, refuse_options_no_sampler_takes,
-                     sample_from_request, sampler_options, scene_options)
+from .common import (SamplerRequest, check_output_path, echo_json, frame_budget_or_fail, load_scene_or_fail,
+                     refuse_options_no_sampler_takes, sample_from_request, sampler_options, scene_options)
 
 ORDER_CHOICES = ("stage-serpentine", "stage-raster", "as-measured", "streaming")
 

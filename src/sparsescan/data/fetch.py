@@ -145,7 +145,8 @@ def check_mirror(mirror: object) -> str:
     except ValueError as exc:
         raise ValueError(f"mirror {short_repr(mirror, limit=200)} is not a valid URL ({exc})") from None
     if parts.scheme not in ("http", "https", "file") or (parts.scheme != "file" and not parts.netloc):
-        raise ValueError(f"mirror must be an http://, https:// or file:// base URL; got {short_repr(mirror, limit=200)}")
+        raise ValueError(f"mirror must be an http://, https:// or file:// base URL; "
+                         f"got {short_repr(mirror, limit=200)}")
     return mirror
 
 

@@ -199,7 +199,8 @@ def _wait_for_held(store: ResultStore, held: list, started_unix: float, counts: 
             announced = True
         if time.monotonic() > deadline:
             raise StoreError(f"{store.path}: {len(held)} trial(s) stayed claimed by {_holders(store, held)} for "
-                             f"{limits.STORE_WAIT_S:g} s without progress; stop that run or wait for it, then run again")
+                             f"{limits.STORE_WAIT_S:g} s without progress; stop that run or wait for it, "
+                             "then run again")
         time.sleep(CLAIM_POLL_S)
     return []
 

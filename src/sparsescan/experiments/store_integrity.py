@@ -126,7 +126,8 @@ def check_trial_row(row: dict[str, Any], *, store: object) -> dict[str, Any]:
                                  "the store is damaged")
         elif not isinstance(value, str):
             raise StoreError(f"{label} holds {short_repr(value)} in {name}, which must be text: the store is damaged")
-    parsed = {name: stored_json(row[name], what=f"{label} {name}") for name in _JSON_COLUMNS if row.get(name) is not None}
+    parsed = {name: stored_json(row[name], what=f"{label} {name}")
+              for name in _JSON_COLUMNS if row.get(name) is not None}
     for name, value in parsed.items():
         if not isinstance(value, _JSON_COLUMNS[name]):
             raise StoreError(f"{label} {name} must be a JSON {_JSON_COLUMNS[name].__name__}; the store is damaged")

@@ -99,5 +99,5 @@ class _CallableModule(types.ModuleType):
 sys.modules[__name__].__class__ = _CallableModule
 
 
-__all__ = ["METHODS", "RECONSTRUCTORS", "ReconstructionInfo", "check_samples", "interpolate_cubic", "interpolate_linear",
-           "interpolate_nearest", "l1_tv2", "reconstruct"]
+__all__ = ["METHODS", "RECONSTRUCTORS", "ReconstructionInfo", "check_samples", "interpolate_cubic",
+           "interpolate_linear", "interpolate_nearest", "l1_tv2", "reconstruct"]
