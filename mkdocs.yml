@@ -49,6 +49,7 @@ nav:
   - Guide: index.md
   - Experiments and the result store: experiments.md
   - Adding a sampler: adding-a-sampler.md
+  - Options of every method: options.md
   - Scene sources and families: scene-sources.md
   - The frame loop from Python: frame-loop.md
   - Limits: limits.md

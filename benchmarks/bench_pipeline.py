@@ -40,7 +40,7 @@ METHOD = "biharmonic"
 
 
 def by_hand(scene, seed):
-    acquisition = sample(scene, sampler="knn", ratio=RATIO, rng=seed)
+    acquisition = sample(scene, "knn", ratio=RATIO, rng=seed)
     decoded = unpack_frame(pack_frame(acquisition, bits=8)).to_acquisition()
     return reconstruct(decoded, method=METHOD)[0]
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 
@@ -14,9 +15,9 @@ from sparsescan.container import pack_frame, unpack_frame
 from sparsescan.data import load_scene, parse_source
 from sparsescan.metrics import score
 from sparsescan.pipeline import STAGES, FrameError, FrameResult, run_frame, stream, summarise
-from sparsescan.sampling.grid import GridOptions, measure_grid
+from sparsescan.sampling.grid import GridOptions
 from sparsescan.sampling.previous import PreviousFrame
-from sparsescan.sampling.registry import SAMPLERS, Sampler
+from sparsescan.sampling.registry import SAMPLERS, Sampler, register
 
 SEQUENCE = "synthetic/planes-moving?frames=3&seed=1&shape=48x64"
 
@@ -31,7 +32,7 @@ def test_run_frame_is_the_library_steps_in_order_each_timed(scene):
     assert isinstance(result, FrameResult) and result.stages == STAGES
     assert result.total_s == pytest.approx(sum(result.latency.values()))
     assert result.fps == pytest.approx(1 / result.total_s)
-    by_hand = sample(scene, sampler="grid", ratio=0.2)
+    by_hand = sample(scene, "grid", ratio=0.2)
     packed = pack_frame(by_hand, bits=8)
     decoded = unpack_frame(packed).to_acquisition()
     depth, _ = reconstruct(decoded, method="biharmonic")
@@ -50,7 +51,7 @@ def test_without_the_container_the_reconstruction_is_from_the_acquisition_as_mea
     result = run_frame(scene, "random", "nearest", sampler_options={"ratio": 0.1}, rng=3, bits=None, scored=False)
     assert result.stages == ("sample", "reconstruct") and result.frame_bytes is None
     assert result.decoded is result.acquisition and result.scores == {} and "psnr_db" not in result.record()
-    depth, _ = reconstruct(sample(scene, sampler="random", ratio=0.1, rng=3), method="nearest")
+    depth, _ = reconstruct(sample(scene, "random", ratio=0.1, rng=3), method="nearest")
     np.testing.assert_array_equal(result.depth, depth)
 
 
@@ -61,11 +62,21 @@ def test_field_metrics_for_a_scene_in_metres(scene):
     assert run_frame(metres, "grid", "nearest", sampler_options={"ratio": 0.2}, field_metrics=False).field == {}
 
 
+@contextlib.contextmanager
+def registered(entry):
+    """``entry`` in the sampler registry for the block (an Acquisition is named after its entry)."""
+    register(entry)
+    try:
+        yield entry
+    finally:
+        del SAMPLERS[entry.name]
+
+
 def _recording_sampler(seen: list):
     """A temporal sampler (not registered) that keeps what the loop handed it and samples the grid."""
     def function(lidar, record, rng, previous):
         seen.append(previous)
-        return measure_grid(lidar, record, rng)
+        return SAMPLERS["grid"].function(lidar, record, rng)
 
     return Sampler("grid-recording", function, GridOptions, "none", "grid", False, help="test",
                    layout=SAMPLERS["grid"].layout, uses_previous=True)
@@ -79,7 +90,8 @@ def test_stream_hands_each_frame_the_previous_decoded_reconstruction_pose_and_ti
         pose[0, 3] = 0.5 * index  # the sensor moves 0.5 m along x per frame
         frames.append(dataclasses.replace(frame, pose=pose, timestamp=0.1 * index))
     seen: list = []
-    results = list(stream(frames, _recording_sampler(seen), "biharmonic", sampler_options={"ratio": 0.2}))
+    with registered(_recording_sampler(seen)) as entry:  # its frames are packed: the container reads its entry
+        results = list(stream(frames, entry, "biharmonic", sampler_options={"ratio": 0.2}))
     assert [result.index for result in results] == [0, 1, 2] and seen[0] is None
     for result, handed in zip(results[:-1], seen[1:], strict=True):
         assert isinstance(handed, PreviousFrame) and handed.index == result.index
@@ -94,7 +106,7 @@ def test_a_sampler_that_uses_no_previous_frame_samples_as_alone():
     frames = list(parse_source(SEQUENCE).frames())
     looped = [r.acquisition for r in stream(frames, "knn", sampler_options={"ratio": 0.2}, rng=4)]
     for frame, acquisition in zip(frames, looped, strict=True):
-        np.testing.assert_array_equal(acquisition.indices, sample(frame, sampler="knn", ratio=0.2, rng=4).indices)
+        np.testing.assert_array_equal(acquisition.indices, sample(frame, "knn", ratio=0.2, rng=4).indices)
 
 
 def test_an_int_seed_repeats_the_draws_a_generator_goes_on():
@@ -144,14 +156,15 @@ def test_a_failing_stage_is_a_frame_error_naming_the_stage_and_frame(scene):
     def broken(lidar, record, rng, previous):
         if previous is not None:
             raise ValueError("the scanner jammed")
-        return measure_grid(lidar, record, rng)
+        return SAMPLERS["grid"].function(lidar, record, rng)
 
     entry = Sampler("grid-broken", broken, GridOptions, "none", "grid", False, help="test",
                     layout=SAMPLERS["grid"].layout, uses_previous=True)
-    results = stream([scene, scene], entry, "nearest", sampler_options={"ratio": 0.2})
-    assert next(results).index == 0
-    with pytest.raises(FrameError, match="the scanner jammed") as info:
-        next(results)
+    with registered(entry):
+        results = stream([scene, scene], entry, "nearest", sampler_options={"ratio": 0.2})
+        assert next(results).index == 0
+        with pytest.raises(FrameError, match="the scanner jammed") as info:
+            next(results)
     assert info.value.stage == "sample" and info.value.index == 1 and isinstance(info.value, ValueError)
 
 

@@ -117,9 +117,11 @@ def configure_logging(level: int) -> Callable[[], None]:
 
 
 def _version_message() -> str:
-    try:
-        from . import _native  # noqa: F401 -- only whether the compiled kernel imports
-    except ImportError:
+    try:  # sparsescan.engine loads the compiled kernel and refuses a stale build
+        from .engine import native_available
+    except ImportError as exc:
+        raise SystemExit(f"Error: {exc}") from None
+    if not native_available():
         return "%(prog)s, version %(version)s (native kernel not built: numpy engine)"
     return "%(prog)s, version %(version)s"
 

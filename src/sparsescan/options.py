@@ -7,26 +7,32 @@ The registries (``sparsescan.sampling.registry``, ``sparsescan.reconstruct.regis
 record type per method (a sampler's is declared beside its function), and the CLI generates its
 options from the same declarations, so a choice is written once.
 
-Deprecated aliases (one release, NAMES.md): a record lists ``DEPRECATED = {"old": "new"}``;
-:meth:`OptionsRecord.from_options` renames an old keyword with a ``DeprecationWarning``.
+A record is the single source of its method's options: their defaults (real values, so that
+a signature, a CLI flag's ``[default: ...]`` and a docs table all show what runs), checks, help
+lines and which of them a sampler stores in ``Acquisition.params`` (:meth:`OptionsRecord.stored`).
+Deprecated keywords are renamed from the one table of :mod:`sparsescan.deprecation`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 import numbers
 from collections.abc import Mapping
 from typing import Any, ClassVar, Self, TypedDict
 
-from ._validate import short_repr, warn_at_caller
+from ._validate import short_repr
+from .deprecation import rename_deprecated
 
 #: What a field may hold, by the ``check`` name given to :func:`option`.
 CHECKS = ("any", "fraction", "positive", "nonnegative", "positive_int", "nonnegative_int", "choice", "flag",
           "text", "mapping")
 
-#: Renamings of one release (NAMES.md), shared by every record that has the new name.
-DEPRECATED_NAMES = {"shape": "neighbourhood", "representatives": "draw", "pilot_fraction": "alpha"}
+#: Whether a sampler stores a field in ``Acquisition.params``: always; never (how it ran, not what
+#: it measured: the engine, a solver's iteration cap); or only when it is not the default (an
+#: option added later, so that frames and results written before it existed read the same).
+STORED = ("always", "never", "unless_default")
 
 
 class OptionError(ValueError, TypeError):
@@ -46,19 +52,23 @@ class OptionDeclaration(TypedDict, total=False):
     choices: tuple[Any, ...]
     optional: bool
     cli: bool | str
+    stored: str
     maximum: int
 
 
 def option(default: Any = dataclasses.MISSING, *, help: str, check: str = "any", choices: tuple[Any, ...] = (),
-           optional: bool = False, cli: bool | str = True, maximum: int | None = None) -> Any:
+           optional: bool = False, cli: bool | str = True, stored: str = "always", maximum: int | None = None) -> Any:
     """A record field: ``check`` names the rule, ``choices`` the allowed values of a "choice",
     ``optional`` lets None through (the method picks), ``cli`` False keeps it off the command line
     (arrays, mappings) and a string names its flag where the field's own name would collide;
-    ``maximum`` bounds an integer count (a limit of :mod:`sparsescan.limits`)."""
+    ``stored`` (one of :data:`STORED`) whether a sampler records it in its params; ``maximum``
+    bounds an integer count (a limit of :mod:`sparsescan.limits`)."""
     if check not in CHECKS:
         raise ValueError(f"check must be one of {CHECKS}; got {check!r}")
+    if stored not in STORED:
+        raise ValueError(f"stored must be one of {STORED}; got {stored!r}")
     metadata = {"help": help, "check": check, "choices": tuple(choices), "optional": optional, "cli": cli,
-                "maximum": maximum}
+                "stored": stored, "maximum": maximum}
     if default is dataclasses.MISSING:
         return dataclasses.field(metadata=metadata)
     return dataclasses.field(default=default, metadata=metadata)
@@ -129,8 +139,6 @@ _REAL_RANGES = {"fraction": " in (0, 1)", "positive": " > 0", "nonnegative": " >
 class OptionsRecord:
     """Base of the options records (each a ``@dataclass(frozen=True)``)."""
 
-    #: Old keyword -> new field, accepted with a DeprecationWarning for one release.
-    DEPRECATED: ClassVar[Mapping[str, str]] = {}
     # Declared (not set) so that type checkers see every record as a dataclass, which each
     # subclass is (``@dataclass(frozen=True)`` sets it); the base itself is none.
     __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
@@ -160,32 +168,74 @@ class OptionsRecord:
         return tuple(name for name, _ in cls._plan()[0])
 
     @classmethod
-    def from_options(cls, options: Mapping[str, Any], *, owner: str, names: frozenset[str] | None = None) -> Self:
-        """The record of ``options``; an unknown keyword is refused naming what ``owner`` takes."""
-        _, all_names, required = cls._plan()
-        names = all_names if names is None else names
-        # A frame loop asks for the same options frame after frame: a record (frozen) is checked
-        # once per distinct set of plain values given under their own names, and shared.
-        own_names = names.issuperset(options)
-        key = _record_key(cls, names, options) if own_names else None
-        record = _RECORDS.get(key) if key is not None else None
-        if record is not None:
-            return record  # type: ignore[return-value]
-        if not own_names:
-            options = rename_deprecated(options, cls.DEPRECATED)
+    def from_options(cls, options: Mapping[str, Any], *, owner: str) -> Self:
+        """The record of ``options``; an unknown keyword is refused naming what ``owner`` takes.
+
+        Parameters
+        ----------
+        options : mapping
+            Keyword options; a deprecated name (:mod:`sparsescan.deprecation`) is renamed with a
+            DeprecationWarning.
+        owner : str
+            Who takes them, for the messages ("sampler 'knn'").
+
+        Returns
+        -------
+        OptionsRecord
+            The checked record.
+
+        Raises
+        ------
+        OptionError
+            An option the record does not take, or a required one missing.
+        ValueError, TypeError
+            A value outside what its field allows (naming it).
+        """
+        _, names, required = cls._plan()
+        if not names.issuperset(options):
+            options = rename_deprecated(options, names)
             unknown = sorted(set(options) - names)
             if unknown:
                 raise OptionError(f"{owner} does not take {', '.join(unknown)}; it takes "
-                                f"{', '.join(cls.field_names()) or 'no options'}")
+                                  f"{', '.join(cls.field_names()) or 'no options'}")
         missing = [name for name in required if name not in options]
         if missing:
             raise OptionError(f"{owner} needs {', '.join(missing)}")
-        record = cls(**options)
-        if key is not None:
-            if len(_RECORDS) >= _RECORDS_KEPT:
-                _RECORDS.clear()
-            _RECORDS[key] = record
-        return record
+        return cls(**options)
+
+    @classmethod
+    def signature(cls) -> inspect.Signature:
+        """The keyword signature these options make, generated from the fields.
+
+        Returns
+        -------
+        inspect.Signature
+            Keyword-only parameters with the fields' defaults (none for a required one) and types.
+        """
+        return inspect.Signature([
+            inspect.Parameter(item.name, inspect.Parameter.KEYWORD_ONLY, annotation=item.type,
+                              default=inspect.Parameter.empty if item.default is dataclasses.MISSING else item.default)
+            for item in dataclasses.fields(cls)])
+
+    @classmethod
+    def require(cls, record: object, *, owner: str) -> None:
+        """Refuse anything but a record of this type, for a method that trusts its checked record.
+
+        Parameters
+        ----------
+        record : object
+            What the method was handed.
+        owner : str
+            The method, for the message ("sampler 'knn'").
+
+        Raises
+        ------
+        OptionError
+            When ``record`` is no ``cls``.
+        """
+        if not isinstance(record, cls):
+            raise OptionError(f"{owner} runs with a {cls.__name__} record (its entry's options_from, or the "
+                              f"keyword function: sparsescan.sample / reconstruct); got {type(record).__name__}")
 
     def as_kwargs(self) -> dict[str, Any]:
         """The options as keyword arguments (a new shallow dict: no deep copy of arrays)."""
@@ -195,36 +245,62 @@ class OptionsRecord:
             object.__setattr__(self, "_kwargs", kwargs)  # the record is frozen: computed once
         return dict(kwargs)
 
+    def stored(self) -> dict[str, Any]:
+        """The options a sampler records in ``Acquisition.params``, by each field's ``stored``.
 
-_RECORDS: dict[tuple[Any, ...], OptionsRecord] = {}
-_RECORDS_KEPT = 256
-#: Values a shared record may be keyed on: immutable, and told apart by type (True == 1 == 1.0).
-_PLAIN = (str, int, float, bool, type(None))
+        Returns
+        -------
+        dict
+            Field name -> value (a new dict).
+        """
+        stored = self.__dict__.get("_stored")
+        if stored is None:
+            rules = type(self).__dict__.get("_STORED_RULES")
+            if rules is None:  # (name, keep always, default) of the stored fields: once per class
+                rules = tuple((item.name, item.metadata["stored"] == "always", item.default)
+                              for item in dataclasses.fields(self) if item.metadata["stored"] != "never")
+                type.__setattr__(type(self), "_STORED_RULES", rules)
+            values = self.__dict__
+            stored = {name: values[name] for name, always, default in rules if always or values[name] != default}
+            object.__setattr__(self, "_stored", stored)
+        return dict(stored)
 
 
-def _record_key(cls: type, names: frozenset[str], options: Mapping[str, Any]) -> tuple[Any, ...] | None:
-    """(record type, names taken, (name, type, value) in order) when every value is plain, else None."""
-    key: list[Any] = [cls, names]
-    for name, value in options.items():
-        kind = type(value)
-        if kind not in _PLAIN:
-            return None
-        key.append((name, kind, value))
-    return tuple(key)
+#: What each check allows, as the docs table says it.
+_ALLOWED = {"any": "any", "fraction": "in (0, 1)", "positive": "> 0", "nonnegative": ">= 0",
+            "positive_int": "integer >= 1", "nonnegative_int": "integer >= 0", "flag": "true or false",
+            "text": "text", "mapping": "mapping"}
 
 
-def rename_deprecated(options: Mapping[str, Any], aliases: Mapping[str, str]) -> dict[str, Any]:
-    """``options`` with each deprecated keyword renamed to its new name (a DeprecationWarning each);
-    giving both the old and the new name is an error."""
-    out = dict(options)
-    for old, new in aliases.items():
-        if old in out:
-            if new in out:
-                raise OptionError(f"give {new}= only; {old}= is its deprecated alias")
-            warn_at_caller(f"{old}= is deprecated and will be removed in the next release; use {new}=",
-                           DeprecationWarning)
-            out[new] = out.pop(old)
-    return out
+def options_table(record: type[OptionsRecord]) -> str:
+    """The Markdown table of ``record``'s options: name, default, what is allowed, whether a
+    sampler stores it, and the help line, all read from the declarations (the docs site's
+    options page is built from it).
+
+    Parameters
+    ----------
+    record : type
+        An options record.
+
+    Returns
+    -------
+    str
+        A Markdown table (a line saying there are none for a record without fields).
+    """
+    items = dataclasses.fields(record)
+    if not items:
+        return "No options.\n"
+    lines = ["| option | default | allowed | stored | description |", "| --- | --- | --- | --- | --- |"]
+    for item in items:
+        meta = item.metadata
+        default = "required" if item.default is dataclasses.MISSING else f"`{item.default!r}`"
+        allowed = (" \\| ".join(f"`{choice!r}`" for choice in meta["choices"]) if meta["check"] == "choice"
+                   else _ALLOWED[meta["check"]])
+        if meta["optional"]:
+            allowed += " or `None`"
+        stored = {"always": "yes", "never": "no", "unless_default": "unless default"}[meta["stored"]]
+        lines.append(f"| `{item.name}` | {default} | {allowed} | {stored} | {meta['help']} |")
+    return "\n".join(lines) + "\n"
 
 
 def cli_fields(record: type[OptionsRecord]) -> list[dataclasses.Field[Any]]:
@@ -233,5 +309,5 @@ def cli_fields(record: type[OptionsRecord]) -> list[dataclasses.Field[Any]]:
             if item.metadata.get("cli", True) is not False]
 
 
-__all__ = ["CHECKS", "DEPRECATED_NAMES", "OptionDeclaration", "OptionError", "OptionsRecord", "check_field", "cli_fields", "option",
-           "rename_deprecated"]
+__all__ = ["CHECKS", "STORED", "OptionDeclaration", "OptionError", "OptionsRecord", "check_field", "cli_fields",
+           "option", "options_table"]
