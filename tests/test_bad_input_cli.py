@@ -162,7 +162,9 @@ def _hostile_cases(add) -> None:
     for verb, build in outputs.items():
         suffix = suffixes[verb]
         add(verb, lambda c, o, b=build, s=suffix: b(c, _link(o, "x" + s, c["hostile"]["elsewhere"])), "output-link")
-        add(verb, lambda c, o, b=build, s=suffix: b(c, _link(o, "x" + s, o / "nowhere" / "y")), "output-dangling-link")
+        # a dangling link into another folder that exists: followed, it would create a file there
+        add(verb, lambda c, o, b=build, s=suffix: b(c, _link(o, "x" + s, c["hostile"]["elsewhere-folder"] / f"new{s}")),
+            "output-dangling-link")
         add(verb, lambda c, o, b=build: b(c, str(o / ("x" * 5000 + ".png"))), "output-name-5000-characters")
     for verb, suffix in (("unpack", ".npz"), ("pack", ".ssf"), ("reconstruct", ".npy")):
         add(verb, lambda c, o, b=outputs[verb], s=suffix: b(c, str(c["hostile"][f"pipe{s}"])), "output-pipe")
@@ -176,8 +178,8 @@ def _hostile_cases(add) -> None:
                             ("pipe", lambda c, o: str(c["hostile"]["pipe.sqlite"])),
                             ("link", lambda c, o: _link(o, "s.sqlite", c["hostile"]["elsewhere"]))):
             add(verb, lambda c, o, s=spec, st=store: [*s(c), "--store", st(c, o)], f"store-{name}")
-    add("report", lambda c, o: ["report", str(c["stores"]["npz"]), "-o", ""], "output-empty-name")
-    add("report", lambda c, o: ["report", str(c["stores"]["npz"]), "-o",
+    add("report", lambda c, o: ["report", str(c["stores"]["sound"]), "-o", ""], "output-empty-name")
+    add("report", lambda c, o: ["report", str(c["stores"]["sound"]), "-o",
                                 _link(o, "r", c["hostile"]["elsewhere-folder"])], "output-link-to-folder")
     add("reproduce", lambda c, o: ["reproduce", "table1", "--quick", "--report", "", "--store",
                                    str(o / "s.sqlite")], "report-empty-name")

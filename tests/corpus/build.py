@@ -270,6 +270,9 @@ def _damaged_stores(folder: Path, spec: Path, stores: dict[str, Path]) -> None:
 
     sound = folder / "store-sound.sqlite"
     run_serial(load_spec(spec), sound)
+    with contextlib.closing(sqlite3.connect(sound)) as db:
+        db.execute("PRAGMA journal_mode=DELETE")  # so that reading it creates no -wal or -shm beside it
+    stores["sound"] = sound
     for name, statement in STORE_DAMAGE.items():
         path = folder / f"store-{name}.sqlite"
         shutil.copy(sound, path)
