@@ -343,3 +343,64 @@ def test_a_folder_of_frames_streams_its_maps_and_names_each_entry_it_skips(tmp_p
     assert [line.split("skipped ")[1] for line in skipped] == [
         "'b.png': a named pipe", "'c.npy': a loop of symbolic links", "'d.npy': a link to a device"]
     assert seconds < CASE_SECONDS
+
+
+#: Extreme values every numeric option is tried with (issue 23: overflows to inf or 0, huge ints).
+EXTREME_FLOATS = ("inf", "-inf", "nan", "0", "-1", "5e-324", "1e308")
+EXTREME_INTS = ("0", "-1", str(2**31), str(2**63), "9" * 400)
+
+
+def _numeric_option_cases():
+    """(argv prefix, flag, value) for every numeric option of sample, run and stream that the
+    registries generate, given to a sampler or reconstructor that takes it, and for the
+    hand-written numeric options of budget, timing, pack and stream."""
+    from sparsescan.commands.common import RECONSTRUCTOR_OPTIONS, SAMPLER_OPTIONS
+
+    tiny_run = ["--ratio", "0.2"]
+    cases = []
+    for option in SAMPLER_OPTIONS + RECONSTRUCTOR_OPTIONS:
+        check = option.field.metadata["check"]
+        if check not in ("fraction", "positive", "nonnegative", "positive_int", "nonnegative_int"):
+            continue  # choices, flags and text are refused by click or the record by name
+        values = EXTREME_INTS if check.endswith("_int") else EXTREME_FLOATS
+        owner = option.owners[0]
+        if option in SAMPLER_OPTIONS:
+            prefix = ["sample", SCENE, "--sampler", owner, *tiny_run]
+        else:
+            prefix = ["run", SCENE, "--sampler", "grid", *tiny_run, "--reconstructor", owner]
+            if owner.startswith(("admm", "l1-tv2")) and option.name != "max_iterations":
+                prefix += ["--max-iterations", "3"]
+        cases += [pytest.param(prefix, option.flag, value, id=f"{prefix[0]}-{owner}-{option.flag}={value[:12]}")
+                  for value in values]
+    for prefix, flags in ((["budget"], {"--bits": EXTREME_INTS, "--alpha": EXTREME_FLOATS}),
+                          (["timing", SCENE, "--sampler", "grid", "--ratio", "0.2"],
+                           {"--fps": EXTREME_FLOATS, "--settle-us": EXTREME_FLOATS}),
+                          (["stream", "synthetic/planes-moving?frames=2&shape=24x32", "--ratio", "0.2"],
+                           {"--fps": EXTREME_FLOATS, "--bits": EXTREME_INTS}),
+                          (["sample", SCENE], {"--ratio": EXTREME_FLOATS, "--seed": EXTREME_INTS}),
+                          (["pack", SCENE, "--ratio", "0.2", "-o", "f.ssf"], {"--bits": EXTREME_INTS}),
+                          (["reproduce", "table1", "--quick", "--store", "s.sqlite"],
+                           {"--jobs": EXTREME_INTS, "--dask-workers": EXTREME_INTS}),
+                          (["data", "fetch", "Aloe", "--data-dir", "data", "--mirror", "http://127.0.0.1:9/"],
+                           {"--timeout": EXTREME_FLOATS, "--deadline": EXTREME_FLOATS})):
+        cases += [pytest.param(prefix, flag, value, id=f"{prefix[0]}{flag}={value[:12]}")
+                  for flag, values in flags.items() for value in values]
+    return cases
+
+
+@pytest.mark.parametrize("prefix, flag, value", _numeric_option_cases())
+def test_every_numeric_option_at_any_value_gives_a_result_or_one_error_line(tmp_path, monkeypatch, prefix, flag,
+                                                                           value):
+    monkeypatch.chdir(tmp_path)
+    argv = [*prefix, flag, value]
+    result, seconds = _invoke_bounded(argv)
+    assert not isinstance(result.exception, Exception) or isinstance(result.exception, SystemExit), (
+        f"{_shown(argv)}: {type(result.exception).__name__}: {str(result.exception)[:300]}")
+    assert "Traceback" not in result.output
+    assert seconds < CASE_SECONDS, f"{_shown(argv)} took {seconds:.1f} s"
+    if result.exit_code != 0:
+        lines = [line for line in result.stderr.splitlines() if line.strip()]
+        errors = [line for line in lines if line.startswith("Error:")]
+        assert len(errors) == 1 and lines[-1] == errors[0], f"{_shown(argv)}: not one error line:\n{result.stderr}"
+        assert len(errors[0]) <= MAX_ERROR_LINE
+        assert list(tmp_path.iterdir()) == [], f"{_shown(argv)} failed and left {list(tmp_path.iterdir())}"

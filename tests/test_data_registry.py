@@ -146,8 +146,7 @@ def test_fetch_refuses_files_whose_checksum_mismatches(tmp_path, data_dir):
     target = tmp_path / "data"
     with pytest.raises(ChecksumError, match=r"disp1\.png .*sha256.*refusing"):
         fetch_scene("Art", data_dir=target, mirror=mirror)
-    assert not (target / "middlebury").exists()
-    assert list(target.iterdir()) == []
+    assert not target.exists()  # as it was: a failed first fetch leaves no empty data directory
 
 
 def test_fetch_refuses_a_member_of_the_wrong_size_before_extracting_it(tmp_path, data_dir):

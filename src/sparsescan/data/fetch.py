@@ -10,6 +10,7 @@ whose files are already present with the right checksums is skipped.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import shutil
@@ -95,18 +96,26 @@ def fetch_scene(name: str, *, data_dir: str | os.PathLike[str] | None = None, mi
         logger.debug("%s: already present and intact in %s", entry.name, target)
         return FetchResult(name=entry.name, directory=target, status="present")
     logger.info("%s: downloading %s", entry.name, url)
+    created = not root.exists()
     root.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".sparsescan-fetch-", dir=root) as scratch:
-        archive = Path(scratch, "archive.zip")
-        _download(url, archive, timeout=timeout, deadline=deadline, max_bytes=archive_byte_bound(entry),
-                  opener=opener or urllib.request.urlopen)
-        if entry.archive_sha256 is not None and sha256_file(archive) != entry.archive_sha256:
-            raise ChecksumError(f"archive {url} has sha256 {sha256_file(archive)}; expected {entry.archive_sha256}")
-        extracted = Path(scratch, "extracted")
-        _extract_verified(archive, entry, extracted, url=url)
-        target.mkdir(parents=True, exist_ok=True)
-        for file in entry.files:
-            os.replace(extracted / file.name, target / file.name)  # same file system: atomic
+    try:
+        with tempfile.TemporaryDirectory(prefix=".sparsescan-fetch-", dir=root) as scratch:
+            archive = Path(scratch, "archive.zip")
+            _download(url, archive, timeout=timeout, deadline=deadline, max_bytes=archive_byte_bound(entry),
+                      opener=opener or urllib.request.urlopen)
+            if entry.archive_sha256 is not None and sha256_file(archive) != entry.archive_sha256:
+                raise ChecksumError(f"archive {url} has sha256 {sha256_file(archive)}; "
+                                    f"expected {entry.archive_sha256}")
+            extracted = Path(scratch, "extracted")
+            _extract_verified(archive, entry, extracted, url=url)
+            target.mkdir(parents=True, exist_ok=True)
+            for file in entry.files:
+                os.replace(extracted / file.name, target / file.name)  # same file system: atomic
+    except BaseException:
+        if created:  # a failed first fetch leaves no empty data directory behind
+            with contextlib.suppress(OSError):
+                root.rmdir()
+        raise
     logger.info("%s: %d files checked (sha256) and in place in %s", entry.name, len(entry.files), target)
     return FetchResult(name=entry.name, directory=target, status="fetched", url=url)
 

@@ -124,10 +124,14 @@ class Reconstructor:
         check_samples(acquisition)
         check_memory(*acquisition.shape, stage=self.name, what=f"{self.name} reconstruction")
         options = record.as_kwargs()
-        depth, info = self.function(acquisition, callback=callback, **self.fixed, **options)
+        given = ", ".join(f"{name}={short_repr(value)}" for name, value in options.items()
+                          if isinstance(value, (int, float, str)))
+        try:
+            depth, info = self.function(acquisition, callback=callback, **self.fixed, **options)
+        except ArithmeticError as exc:  # a penalty that underflows to 0 (penalty_decay=5e-324), ...
+            raise ValueError(f"{self.name} diverged: {type(exc).__name__} ({exc}) with {given}; use weights and "
+                             "penalties nearer the defaults") from None
         if not np.isfinite(depth).all():
-            given = ", ".join(f"{name}={short_repr(value)}" for name, value in options.items()
-                              if isinstance(value, (int, float, str)) and value is not None)
             raise ValueError(f"{self.name} diverged: {int(np.count_nonzero(~np.isfinite(depth)))} pixels of its "
                              f"estimate are not finite ({given}); use smaller weights or penalties")
         return depth, info
