@@ -54,6 +54,7 @@ nav:
   - The frame loop from Python: frame-loop.md
   - Limits: limits.md
   - The frame container (.ssf): container.md
+  - Sequences and temporal sampling: sequences.md
   - The native kernel: kernel.md
   - The Rust workspace: native.md
   - API reference:

@@ -26,6 +26,7 @@ BENCHMARKS = {
     "realtime": ("bench_realtime.py", ["--quick"], []),
     "pipeline": ("bench_pipeline.py", ["--quick"], []),
     "kitti": ("bench_kitti.py", ["--quick"], []),
+    "sequences": ("bench_sequences.py", ["--quick"], ["--ablation", "--streaming-tau"]),
     "import": ("bench_import.py", ["--runs", "5"], []),
     "memory": ("bench_memory.py", ["--sizes", "128", "384"], []),
 }

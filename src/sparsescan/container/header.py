@@ -28,7 +28,7 @@ MAX_SAMPLES = MAX_FRAME_SAMPLES
 #: The longest metadata (UTF-8 JSON) a header may carry.
 MAX_METADATA_BYTES = 4096
 MIN_BITS, MAX_BITS = 1, 16
-PATTERN_CODES = {"none": 0, "representatives": 1, "full": 2}
+PATTERN_CODES = {"none": 0, "representatives": 1, "full": 2, "predicted": 3}
 _PATTERN_NAMES = {code: name for name, code in PATTERN_CODES.items()}
 #: The largest well-formed frame: metadata at its cap, a full N-bit map and MAX_SAMPLES samples of 16 bits.
 MAX_FRAME_BYTES = HEADER_BYTES + MAX_METADATA_BYTES + (MAX_PIXELS + MAX_SAMPLES * MAX_BITS + 7) // 8 + CRC_BYTES
@@ -133,7 +133,7 @@ def check_header(header: FrameHeader, length: int) -> str:
     Returns
     -------
     str
-        Its pattern kind's name: "none", "representatives" or "full".
+        Its pattern kind's name: "none", "representatives", "full" or "predicted".
 
     Raises
     ------
@@ -161,12 +161,13 @@ def check_header(header: FrameHeader, length: int) -> str:
     expected_pattern = {"none": 0, "full": size}.get(kind)
     if expected_pattern is not None and header.pattern_bits != expected_pattern:
         raise FrameFormatError(f"pattern '{kind}' has {expected_pattern} pattern bits; the header says {header.pattern_bits}")
+    # A "predicted" frame stores no pattern, or (a frame with nothing to predict from) k-NN's S_eta.
     if kind == "representatives" and not 1 <= header.pattern_bits <= size:
         raise FrameFormatError(f"an S_eta bitmap must have 1..{size} bits; the header says {header.pattern_bits}")
     if header.frame_bytes != length:
         what = "truncated payload" if header.frame_bytes > length else "trailing bytes after the payload"
         raise FrameFormatError(f"{what}: the header implies {header.frame_bytes} bytes, the frame has {length}")
-    if kind == "representatives" and header.pattern_bits > header.sample_count:
+    if kind in ("representatives", "predicted") and header.pattern_bits > header.sample_count:
         raise FrameFormatError(f"an S_eta bitmap of {header.pattern_bits} bits has as many pilot samples, more "
                                f"than the header's {header.sample_count} samples")
     return kind

@@ -124,6 +124,16 @@ def read_kitti_bin(path: StrPath) -> PointCloud:
     TypeError
         When ``path`` is neither a str nor an os.PathLike.
     """
+    raw = read_kitti_bin_array(path).astype(np.float64)
+    return PointCloud(xyz=raw[:, :3], reflectance=raw[:, 3], source=str(path),
+                      metadata={"format": "kitti-bin"})
+
+
+def read_kitti_bin_array(path: StrPath) -> NDArray[np.float32]:
+    """A KITTI Velodyne scan as the file holds it: (N, 4) float32 x, y, z (metres), reflectance;
+    what :func:`read_kitti_bin` reads, with the same checks (the size before anything is read: a
+    multiple of 16 bytes, not empty, at most MAX_POINTS points; then finite coordinates) and
+    the same errors (:class:`SceneNotFoundError`, :class:`CorruptFileError`)."""
     path = _existing(path, what="KITTI .bin scan")
     size = path.stat().st_size
     if size % KITTI_BIN_POINT_BYTES:
@@ -134,9 +144,14 @@ def read_kitti_bin(path: StrPath) -> PointCloud:
     count = _check_count(size // KITTI_BIN_POINT_BYTES, path=path, what="KITTI .bin scan")
     if count == 0:
         raise CorruptFileError(f"KITTI .bin scan {path} is empty")
-    raw = np.fromfile(path, dtype="<f4", count=count * 4).reshape(count, 4)
-    return PointCloud(xyz=raw[:, :3], reflectance=raw[:, 3], source=str(path),
-                      metadata={"format": "kitti-bin"})
+    raw = np.fromfile(path, dtype="<f4", count=count * 4).reshape(count, 4).astype(np.float32, copy=False)
+    bad = ~np.isfinite(raw[:, :3]).all(axis=1)
+    if bad.any():
+        raise CorruptFileError(
+            f"point {int(np.flatnonzero(bad)[0])} in {path} has a NaN or infinite coordinate "
+            f"({int(bad.sum())} such points); every x, y, z must be finite"
+        )
+    return raw
 
 
 # --------------------------------------------------------------------------------------------
@@ -372,4 +387,4 @@ def write_ply(path: StrPath, xyz: ArrayLike, *, properties: Mapping[str, ArrayLi
     return path
 
 
-__all__ = ["MAX_POINTS", "PointCloud", "read_kitti_bin", "read_ply", "read_pcd", "read_point_cloud", "write_ply"]
+__all__ = ["MAX_POINTS", "PointCloud", "read_kitti_bin", "read_kitti_bin_array", "read_ply", "read_pcd", "read_point_cloud", "write_ply"]

@@ -26,6 +26,8 @@ from .oracle import OracleOptions, oracle_sampler
 from .random import RandomOptions, random_sampler
 from .sampler import PatternLayout, Sampler
 from .streaming import KnnStreamingOptions, knn_streaming_sampler
+from .temporal import TemporalOptions, temporal_sampler
+from .temporal_knn import TemporalKnnOptions, temporal_knn_sampler
 from .twostage import TwoStageOptions, twostage_rgb_sampler, twostage_sampler
 
 SAMPLERS: dict[str, Sampler] = {}
@@ -57,7 +59,7 @@ def register(entry: Sampler) -> Sampler:
 
 
 for _entry in (grid_sampler, random_sampler, jittered_sampler, oracle_sampler, knn_sampler, knn_additive_sampler,
-               knn_streaming_sampler, twostage_sampler, twostage_rgb_sampler):
+               knn_streaming_sampler, temporal_sampler, temporal_knn_sampler, twostage_sampler, twostage_rgb_sampler):
     register(_entry)
 
 
@@ -104,5 +106,6 @@ def all_option_fields() -> dict[str, tuple[tuple[str, Field[Any]], ...]]:
 
 
 __all__ = ["GridOptions", "JitteredOptions", "KnnAdditiveOptions", "KnnOptions", "KnnStreamingOptions",
-           "OracleOptions", "PatternLayout", "RandomOptions", "SAMPLERS", "Sampler", "TwoStageOptions",
+           "OracleOptions", "PatternLayout", "RandomOptions", "SAMPLERS", "Sampler", "TemporalKnnOptions",
+           "TemporalOptions", "TwoStageOptions",
            "all_option_fields", "register", "sampler"]

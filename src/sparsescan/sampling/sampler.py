@@ -92,6 +92,10 @@ class Sampler:
     #: A temporal sampler: its function takes (lidar, record, rng, previous), ``previous`` being the
     #: frame loop's :class:`~sparsescan.sampling.previous.PreviousFrame` (None on a first frame).
     uses_previous: bool = False
+    #: How a receiver rebuilds a "predicted" pattern: ``replan(shape, params, pattern_code,
+    #: previous=, pose=, timestamp=) -> flat indices``, from its previous decoded frame and the
+    #: current pose (or, for a frame the planner could not predict, from its stored S_eta).
+    replan: Callable[..., Any] | None = None
     option_names: frozenset[str] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -101,9 +105,12 @@ class Sampler:
         if self.memory_model not in MEMORY_MODELS:
             raise ValueError(f"sampler {self.name!r}: memory_model must be one of {MEMORY_MODELS}; "
                              f"got {self.memory_model!r}")
-        if (self.layout is None) != (self.pattern_kind == "full"):
+        if (self.layout is None) != (self.pattern_kind in ("full", "predicted")):
             raise ValueError(f"sampler {self.name!r}: a layout rebuilds the positions of patterns 'none' "
-                             "and 'representatives'; an irregular ('full') pattern stores its own map")
+                             "and 'representatives'; an irregular ('full') pattern stores its own map, a "
+                             "'predicted' one is rebuilt by replan")
+        if (self.replan is None) == (self.pattern_kind == "predicted"):
+            raise ValueError(f"sampler {self.name!r}: a predicted pattern (and only one) is rebuilt by replan")
         if not (isinstance(self.options, type) and issubclass(self.options, OptionsRecord)):
             raise TypeError(f"sampler {self.name!r}: options must be an OptionsRecord dataclass")
         if self.ratio_option not in self.options.field_names():
