@@ -8,14 +8,11 @@ pattern code (``layout``), how an experiment budget enters its options, and its 
 
 ``sparsescan.sample``, the CLI (its ``--sampler`` choices and every sampler option), experiment
 specs and trials, ``budget``, ``timing``, the frame container and the reports read this table;
-nothing else lists samplers. Adding a sampler is one file plus one line in the list below
-(docs/adding-a-sampler.md).
+nothing else lists samplers. Adding a sampler is one file plus three lines here: its import, its
+name in the list below, its record in ``__all__`` (docs/adding-a-sampler.md).
 """
 
 from __future__ import annotations
-
-from dataclasses import Field
-from typing import Any
 
 from .._validate import add_entry
 from ..budget import register_memory_model
@@ -87,25 +84,6 @@ def sampler(name: str) -> Sampler:
         raise ValueError(f"sampler must be one of {', '.join(SAMPLERS)}; got {name!r}") from None
 
 
-def all_option_fields() -> dict[str, tuple[tuple[str, Field[Any]], ...]]:
-    """Each option name any sampler takes, with the dataclass fields that declare it (first wins
-    for help text); the CLI builds one option per name.
-
-    Returns
-    -------
-    dict
-        Option name -> ((sampler name, dataclass field), ...).
-    """
-    import dataclasses
-
-    out: dict[str, list[tuple[str, Field[Any]]]] = {}
-    for entry in SAMPLERS.values():
-        for item in dataclasses.fields(entry.options):
-            out.setdefault(item.name, []).append((entry.name, item))
-    return {name: tuple(items) for name, items in out.items()}
-
-
 __all__ = ["GridOptions", "JitteredOptions", "KnnAdditiveOptions", "KnnOptions", "KnnStreamingOptions",
            "OracleOptions", "PatternLayout", "RandomOptions", "SAMPLERS", "Sampler", "TemporalKnnOptions",
-           "TemporalOptions", "TwoStageOptions",
-           "all_option_fields", "register", "sampler"]
+           "TemporalOptions", "TwoStageOptions", "register", "sampler"]
