@@ -26,13 +26,13 @@ STAGES = {
 }
 _SCENE = "scene = load_scene(f'synthetic/planes?shape={N}x{N}')"
 for _sampler in ("grid", "knn", "oracle"):
-    STAGES[f"sample:{_sampler}"] = (_SCENE, f"acq = sample(scene, sampler='{_sampler}', ratio=0.2, rng=0)"
-                                    if _sampler != "grid" else "acq = sample(scene, sampler='grid', ratio=0.2)")
+    STAGES[f"sample:{_sampler}"] = (_SCENE, f"acq = sample(scene, '{_sampler}', ratio=0.2, rng=0)"
+                                    if _sampler != "grid" else "acq = sample(scene, 'grid', ratio=0.2)")
 for _method, _options in (("nearest", ""), ("linear", ""), ("cubic", ""), ("biharmonic", ""),
                           ("l1-tv2", ", max_iterations=5"), ("l1-tv2-diag", ", max_iterations=5"),
                           ("admm-wt", ", max_iterations=3"), ("admm-wtct", ", max_iterations=3")):
     STAGES[f"reconstruct:{_method}"] = (
-        _SCENE + "; acq = sample(scene, sampler='knn', ratio=0.2, rng=0)",
+        _SCENE + "; acq = sample(scene, 'knn', ratio=0.2, rng=0)",
         f"depth, info = reconstruct(acq, method='{_method}'{_options})")
 
 _RUNNER = """
