@@ -218,6 +218,21 @@ def build_corpus(folder: Path) -> dict[str, dict[str, Path]]:
         path.write_bytes(data)
         stores[name] = path
 
+    # KITTI depth-completion files (`complete`): a good sparse map, one with no return, a colour image.
+    from sparsescan.data.kitti_depth_png import write_depth_png
+
+    good_depth = write_depth_png(folder / "valid-depth.png", np.where(np.arange(48 * 64).reshape(48, 64) % 7 == 0,
+                                                                      12.5, np.nan))
+    put_scene("no-returns-depth", ".png", b"")
+    write_depth_png(scenes["no-returns-depth"], np.full((48, 64), np.nan))
+    import imageio.v3 as iio
+
+    iio.imwrite(folder / "scene-colour.png", np.zeros((48, 64, 3), dtype=np.uint8))
+    scenes["colour-png"] = folder / "scene-colour.png"
+    iio.imwrite(folder / "scene-small-colour.png", np.zeros((8, 8, 3), dtype=np.uint8))
+    scenes["small-colour-png"] = folder / "scene-small-colour.png"
+
+    # issue 23: a member twice, hostile frame params, a sound spec and store, damaged stores
     samples["duplicate-member"] = _npz(folder / "samples-duplicate-member.npz", {
         "shape": _npy_bytes(np.array(acq.shape)), "indices": _npy_bytes(acq.indices), "values": _npy_bytes(acq.values)})
     with warnings.catch_warnings():
@@ -235,7 +250,8 @@ def build_corpus(folder: Path) -> dict[str, dict[str, Path]]:
         f'"synthetic/planes?seed={seed}&shape=24x32"' for seed in range(1001)) + "]"), encoding="utf-8")
     _damaged_stores(folder, specs["valid"], stores)
     return {"samples": samples, "frames": frames, "scenes": scenes, "specs": specs, "stores": stores,
-            "valid": {"samples": good_samples, "frame": good_frame}, "hostile": _hostile(folder)}
+            "valid": {"samples": good_samples, "frame": good_frame, "depth_png": good_depth},
+            "hostile": _hostile(folder)}
 
 
 #: A spec of one trial that runs in well under a second (nearest on the grid of the tiny scene).

@@ -13,10 +13,11 @@ from .admm import ADMM_WT, ADMM_WTCT, AdmmWTCTOptions, AdmmWTOptions
 from .biharmonic import BIHARMONIC, BiharmonicOptions
 from .interpolate import CUBIC, LINEAR, NEAREST
 from .l1_tv2 import L1_TV2, L1_TV2_DIAG, L1TV2Options
+from .morphological import MORPHOLOGICAL, MorphologicalOptions
 from .reconstructor import NoOptions, Reconstructor
 
 RECONSTRUCTORS: dict[str, Reconstructor] = {entry.name: entry for entry in (
-    NEAREST, LINEAR, CUBIC, BIHARMONIC, L1_TV2, L1_TV2_DIAG, ADMM_WT, ADMM_WTCT)}
+    NEAREST, LINEAR, CUBIC, BIHARMONIC, MORPHOLOGICAL, L1_TV2, L1_TV2_DIAG, ADMM_WT, ADMM_WTCT)}
 
 #: Every reconstructor name, in the registry's order.
 METHODS = tuple(RECONSTRUCTORS)
@@ -44,5 +45,5 @@ def reconstructor(name: str) -> Reconstructor:
     return RECONSTRUCTORS[name]
 
 
-__all__ = ["AdmmWTCTOptions", "AdmmWTOptions", "BiharmonicOptions", "L1TV2Options", "METHODS", "NoOptions",
-           "RECONSTRUCTORS", "Reconstructor", "reconstructor"]
+__all__ = ["AdmmWTCTOptions", "AdmmWTOptions", "BiharmonicOptions", "L1TV2Options", "METHODS", "MorphologicalOptions",
+           "NoOptions", "RECONSTRUCTORS", "Reconstructor", "reconstructor"]
