@@ -183,6 +183,11 @@ def _hostile_cases(add) -> None:
     for verb, suffix in (("unpack", ".npz"), ("pack", ".ssf"), ("reconstruct", ".npy")):
         add(verb, lambda c, o, b=outputs[verb], s=suffix: b(c, str(c["hostile"][f"pipe{s}"])), "output-pipe")
     add("pack", lambda c, o: outputs["pack"](c, _link(o, "null.ssf", "/dev/null")), "output-link-to-dev-null")
+    complete = lambda c, sparse, target: ["complete", sparse, "--reconstructor", "nearest", "-o", target]  # noqa: E731
+    add("complete", lambda c, o: complete(c, str(c["valid"]["depth_png"]),
+                                          _link(o, "d.png", c["hostile"]["elsewhere"])), "output-link")
+    add("complete", lambda c, o: complete(c, str(c["hostile"]["pipe.png"]), str(o / "d.png")), "sparse-pipe")
+    add("complete", lambda c, o: complete(c, str(c["hostile"]["zero.npy"]), str(o / "d.png")), "sparse-link-to-device")
     add("run", lambda c, o: ["run", "kitti/000000/range", *run, "--points", str(c["hostile"]["pipe.ply"])],
         "points-pipe")  # with SPARSESCAN_DATA the scan loads and --points is refused; without, the scene is
     for verb in ("reproduce", "experiment"):

@@ -69,7 +69,7 @@ def complete(sparse: str, output: str, reconstruction: ReconstructorRequest, tru
     dense_m = scene.to_original(finish_scan(depth, scan, above_top=above_top))
     try:
         written = write_depth_png(output, dense_m)
-    except OSError as exc:
+    except (OSError, ValueError) as exc:  # ValueError: a link or device put at OUTPUT meanwhile (sparsescan.files)
         raise click.ClickException(f"cannot write {output}: {exc}") from None
     record: dict = {"sparse": sparse, "height": scene.shape[0], "width": scene.shape[1],
                     "returns": int(scene.valid.sum()) + scan.hidden_returns, "hidden_returns": scan.hidden_returns,

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..files import written_output
 from .camera import CameraGeometry
 from .errors import CorruptFileError
 from .loader_checks import PathLike, _existing_file, read_numbers
@@ -203,7 +204,8 @@ def write_depth_png(path: PathLike, depth_m: ArrayLike) -> Path:
     target = Path(path)
     if target.suffix.lower() != ".png":
         raise ValueError(f"path must end in .png (the KITTI depth format); got {str(path)!r}")
-    iio.imwrite(target, encode_depth_png(depth_m), extension=".png")
+    with written_output(target) as scratch:  # never through a link, a pipe or a device (sparsescan.files)
+        iio.imwrite(scratch, encode_depth_png(depth_m), extension=".png")
     return target
 
 
