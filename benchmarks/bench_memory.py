@@ -30,7 +30,8 @@ for _sampler in ("grid", "knn", "oracle"):
                                     if _sampler != "grid" else "acq = sample(scene, 'grid', ratio=0.2)")
 for _method, _options in (("nearest", ""), ("linear", ""), ("cubic", ""), ("biharmonic", ""),
                           ("l1-tv2", ", max_iterations=5"), ("l1-tv2-diag", ", max_iterations=5"),
-                          ("admm-wt", ", max_iterations=3"), ("admm-wtct", ", max_iterations=3")):
+                          ("admm-wt", ", max_iterations=3"), ("admm-wtct", ", max_iterations=3"),
+                          ("morphological", "")):
     STAGES[f"reconstruct:{_method}"] = (
         _SCENE + "; acq = sample(scene, 'knn', ratio=0.2, rng=0)",
         f"depth, info = reconstruct(acq, method='{_method}'{_options})")

@@ -64,7 +64,7 @@ PROCESS_BASE_BYTES = 128 << 20
 #: acquisition.
 MEMORY_BYTES_PER_PIXEL = {
     "scene": 104, "sample": 88, "nearest": 88, "linear": 304, "cubic": 304, "biharmonic": 136,
-    "l1-tv2": 136, "l1-tv2-diag": 152, "admm-wt": 288, "admm-wtct": 848,
+    "l1-tv2": 136, "l1-tv2-diag": 152, "admm-wt": 288, "admm-wtct": 848, "morphological": 88,
 }
 _UNITS = {"": 1, "b": 1, "k": 1 << 10, "kb": 1 << 10, "kib": 1 << 10, "m": 1 << 20, "mb": 1 << 20, "mib": 1 << 20,
           "g": 1 << 30, "gb": 1 << 30, "gib": 1 << 30, "t": 1 << 40, "tb": 1 << 40, "tib": 1 << 40}
@@ -102,7 +102,8 @@ def check_memory(height: int, width: int, *, stage: str, what: str) -> None:
     height, width
         The image's sides (already checked by :func:`check_image_size`).
     stage
-        A key of MEMORY_BYTES_PER_PIXEL ("scene", "sample" or a reconstructor's name).
+        A key of MEMORY_BYTES_PER_PIXEL ("scene", "sample" or a reconstructor's name); a stage
+        not measured yet (a new reconstructor) is given the largest figure of the table.
     what
         What is made, for the message.
 
@@ -113,12 +114,13 @@ def check_memory(height: int, width: int, *, stage: str, what: str) -> None:
         :func:`memory_budget`; the message names both and how to raise the budget.
     """
     pixels = int(height) * int(width)
-    need = PROCESS_BASE_BYTES + pixels * MEMORY_BYTES_PER_PIXEL[stage]
+    per_pixel = MEMORY_BYTES_PER_PIXEL.get(stage, max(MEMORY_BYTES_PER_PIXEL.values()))
+    need = PROCESS_BASE_BYTES + pixels * per_pixel
     budget = memory_budget()
     if need > budget:
-        most = (budget - PROCESS_BASE_BYTES) // MEMORY_BYTES_PER_PIXEL[stage]
+        most = (budget - PROCESS_BASE_BYTES) // per_pixel
         raise ValueError(f"{what} of {height}x{width} pixels needs about {need / 2**30:.1f} GiB "
-                         f"({MEMORY_BYTES_PER_PIXEL[stage]} bytes a pixel), more than the memory budget of "
+                         f"({per_pixel} bytes a pixel), more than the memory budget of "
                          f"{budget / 2**30:.1f} GiB (at most {max(most, 0)} pixels; set {MEMORY_BUDGET_ENV}, "
                          "docs/limits.md)")
 

@@ -1,7 +1,7 @@
 //! tau, the root of g(tau) = sum_j min(tau a_j, 1) - K (eq. 7-8; docs/kernel.md §4).
 //!
 //! Three solvers:
-//! - [`Solver::Exact`]: sort and scan the tail sums, the reference (O(M log M)).
+//! - [`Solver::Exact`]: the tail sums in integers, found by a selection ([`crate::exact`]).
 //! - [`Solver::Bisection`]: the binary search of Appendix B in binary64.
 //! - [`Solver::Fixed`]: the same binary search on integers (docs/kernel.md §4b). The gradient is
 //!   quantised to Q16 (`a_q = floor(a * 2^16 + 0.5)`), probabilities are Q32 and tau is the
@@ -17,7 +17,7 @@ use crate::{check_iterations, need, Error, Result, MAX_PIXELS};
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]
 pub enum Solver {
-    /// Sort and scan (docs/kernel.md §4, "Exact solver").
+    /// Integer tail sums, the smallest rank that holds (docs/kernel.md §4, "Exact solver").
     Exact = 0,
     /// Binary64 bisection (Appendix B).
     Bisection = 1,
@@ -86,28 +86,54 @@ pub(crate) fn check_sizes(m: usize, count: usize) -> Result<()> {
 /// Checks the sizes (1 to [`MAX_PIXELS`] values, `count` at most that many), then that every
 /// a_j is finite and non-negative.
 pub fn check_gradient(a: &[f64], count: usize) -> Result<()> {
-    check_sizes(a.len(), count)?;
-    if !all_finite_non_negative(a) {
-        return Err(Error::InvalidGradient);
-    }
-    Ok(())
+    checked_stats(a, count).map(|_| ())
 }
 
-/// Whether every value is finite and non-negative (-0.0 included). Branch-free arithmetic over
-/// eight lanes, so that the check vectorises: `v * 0` is NaN exactly for an infinite or NaN v
-/// (and a NaN poisons the lane's sum), and the lane minimum catches a negative v.
+/// What the solvers need to know of a checked gradient, found by the check's own pass.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GradientStats {
+    /// #{a_j > 0}.
+    pub(crate) positives: usize,
+    /// max a_j (0 for an all-zero gradient).
+    pub(crate) largest: f64,
+}
+
+/// [`check_gradient`], returning the [`GradientStats`] its pass finds on the way.
+pub(crate) fn checked_stats(a: &[f64], count: usize) -> Result<GradientStats> {
+    check_sizes(a.len(), count)?;
+    all_finite_non_negative(a).ok_or(Error::InvalidGradient)
+}
+
+/// The stats of `a` if every value is finite and non-negative (-0.0 included), else `None`.
+/// Branch-free arithmetic over four lanes, so that the check vectorises: `v * 0` is NaN exactly
+/// for an infinite or NaN v (and a NaN poisons the lane's sum), and the lane minimum catches a
+/// negative v. (Eight lanes of four running values would not fit the vector registers.)
 #[inline]
-pub(crate) fn all_finite_non_negative(a: &[f64]) -> bool {
-    let (mut poison, mut low) = ([0.0f64; 8], [0.0f64; 8]);
-    let chunks = a.chunks_exact(8);
+pub(crate) fn all_finite_non_negative(a: &[f64]) -> Option<GradientStats> {
+    const LANES: usize = 4;
+    let (mut poison, mut low, mut high, mut positives) = ([0.0f64; LANES], [0.0f64; LANES], [0.0f64; LANES], [0u64; LANES]);
+    let chunks = a.chunks_exact(LANES);
     let rest = chunks.remainder();
     for chunk in chunks {
-        for ((p, l), &v) in poison.iter_mut().zip(low.iter_mut()).zip(chunk) {
-            *p += v * 0.0;
-            *l = if v < *l { v } else { *l };
+        for lane in 0..LANES {
+            let v = chunk[lane];
+            poison[lane] += v * 0.0;
+            low[lane] = if v < low[lane] { v } else { low[lane] };
+            high[lane] = if v > high[lane] { v } else { high[lane] };
+            positives[lane] += (v > 0.0) as u64;
         }
     }
-    poison.iter().all(|&p| p == 0.0) && low.iter().all(|&l| l >= 0.0) && rest.iter().all(|v| (0.0..f64::INFINITY).contains(v))
+    let valid = poison.iter().all(|&p| p == 0.0) && low.iter().all(|&l| l >= 0.0) && rest.iter().all(|v| (0.0..f64::INFINITY).contains(v));
+    if !valid {
+        return None;
+    }
+    let mut largest = high.iter().fold(0.0f64, |m, &v| if v > m { v } else { m });
+    let mut count = positives.iter().sum::<u64>() as usize;
+    for &v in rest {
+        count += (v > 0.0) as usize;
+        largest = if v > largest { v } else { largest };
+    }
+    Some(GradientStats { positives: count, largest })
 }
 
 /// The Q16 gradient `floor(a * 2^16 + 0.5)`, saturated to `u32::MAX`.
@@ -147,12 +173,19 @@ pub fn solve_tau(a: &[f64], count: usize, solver: Solver, iterations: u32, scrat
     check_sizes(a.len(), count)?;
     check_iterations(iterations)?;
     need(scratch, a.len())?;
-    check_gradient(a, count)?;
-    solve_tau_checked(a, count, solver, iterations, scratch)
+    let stats = checked_stats(a, count)?;
+    solve_tau_checked(a, count, stats, solver, iterations, scratch)
 }
 
-/// [`solve_tau`] for a gradient already checked by [`check_gradient`].
-pub(crate) fn solve_tau_checked(a: &[f64], count: usize, solver: Solver, iterations: u32, scratch: &mut [u64]) -> Result<Tau> {
+/// [`solve_tau`] for a gradient already checked by [`checked_stats`], with what it found.
+pub(crate) fn solve_tau_checked(
+    a: &[f64],
+    count: usize,
+    stats: GradientStats,
+    solver: Solver,
+    iterations: u32,
+    scratch: &mut [u64],
+) -> Result<Tau> {
     check_iterations(iterations)?;
     need(scratch, a.len())?;
     if solver == Solver::Fixed {
@@ -179,38 +212,16 @@ pub(crate) fn solve_tau_checked(a: &[f64], count: usize, solver: Solver, iterati
     if count == 0 {
         return Ok(Tau::trivial(0.0));
     }
-    let positives = a.iter().filter(|&&v| v > 0.0).count();
+    let GradientStats { positives, largest } = stats;
     if count >= positives {
         return Ok(Tau::trivial(f64::INFINITY));
     }
     match solver {
-        Solver::Exact => solve_exact(a, count, &mut scratch[..a.len()]),
+        Solver::Exact => crate::exact::solve_exact(a, count, largest, &mut scratch[..a.len()]),
         _ => Ok(solve_bisection(a, count, iterations, &mut scratch[..a.len()])),
     }
 }
 
-fn solve_exact(a: &[f64], count: usize, keys: &mut [u64]) -> Result<Tau> {
-    for (key, &v) in keys.iter_mut().zip(a) {
-        *key = order_key(v);
-    }
-    keys.sort_unstable();
-    let m = keys.len();
-    // Ascending index i holds the descending rank r = m - 1 - i; tail[r] sums ranks m-1 down to r.
-    let mut tail = 0.0f64;
-    for &key in &keys[..m - count] {
-        tail += f64::from_bits(key);
-    }
-    let mut root = None;
-    for r in (0..count).rev() {
-        let s = f64::from_bits(keys[m - 1 - r]);
-        tail += s;
-        let t = (count - r) as f64 / tail;
-        if t * s <= 1.0 {
-            root = Some(t);
-        }
-    }
-    root.map(Tau::trivial).ok_or(Error::NoRoot)
-}
 
 /// min{a_j > 0} (+inf when there is none), over eight lanes: a single running minimum is a
 /// chain of dependent compare-and-selects.
