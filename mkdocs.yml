@@ -71,3 +71,5 @@ nav:
       - sparsescan.data: api/data.md
       - sparsescan.pipeline: api/pipeline.md
       - sparsescan.experiments: api/experiments.md
+      - sparsescan.limits: api/limits.md
+      - sparsescan.files: api/files.md

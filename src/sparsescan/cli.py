@@ -25,6 +25,31 @@ from ._version import __version__
 from .commands.group import LazyCommand, LazyCommandGroup
 
 LIBRARY_LOGGER = "sparsescan"
+#: The longest error message the command line prints; a longer one (a value repeated whole, a
+#: path of thousands of characters) is cut in its middle.
+MAX_ERROR_CHARS = 600
+
+
+class RootGroup(LazyCommandGroup):
+    """The ``sparsescan`` group: every error line it lets out is at most MAX_ERROR_CHARS long."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except click.ClickException as exc:
+            # click types ``message`` as final; the one line it prints is what is bounded here
+            setattr(exc, "message", bounded_message(exc.message))  # noqa: B010
+            raise
+
+
+def bounded_message(message: str) -> str:
+    """``message`` on one line of at most MAX_ERROR_CHARS characters, cut in its middle."""
+    message = " ".join(str(message).split())
+    if len(message) <= MAX_ERROR_CHARS:
+        return message
+    half = MAX_ERROR_CHARS // 2 - 20
+    return f"{message[:half]} [... {len(message) - 2 * half} characters cut ...] {message[-half:]}"
+
 
 #: Every top-level command: where it lives and its line in `sparsescan --help` (its one short help).
 COMMANDS = {
@@ -104,7 +129,7 @@ def _version_message() -> str:
 
 # The commands are imported when one is run (or its --help asked for), not for `sparsescan --help`
 # or `--version`: each pulls in the registries, and so scipy (commands.COMMANDS).
-@click.group(cls=LazyCommandGroup, commands_table=COMMANDS, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=RootGroup, commands_table=COMMANDS, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="sparsescan", message=_version_message())
 @click.option("-v", "--verbose", count=True, help="Also show what the library reports as it works; -vv: details.")
 @click.option("-q", "--quiet", count=True, help="Show errors only (no warnings).")

@@ -363,23 +363,27 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
 def check_output_path(path: str | None, suffixes: Sequence[str], *, option: str = "-o/--output") -> None:
-    """Refuse, before any work, an output whose extension is not one of ``suffixes`` or whose
-    folder does not exist (or is not a folder): one-line usage errors, nothing written."""
+    """Refuse, before any work, an output :func:`sparsescan.files.check_output` refuses (a wrong
+    extension, a missing folder, a link, a folder, a pipe, a device): one-line usage errors,
+    nothing written."""
     if path is None:
         return
-    from pathlib import Path
+    from ..files import FileRefusedError, check_output
 
-    target = Path(path)
-    if target.suffix.lower() not in suffixes:
-        raise click.BadParameter(f"the output must end in {' or '.join(suffixes)}; got {str(path)!r}",
-                                 param_hint=option)
-    folder = target.parent
-    if not folder.is_dir():
-        what = "is not a folder" if folder.exists() else "does not exist"
-        raise click.BadParameter(f"the folder {str(folder)!r} of {str(path)!r} {what}; create it first",
-                                 param_hint=option)
-    if target.is_dir():
-        raise click.BadParameter(f"{str(path)!r} is a folder; give a file name", param_hint=option)
+    try:
+        check_output(path, what="the output", suffixes=suffixes)
+    except FileRefusedError as exc:
+        raise click.BadParameter(str(exc), param_hint=option) from None
+
+
+def frame_budget_or_fail(fps: float) -> float:
+    """The frame budget 1/fps (:func:`sparsescan.timing.frame_budget_s`); a bad --fps is one line."""
+    from ..timing import frame_budget_s
+
+    try:
+        return frame_budget_s(fps)
+    except (ValueError, TypeError) as exc:
+        raise click.BadParameter(str(exc), param_hint="--fps") from None
 
 
 def load_samples(path: str | os.PathLike[str]) -> Acquisition:
@@ -421,12 +425,9 @@ def open_sequence(sequence: str | None, data_dir: str | None, unknown: str) -> t
 
 
 def check_points_target(scene: Scene, path: str) -> None:
-    """Refuse --points before any work when the scene has no way back to points or the file is no .ply."""
-    from pathlib import Path
-
-    if Path(path).suffix.lower() != ".ply":
-        raise click.BadParameter(f"the point cloud is written as PLY: the file must end in .ply; got {path!r}",
-                                 param_hint="--points")
+    """Refuse --points before any work when the scene has no way back to points or the file is no
+    .ply, a link, a pipe or a device (:func:`check_output_path`)."""
+    check_output_path(path, (".ply",), option="--points")
     if scene.geometry is None:
         raise click.ClickException(f"--points needs a scene made from a point cloud (a range image or a camera "
                                    f"plane, such as kitti/000000/range); {scene.name} has no geometry")

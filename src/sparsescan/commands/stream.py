@@ -12,12 +12,13 @@ source (:func:`sparsescan.data.source.parse_sequence`); this command parses, cal
 
 from __future__ import annotations
 
-import math
+import logging
 
 import click
 
-from .common import (FIGURE_SUFFIXES, check_output_path, echo_json, library_errors, open_sequence,
-                     reconstructor_options, sampler_options, sampler_request_options, write_points_or_fail, writing)
+from .common import (FIGURE_SUFFIXES, check_output_path, echo_json, frame_budget_or_fail, library_errors,
+                     open_sequence, reconstructor_options, sampler_options, sampler_request_options,
+                     write_points_or_fail, writing)
 
 
 @click.command(context_settings={"default_map": {"reconstructor_method": "biharmonic"}})
@@ -50,11 +51,9 @@ def stream(sequence, data_dir, unknown, request, reconstruction, fps, bits, bar,
     from ..pipeline import stream as run_stream
     from ..pipeline import summarise
 
-    if not (math.isfinite(fps) and fps > 0):
-        raise click.BadParameter(f"--fps must be a positive number; got {fps}", param_hint="--fps")
+    budget = frame_budget_or_fail(fps)
     check_output_path(output, FIGURE_SUFFIXES)
     check_output_path(points, (".ply",), option="--points")
-    budget = 1.0 / fps
     options = sampler_request_options(request, request.sampler)  # every option checked before the first frame
     rng = options.pop("rng")
     count, scenes = open_sequence(sequence, data_dir, unknown)
@@ -146,5 +145,8 @@ def save_stream_plot(records: list, budget: float, path, *, title: str) -> None:
     bottom.plot(frames, [r["psnr_db"] for r in records], marker=".", color="tab:purple")
     bottom.set_ylabel("PSNR (dB)")
     bottom.set_xlabel("frame")
-    fig.savefig(path, dpi=110)
+    from ..files import written_output
+
+    with written_output(path) as scratch:
+        fig.savefig(scratch, dpi=110)
     plt.close(fig)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 
 from typing import Any
 
@@ -12,10 +11,11 @@ import click
 import numpy as np
 import numpy.typing as npt
 
+from ..files import write_output_bytes, written_output
 from ..sampling.registry import SAMPLERS
-from .common import (SamplerRequest, check_output_path, echo_json, library_errors, load_scene_or_fail, open_sequence,
-                     refuse_options_no_sampler_takes, sample_from_request, sampler_options, sampler_request_options,
-                     scene_options, writing)
+from .common import (SamplerRequest, check_output_path, echo_json, frame_budget_or_fail, library_errors,
+                     load_scene_or_fail, open_sequence, refuse_options_no_sampler_takes, sample_from_request,
+                     sampler_options, sampler_request_options, scene_options, writing)
 
 ORDER_CHOICES = ("stage-serpentine", "stage-raster", "as-measured", "streaming")
 
@@ -47,8 +47,7 @@ def pack(scene: str | None, data_dir: str | None, unknown: str, request: Sampler
     except ValueError as exc:
         raise click.ClickException(str(exc)) from None
     with writing(output):
-        with open(output, "wb") as handle:
-            handle.write(data)
+        write_output_bytes(output, data)
     g = acq.memory_bits(bits)
     record = {"scene": loaded.name, "sampler": acq.sampler, "samples": acq.samples, "bits": bits,
               "pattern_kind": acq.pattern_kind, "pattern_bits": acq.pattern_bits, "memory_bits": g,
@@ -87,7 +86,7 @@ def unpack(frame: str, output: str | None, as_json: bool) -> None:
         if decoded.pattern_code is not None:
             arrays["pattern_code"] = decoded.pattern_code
         with writing(output):
-            with open(output, "wb") as handle:
+            with written_output(output) as scratch, open(scratch, "wb") as handle:
                 # mypy also matches **arrays against savez's allow_pickle: bool; every key is an array's name
                 np.savez(handle, **arrays)  # type: ignore[arg-type]
     record = {"frame": frame, "height": decoded.shape[0], "width": decoded.shape[1],
@@ -129,10 +128,8 @@ def timing(scene, data_dir, unknown, request, fps, order, point_to_point, fov, s
     long sequence)."""
     from ..timing import DEMONSTRATION_SAMPLERS, FIT_PARAMETERS, frame_timing, max_fps, scanner_change_to_fit
 
-    if not (math.isfinite(fps) and fps > 0):
-        raise click.BadParameter(f"--fps must be a positive number; got {fps}", param_hint="--fps")
+    budget = frame_budget_or_fail(fps)
     scanner = _scanner_from_options(point_to_point, fov, settle_us, depth_range)
-    budget = 1.0 / fps
     explicit = bool(request.samplers)
     if not explicit:
         request = dataclasses.replace(request, samplers=DEMONSTRATION_SAMPLERS)

@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..files import written_output
+
 #: The files a depth map is written as.
 DEPTH_OUTPUT_SUFFIXES = (".png", ".npy")
 #: The bit depths a PNG depth map may have.
@@ -52,14 +54,16 @@ def write_depth_map(path: str | os.PathLike[str], depth: ArrayLike, *, png_bits:
     if depth.ndim != 2:
         raise ValueError(f"depth must be a 2-D map (H, W); got shape {depth.shape}")
     if suffix == ".npy":
-        np.save(path, depth)
+        with written_output(path) as scratch:
+            np.save(scratch, depth)
         return "npy float64 (normalised depth)"
     import imageio.v3 as iio
 
     peak = 2**png_bits - 1
     scaled = np.rint(np.clip(np.nan_to_num(depth, nan=0.0), 0.0, 1.0) * peak)
     scaled = scaled.astype(np.uint8 if png_bits == 8 else np.uint16)
-    iio.imwrite(Path(path), scaled)
+    with written_output(path) as scratch:
+        iio.imwrite(scratch, scaled)
     return f"png {png_bits}-bit (value / {peak} = normalised depth)"
 
 

@@ -16,7 +16,8 @@ read scenes through it. Adding a family is one loader (with its options record) 
 
 from __future__ import annotations
 
-import itertools
+import functools
+import logging
 import re
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -24,6 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from .._validate import add_entry
+from ..files import FileRefusedError, folder_entries, shown
+from ..limits import MAX_FRAMES  # the most frames a sequence may have, checked before any frame is made
 from ..options import OptionsRecord, option
 from ..scene import Scene
 from . import kitti, ouster, synthetic
@@ -34,8 +37,7 @@ from .errors import SceneNotFoundError
 from .kitti import KittiCameraOptions, KittiRangeOptions
 from .registry import REGISTRY, find_scene_file, lookup_scene, registry_names
 
-#: Most frames a sequence may have; checked before any frame is made.
-MAX_FRAMES = 100_000
+logger = logging.getLogger(__name__)
 
 #: (identifier, options record, data directory or None) -> the scene.
 Loader = Callable[[str, Any, "Path | None"], Scene]
@@ -302,13 +304,17 @@ class FolderOptions(OptionsRecord):
     frame: int = option(0, help="The frame (in name order) a single load takes.", check="nonnegative_int")
 
 
-def folder_frame_files(folder: str | Path) -> tuple[Path, ...]:
-    """The frames of a folder sequence: its depth maps and point clouds, in name order.
+def folder_frame_files(folder: str | Path, *, report_skipped: bool = False) -> tuple[Path, ...]:
+    """The frames of a folder sequence: its depth maps and point clouds, in name order
+    (:func:`sparsescan.files.folder_entries`: regular files only).
 
     Parameters
     ----------
     folder
         The folder.
+    report_skipped
+        Log one warning per entry skipped as no regular file (a pipe, a device, a dangling link,
+        a loop of links), naming it and why, and the count of files of other extensions at INFO.
 
     Returns
     -------
@@ -321,17 +327,34 @@ def folder_frame_files(folder: str | Path) -> tuple[Path, ...]:
         When the folder holds no frame, or more than :data:`MAX_FRAMES`.
     """
     folder = Path(folder).expanduser()
-    frames = (path for path in folder.iterdir() if path.suffix.lower() in FRAME_SUFFIXES and path.is_file())
-    files = list(itertools.islice(frames, MAX_FRAMES + 1))  # a huge folder is refused, not listed whole
+    try:  # a huge folder is refused, not listed whole
+        listing = folder_entries(folder, suffixes=FRAME_SUFFIXES, what="folder", max_entries=4 * MAX_FRAMES)
+    except FileRefusedError as exc:
+        raise SceneNotFoundError(str(exc)) from None
+    if report_skipped:
+        _report_skipped(str(folder), tuple((path.name, reason) for path, reason in listing.skipped),
+                        len(listing.others))
+    files = listing.files
     if not files:
         raise SceneNotFoundError(f"folder {str(folder)!r} holds no depth map ({', '.join(FRAME_SUFFIXES)})")
     if len(files) > MAX_FRAMES:
         raise SceneNotFoundError(f"folder {str(folder)!r} holds more than {MAX_FRAMES} frames")
-    return tuple(sorted(files))
+    return files
+
+
+@functools.lru_cache(maxsize=64)
+def _report_skipped(folder: str, skipped: tuple[tuple[str, str], ...], others: int) -> None:
+    """The warnings of :func:`folder_frame_files`, once per folder and listing (a stream counts
+    its frames more than once)."""
+    for name, reason in skipped:
+        logger.warning("%s: skipped %s: %s", shown(folder), shown(name), reason)
+    if others:
+        logger.info("%s: skipped %d file(s) of another extension than %s", shown(folder), others,
+                    ", ".join(FRAME_SUFFIXES))
 
 
 def _folder_count(identifier: str, record: FolderOptions, data_dir: Path | None) -> int:
-    return len(folder_frame_files(identifier))
+    return len(folder_frame_files(identifier, report_skipped=True))
 
 
 def _load_folder_frame(identifier: str, record: FolderOptions, data_dir: Path | None) -> Scene:

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from ..files import FileRefusedError, read_input
 from ..limits import MAX_SEQUENCE_FRAMES
 from ..options import OptionsRecord, option
 from ..scene import Scene, check_pose
@@ -31,13 +32,12 @@ def read_text_lines(path: Path, *, what: str, line_bytes: int, count: int) -> li
     """The first ``count`` lines of an ASCII text file with a line per frame; its size is checked
     (at most ``line_bytes`` a line on average, MAX_SEQUENCE_FRAMES lines) before it is read, and a
     file with fewer lines is refused."""
-    if not path.is_file():
-        raise SceneNotFoundError(f"{what}: no file {path}")
-    limit = line_bytes * MAX_SEQUENCE_FRAMES
-    if path.stat().st_size > limit:
-        raise CorruptFileError(f"{what} {path} is {path.stat().st_size} bytes; at most {limit} are read")
+    try:  # a regular file of a bounded size, never a pipe or device (sparsescan.files)
+        data = read_input(path, what=what, max_bytes=line_bytes * MAX_SEQUENCE_FRAMES)
+    except FileRefusedError as exc:
+        raise (SceneNotFoundError if exc.reason == "missing" else CorruptFileError)(str(exc)) from None
     try:
-        lines = path.read_text(encoding="ascii").splitlines()
+        lines = data.decode("ascii").splitlines()
     except UnicodeDecodeError as exc:
         raise CorruptFileError(f"{what} {path} is not ASCII text ({exc})") from exc
     if len(lines) < count:

@@ -7,6 +7,7 @@ import os
 
 import numpy as np
 
+from ..files import check_name
 from ..scene import Scene
 from . import synthetic
 from .family import FAMILIES
@@ -56,6 +57,8 @@ def load_scene(source: str | os.PathLike | SceneSource | Scene | None = None, *,
     if not isinstance(source, (str, os.PathLike, SceneSource)):
         raise TypeError(f"source must be None, a str, an os.PathLike, a SceneSource or a Scene; "
                         f"got {type(source).__name__}")
+    if isinstance(source, str):
+        check_name(source, what="scene source")  # a 100,000-character name is refused, never passed to the OS
     return finish_scene(parse_source(source).load(data_dir=data_dir), unknown=unknown, crop=crop)
 
 

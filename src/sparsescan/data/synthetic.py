@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import check_positive_int
+from .._validate import check_positive_int, short_repr
+from ..limits import MAX_FRAMES, check_image_size, check_memory
 from ..options import OptionsRecord, option
 from ..scene import Scene
 
@@ -70,8 +71,10 @@ def _check_shape(shape, *, minimum: int = 4) -> tuple[int, int]:
     if not all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in shape):
         raise TypeError(f"shape must hold two integers (height, width); got {shape!r}")
     height, width = int(shape[0]), int(shape[1])
-    if height < minimum or width < minimum or height * width > 2**26:
-        raise ValueError(f"shape must have height, width >= {minimum} and at most 2**26 pixels; got {shape!r}")
+    if height < minimum or width < minimum:
+        raise ValueError(f"shape must have height, width >= {minimum}; got {short_repr(shape)}")
+    height, width = check_image_size(height, width, what="synthetic scene")
+    check_memory(height, width, stage="scene", what="a synthetic scene")
     return height, width
 
 
@@ -217,7 +220,7 @@ def moving_planes(shape=DEFAULT_SHAPE, *, seed: int = 0, frames: int = 60, frame
     """
     height, width = _check_shape(shape, minimum=8)
     seed = _check_seed(seed)
-    frames = check_positive_int(frames, name="frames")
+    frames = check_positive_int(frames, name="frames", maximum=MAX_FRAMES)
     if frames > 100_000:
         raise ValueError(f"frames must be in [1, 100000]; got {frames}")
     if isinstance(frame, bool) or not isinstance(frame, numbers.Integral) or not 0 <= frame < frames:

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..extras import import_extra
+from ..files import written_output
 from .cells import CellResult
 from .comparison import ComparisonTable
 from .paper_layout import FIG11_GAIN_ROW, FIG11_GRID_ROW, FIG11_PROPOSED_ROW
@@ -85,7 +86,8 @@ def psnr_vs_ratio(path: Path, table: ComparisonTable, *, paper_table: str | None
     fig.tight_layout(rect=(0, 0, 1, 0.88))
     fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.95), ncol=min(len(labels), 6),
                fontsize=8, frameon=False)
-    fig.savefig(path, dpi=110)
+    with written_output(path) as scratch:
+        fig.savefig(scratch, dpi=110)
     plt.close(fig)
     return str(path)
 
@@ -130,7 +132,8 @@ def fig11_bars(path: Path, table: ComparisonTable) -> str:
     ax_mean.set_title("average gain", fontsize=9)
     ax_mean.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with written_output(path) as scratch:
+        fig.savefig(scratch, dpi=110)
     plt.close(fig)
     return str(path)
 
@@ -244,7 +247,8 @@ def cells_figure(path: Path, spec: ExperimentSpec, cells: Sequence[CellResult], 
     fig.tight_layout(rect=(0, 0, 1, 0.86 if rows == 1 else 0.92))
     fig.legend(handles, legend, loc="upper center", bbox_to_anchor=(0.5, 0.93 if rows == 1 else 0.965),
                ncol=min(len(legend), 4), fontsize=7, frameon=False)
-    fig.savefig(path, dpi=110)
+    with written_output(path) as scratch:
+        fig.savefig(scratch, dpi=110)
     plt.close(fig)
     return str(path)
 
@@ -274,7 +278,8 @@ def _fig11_psnr(path: Path, table) -> str:
     axes[0].set_ylabel("PSNR (dB)")
     axes[1].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with written_output(path) as scratch:
+        fig.savefig(scratch, dpi=110)
     plt.close(fig)
     return str(path)
 
@@ -320,7 +325,8 @@ def draw_panels(path: Path, panels: PanelFigure) -> str:
         ax.axis("off")
     fig.suptitle(_fit(panels.title, 90), fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with written_output(path) as scratch:
+        fig.savefig(scratch, dpi=110)
     plt.close(fig)
     return str(path)
 

@@ -30,6 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..files import write_output_text
 from .cells import FIELD_METRIC_KEYS, CellResult, cell_results
 from .comparison import Comparison, ComparisonTable
 from .paper_layout import comparison_tables, table4_comparison
@@ -117,7 +118,7 @@ def write_report(store_path: str | os.PathLike[str], out_dir: str | os.PathLike[
 
         say("index.html")
         page = output_file(out, "index.html")
-        page.write_text(render_report(report, figure_files), encoding="utf-8")
+        write_output_text(page, render_report(report, figure_files))
         files.append(str(page))
     return ReportSummary(str(out), tuple(files), tuple(s.spec.name for s in report.specs), report.missing_trials)
 

@@ -13,6 +13,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..files import written_output
 from .cells import FIELD_METRIC_KEYS, CellResult
 from .comparison import ComparisonTable
 from .report_model import SpecReport
@@ -87,7 +88,7 @@ def write_csv(path: Path, header: Sequence[str], rows: Iterable[Sequence[Any]]) 
     rows
         The lines.
     """
-    with path.open("w", newline="", encoding="utf-8") as handle:
+    with written_output(path) as scratch, scratch.open("w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
         writer.writerow(header)
         writer.writerows(rows)

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..files import write_output_text
 from .cells import UNKNOWN_WORDS, CellResult, baseline_sampler, cell_columns, shown_value
 from .comparison import ComparisonTable
 from .report_model import Report, SpecReport
@@ -186,21 +187,21 @@ def markdown_text(text: str) -> str:
 def write_spec_markdown(out: Path, report: SpecReport) -> str:
     """Write ``<stem>.md`` of one spec (:func:`spec_markdown`) into ``out``; returns its path."""
     path = output_file(out, f"{report.stem}.md")
-    path.write_text(spec_markdown(report), encoding="utf-8")
+    write_output_text(path, spec_markdown(report))
     return str(path)
 
 
 def write_table4_markdown(out: Path, table: ComparisonTable) -> str:
     """Write ``table4.md`` (:func:`table4_markdown`) into ``out``; returns its path."""
     path = output_file(out, "table4.md")
-    path.write_text(table4_markdown(table), encoding="utf-8")
+    write_output_text(path, table4_markdown(table))
     return str(path)
 
 
 def write_index(out: Path, report: Report, files: Sequence[str]) -> str:
     """Write ``README.md`` (:func:`index_markdown`) into ``out``; returns its path."""
     path = output_file(out, "README.md")
-    path.write_text(index_markdown(report, files), encoding="utf-8")
+    write_output_text(path, index_markdown(report, files))
     return str(path)
 
 

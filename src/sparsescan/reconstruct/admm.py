@@ -104,6 +104,7 @@ from numpy.typing import ArrayLike, NDArray
 from dataclasses import dataclass
 
 from .._validate import check_choice, check_positive_int, check_positive_real
+from ..limits import MAX_SOLVER_ITERATIONS, MAX_WAVELET_LEVELS
 from ..acquisition import Acquisition
 from ..options import OptionsRecord, option
 from ..operators.wavelet import Wavelet2D
@@ -149,10 +150,10 @@ class AdmmWTOptions(OptionsRecord):
     residual_growth: float = option(DEFAULTS["residual_growth"], check="positive",
                                     help="Residual growth that triggers the penalty update.")
     tol: float = option(DEFAULTS["tol"], check="fraction", help="Relative-change stopping tolerance.")
-    max_iterations: int = option(int(DEFAULTS["max_iterations"]), check="positive_int",
+    max_iterations: int = option(int(DEFAULTS["max_iterations"]), check="positive_int", maximum=MAX_SOLVER_ITERATIONS,
                                  help="Iteration cap per scale.")
     wavelet: str = option("db2", check="text", help="PyWavelets wavelet name.")
-    wavelet_levels: int = option(2, check="positive_int", help="Wavelet levels.")
+    wavelet_levels: int = option(2, check="positive_int", maximum=MAX_WAVELET_LEVELS, help="Wavelet levels.")
     multiscale: bool = option(False, check="flag", help="Coarse-to-fine driver (1/4, 1/2, 1).")
     coarse_data: str = option("block-mean", check="text", help="How the coarse scales see the data.")
     initial: object = option(None, optional=True, cli=False, help="Starting depth (H, W); None: the samples.")
@@ -330,7 +331,8 @@ def admm_objective(acquisition: Acquisition, estimate: ArrayLike, *, method: str
     options: dict[str, Any] = {"lambda1": check_positive_real(lambda1, name="lambda1", allow_zero=True),
                "lambda2": check_positive_real(lambda2, name="lambda2", allow_zero=True),
                "beta": check_positive_real(beta, name="beta", allow_zero=True),
-               "wavelet": wavelet, "wavelet_levels": check_positive_int(wavelet_levels, name="wavelet_levels"),
+               "wavelet": wavelet, "wavelet_levels": check_positive_int(wavelet_levels, name="wavelet_levels",
+                                                                                  maximum=MAX_WAVELET_LEVELS),
                "dfb_levels": _check_dfb_levels(dfb_levels), "fan_filters": fan_filters,
                "contourlet_step": "inverse",
                "rho1": 1.0, "rho2": 1.0}
@@ -355,7 +357,7 @@ def _common_options(*, lambda1: float, beta: float, rho1: float, mu: float, gamm
     if not isinstance(multiscale, (bool, np.bool_)):
         raise TypeError(f"multiscale must be True or False; got {multiscale!r}")
     check_choice(coarse_data, name="coarse_data", choices=COARSE_DATA)
-    levels = check_positive_int(wavelet_levels, name="wavelet_levels")
+    levels = check_positive_int(wavelet_levels, name="wavelet_levels", maximum=MAX_WAVELET_LEVELS)
     Wavelet2D((2 ** levels, 2 ** levels), wavelet=wavelet, levels=levels)  # validates the name
     return {
         "lambda1": check_positive_real(lambda1, name="lambda1", allow_zero=True),
@@ -366,7 +368,7 @@ def _common_options(*, lambda1: float, beta: float, rho1: float, mu: float, gamm
         "penalty_decay": penalty_decay,
         "residual_growth": residual_growth,
         "tol": check_positive_real(tol, name="tol"),
-        "max_iterations": check_positive_int(max_iterations, name="max_iterations"),
+        "max_iterations": check_positive_int(max_iterations, name="max_iterations", maximum=MAX_SOLVER_ITERATIONS),
         "wavelet": wavelet,
         "wavelet_levels": levels,
         "multiscale": bool(multiscale),

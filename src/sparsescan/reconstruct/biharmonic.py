@@ -64,6 +64,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import check_choice, check_positive_int, check_positive_real
+from ..limits import MAX_SOLVER_ITERATIONS
 from ..acquisition import Acquisition
 from ..engine import ENGINES, native_function, resolve_engine
 from ..options import OptionsRecord, option
@@ -301,7 +302,7 @@ def _returned_samples(acquisition: Acquisition) -> tuple[np.ndarray, np.ndarray]
 class BiharmonicOptions(OptionsRecord):
     """The options of :func:`biharmonic` (``"biharmonic"``): its signature's defaults are these."""
 
-    iterations: int = option(DEFAULT_ITERATIONS, check="positive_int",
+    iterations: int = option(DEFAULT_ITERATIONS, check="positive_int", maximum=MAX_SOLVER_ITERATIONS,
                              cli="--biharmonic-iterations",  # --iterations is the samplers'
                              help="Conjugate-gradient steps per pyramid level.")
     edge: float | None = option(DEFAULT_EDGE, check="positive", optional=True,
@@ -339,7 +340,7 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = Bih
         ``iterations`` steps per level); the info's ``engine`` says which ran. A second-order
         energy carries the slopes at the edges deep into such holes. "off": always biharmonic.
     """
-    iterations = check_positive_int(iterations, name="iterations")
+    iterations = check_positive_int(iterations, name="iterations", maximum=MAX_SOLVER_ITERATIONS)
     if edge is not None:
         edge = check_positive_real(edge, name="edge")
     engine = resolve_engine(engine)

@@ -53,6 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validate import check_choice, check_positive_int, check_positive_real
+from ..limits import MAX_SOLVER_ITERATIONS
 from ..acquisition import Acquisition
 from ..engine import ENGINES, native_function, resolve_engine
 from ..operators.base import check_image_shape
@@ -91,7 +92,8 @@ class L1TV2Options(OptionsRecord):
 
     epsilon: float = option(0.0, check="nonnegative", help="Constraint half-width on the normalised depth (0: exact).")
     tol: float = option(DEFAULT_TOL, check="fraction", help="Stop when the mean relative change is below this.")
-    max_iterations: int = option(DEFAULT_MAX_ITERATIONS, check="positive_int", help="Iteration cap.")
+    max_iterations: int = option(DEFAULT_MAX_ITERATIONS, check="positive_int", maximum=MAX_SOLVER_ITERATIONS,
+                                 help="Iteration cap.")
     sigma: float = option(DEFAULT_SIGMA, check="positive", help="Dual step of the primal-dual solver.")
     initial: object = option(None, optional=True, cli=False, help="Starting depth (H, W); None: the biharmonic fill.")
     engine: str | None = option(None, check="choice", choices=ENGINES, optional=True, cli=False,
@@ -305,7 +307,7 @@ def l1_tv2(acquisition: Acquisition, *, variant: str = "L1", epsilon: float = L1
     tol = check_positive_real(tol, name="tol")
     if tol >= 1.0:
         raise ValueError(f"tol must be in (0, 1); got {tol!r}")
-    max_iterations = check_positive_int(max_iterations, name="max_iterations")
+    max_iterations = check_positive_int(max_iterations, name="max_iterations", maximum=MAX_SOLVER_ITERATIONS)
     engine = resolve_engine(engine)
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable or None; got {type(callback).__name__}")

@@ -18,7 +18,11 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
+from .._validate import short_repr
 from ..acquisition import Acquisition
+from ..limits import check_image_size, check_memory
 from ..options import OptionError, OptionsRecord
 
 
@@ -110,9 +114,57 @@ class Reconstructor:
         ------
         OptionError
             When ``record`` is not this method's options record.
+        ValueError
+            An acquisition no sampler could have made (:func:`check_samples`), one whose image
+            needs more than the memory budget (``sparsescan.limits.check_memory``), or an
+            estimate that is not finite everywhere (a penalty so large that the iteration
+            overflows, ``gamma=1e308``): named, never returned.
         """
         self.options.require(record, owner=f"reconstructor {self.name!r}")
-        return self.function(acquisition, callback=callback, **self.fixed, **record.as_kwargs())
+        check_samples(acquisition)
+        check_memory(*acquisition.shape, stage=self.name, what=f"{self.name} reconstruction")
+        options = record.as_kwargs()
+        given = ", ".join(f"{name}={short_repr(value)}" for name, value in options.items()
+                          if isinstance(value, (int, float, str)))
+        try:
+            depth, info = self.function(acquisition, callback=callback, **self.fixed, **options)
+        except ArithmeticError as exc:  # a penalty that underflows to 0 (penalty_decay=5e-324), ...
+            raise ValueError(f"{self.name} diverged: {type(exc).__name__} ({exc}) with {given}; use weights and "
+                             "penalties nearer the defaults") from None
+        if not np.isfinite(depth).all():
+            raise ValueError(f"{self.name} diverged: {int(np.count_nonzero(~np.isfinite(depth)))} pixels of its "
+                             f"estimate are not finite ({given}); use smaller weights or penalties")
+        return depth, info
 
 
-__all__ = ["NoOptions", "Reconstructor"]
+def check_samples(acquisition: Acquisition) -> None:
+    """Refuse an acquisition no sampler could have made, before anything is allocated for it: an
+    image over :mod:`sparsescan.limits`, an index outside it, or a value outside the normalised
+    depth range [0, 1] (NaN marks a no-return).
+
+    Parameters
+    ----------
+    acquisition
+        The samples to reconstruct from.
+
+    Raises
+    ------
+    ValueError
+        The first of these defects, with what is allowed.
+    """
+    height, width = check_image_size(*acquisition.shape, what="acquisition image")
+    indices, values = acquisition.indices, acquisition.values
+    if indices.size == 0:
+        raise ValueError("the acquisition holds no samples")
+    low, high = int(indices.min()), int(indices.max())
+    if low < 0 or high >= height * width:
+        raise ValueError(f"acquisition indices must lie in [0, {height * width}) for shape {height}x{width}; "
+                         f"got range [{low}, {high}]")
+    known = values[~np.isnan(values)]
+    outside = int(np.count_nonzero(~((known >= 0.0) & (known <= 1.0))))  # inf is outside
+    if outside:
+        raise ValueError(f"{outside} of {values.size} sample values lie outside the normalised depth range [0, 1] "
+                         f"(min {known.min():.6g}, max {known.max():.6g}); NaN marks a no-return")
+
+
+__all__ = ["NoOptions", "Reconstructor", "check_samples"]

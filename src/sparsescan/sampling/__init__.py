@@ -12,6 +12,7 @@ from typing import Any
 from .._validate import RngLike
 from ..acquisition import Acquisition
 from ..deprecation import rename_deprecated
+from ..limits import check_memory
 from ..scene import Scene
 from ..sensor import SimulatedLidar
 from .kernel.expand import expand_representatives
@@ -85,6 +86,7 @@ def sample(scene: Scene, method: str = "knn", *, rng: RngLike = None, **options:
         raise ValueError(f"method must be one of {', '.join(SAMPLERS)}; got {method!r}")
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a sparsescan.Scene (see sparsescan.load_scene); got {type(scene).__name__}")
+    check_memory(*scene.shape, stage="sample", what=f"sampling {method}")
     return entry.run(SimulatedLidar(scene), entry.options_from(options), rng)
 
 

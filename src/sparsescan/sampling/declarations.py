@@ -15,6 +15,7 @@ from typing import Any, SupportsFloat
 
 from ..budget import check_alpha
 from ..engine import ENGINES
+from ..limits import MAX_TAU_ITERATIONS
 from ..options import OptionDeclaration
 from .kernel.draw import DRAWS
 from .kernel.expand import NEIGHBOURHOODS, resolve_neighbourhood
@@ -28,7 +29,8 @@ ENGINE: OptionDeclaration = dict(check="choice", choices=ENGINES, optional=True,
 PHASE: OptionDeclaration = dict(check="choice", choices=GRID_PHASES, stored="unless_default",
                                 help="(Pilot) grid start: centred (Sec. IV-C) or origin (ceil(i*step), Table V's grid).")
 SOLVER: OptionDeclaration = dict(check="choice", choices=SOLVERS, help="How tau of eq. 8 is solved.")
-ITERATIONS: OptionDeclaration = dict(check="positive_int", stored="never", help="Iteration cap of the tau solver.")
+ITERATIONS: OptionDeclaration = dict(check="positive_int", stored="never", maximum=MAX_TAU_ITERATIONS,
+                                     help="Iteration cap of the tau solver.")
 DRAW: OptionDeclaration = dict(check="choice", choices=DRAWS,
                                help="Bernoulli draw of the representatives, or the largest gradients.")
 K: OptionDeclaration = dict(check="choice", choices=(4, 8), help="k-NN expansion: 4 or 8 neighbours.")
