@@ -19,7 +19,7 @@ from scipy import ndimage
 from sparsescan.completion import TOP_REACH, complete_depth
 from sparsescan.data.kitti_depth_png import (MAX_DEPTH_M, encode_depth_png, read_depth_png_m,
                                              write_depth_png)
-from sparsescan.metrics import devkit_fill, devkit_score, field_metrics
+from sparsescan.metrics import DEVKIT_INVALID_M, devkit_fill, devkit_score, field_metrics
 from sparsescan.reconstruct.morphological import morphological_fill
 from sparsescan.visibility import hidden_returns
 
@@ -70,13 +70,19 @@ def test_png_refuses_what_the_format_cannot_hold(bad):
 
 def test_devkit_fill_by_hand():
     nan = np.nan
-    estimate = np.array([[nan, 2.0, nan, nan, 5.0, nan],
+    estimate = np.array([[nan, nan, nan, nan, nan, nan],
+                         [nan, 2.0, nan, nan, 5.0, nan],
                          [nan, nan, nan, nan, nan, nan],
-                         [1.0, nan, 3.0, nan, nan, nan]])
+                         [1.0, nan, 3.0, nan, nan, nan],
+                         [nan, nan, nan, nan, nan, nan]])
     filled = devkit_fill(estimate)
-    # Row 0: the leading gap takes the first value, the inner gap the farther (background) of
-    # its two ends, the trailing gap the last value; row 1 (empty) takes the row above; row 2 alike.
-    assert filled.tolist() == [[2, 2, 5, 5, 5, 5], [2, 2, 5, 5, 5, 5], [1, 3, 3, 3, 3, 3]]
+    # Row 1: the leading gap takes the first value, the inner gap the nearer (smaller) of its two
+    # ends -- the devkit's std::min --, the trailing gap the last value. Row 0, above the first
+    # row with values, takes it; row 4 below the last takes that; row 2, wholly empty between
+    # two rows with values, stays the devkit's invalid -1 m.
+    assert filled.tolist() == [[2, 2, 2, 2, 5, 5], [2, 2, 2, 2, 5, 5], [-1] * 6, [1, 1, 3, 3, 3, 3],
+                               [1, 1, 3, 3, 3, 3]]
+    assert devkit_fill(np.full((2, 3), np.nan)).tolist() == [[DEVKIT_INVALID_M] * 3] * 2
 
 
 @settings(max_examples=50, deadline=None)
@@ -87,9 +93,23 @@ def test_devkit_fill_keeps_values_and_fills_within_their_range(estimate):
     if not known.any():
         return
     filled = devkit_fill(estimate)
-    assert np.all(np.isfinite(filled))
     assert np.array_equal(filled[known], estimate[known])
-    assert filled.min() >= estimate[known].min() and filled.max() <= estimate[known].max()
+    rows = np.flatnonzero(known.any(axis=1))
+    between_empty = np.zeros(estimate.shape[0], bool)
+    between_empty[rows[0]:rows[-1] + 1] = ~known.any(axis=1)[rows[0]:rows[-1] + 1]
+    assert np.all(filled[between_empty] == DEVKIT_INVALID_M)
+    rest = filled[~between_empty]
+    assert rest.min() >= estimate[known].min() and rest.max() <= estimate[known].max()
+    # Each filled pixel of a row with values is one of the two nearest values of its row, the
+    # nearer of them where there are two.
+    for row in rows:
+        values = estimate[row]
+        for column in np.flatnonzero(~known[row]):
+            left = values[:column][known[row, :column]]
+            right = values[column + 1:][known[row, column + 1:]]
+            ends = [side for side in (left[-1] if left.size else None, right[0] if right.size else None)
+                    if side is not None]
+            assert filled[row, column] == min(ends)
 
 
 def test_devkit_score_fills_holes_and_reports_the_unfilled_variant():
@@ -99,9 +119,10 @@ def test_devkit_score_fills_holes_and_reports_the_unfilled_variant():
     estimate[:, 2:] = np.nan
     estimate[0, 3] = 12.0
     score = devkit_score(estimate, truth)
-    # Filled: row 0 has its gap at column 2 filled with the farther end, 12 m: two pixels off by 2 m.
+    # Filled: row 0's gap at column 2 takes the nearer end, 10 m, so only the 12 m pixel is off (by
+    # 2 m); this library's earlier fill (the farther end) put 12 m there too.
     assert score["pixels_scored"] == 16 and score["density"] == pytest.approx(9 / 16)
-    assert score["rmse_mm"] == pytest.approx(1000 * np.sqrt(2 * 4 / 16))
+    assert score["rmse_mm"] == pytest.approx(1000 * np.sqrt(4 / 16))
     assert score["unfilled"]["pixels_scored"] == 9
     assert score["unfilled"]["mae_mm"] == pytest.approx(1000 * 2 / 9)
     assert score["unfilled"] == field_metrics(estimate, truth, mask=np.isfinite(estimate))

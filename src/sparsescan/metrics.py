@@ -352,16 +352,23 @@ def field_scores(estimate: ArrayLike, scene: Scene, *, mask: ArrayLike | None = 
 # scoring as KITTI's depth-completion devkit does
 
 
+#: The value KITTI's devkit gives a pixel it cannot fill (its "invalid" depth), and scores as is.
+DEVKIT_INVALID_M = -1.0
+
+
 def devkit_fill(estimate_m: ArrayLike) -> NDArray[np.float64]:
-    """The devkit's hole filling of a prediction (its ``interpolateBackground``), depth in metres.
+    """The devkit's hole filling of a prediction (``DepthImage::interpolateBackground`` of its
+    ``io_depth.h``), depth in metres.
 
     A pixel is empty where the estimate is NaN or <= 0 (a PNG value of 0). Each row: a run of
-    empty pixels with a value on both sides takes the farther of the two (the background: the
-    devkit fills holes with background, never with a foreground it might invent); a run at the
-    row's start or end takes the row's first or last value. Then each column: rows left wholly
-    empty above the first or below the last row with values take that row's value (the
-    devkit's extrapolation to the top and bottom); an empty row between two rows with values
-    -- which the devkit leaves empty -- takes the row above, so every pixel has a value.
+    empty pixels with a value on both sides takes the nearer (smaller) of the two -- despite the
+    function's name, the depth devkit keeps the ``min`` of its disparity ancestor, where the
+    smaller disparity was the background; a run at the row's start or end takes the row's first
+    or last value. Then each column: the rows above its first and below its last value take
+    that value. A row left wholly empty between two rows with values stays invalid, as in the
+    devkit: :data:`DEVKIT_INVALID_M` (-1 m), the depth the devkit then scores there (its
+    RMSE and MAE count |d + 1 m|; :func:`field_metrics` floors it for the inverse metrics,
+    where the devkit takes 1 / -1 m).
 
     Parameters
     ----------
@@ -371,7 +378,8 @@ def devkit_fill(estimate_m: ArrayLike) -> NDArray[np.float64]:
     Returns
     -------
     numpy.ndarray
-        float64 (H, W), every pixel filled (NaN everywhere only when no pixel has a value).
+        float64 (H, W): the estimate's values kept, every other pixel filled or
+        :data:`DEVKIT_INVALID_M` (everywhere, when no pixel has a value).
 
     Raises
     ------
@@ -391,14 +399,17 @@ def devkit_fill(estimate_m: ArrayLike) -> NDArray[np.float64]:
     rows = np.arange(height)[:, None]
     left_value = np.where(left >= 0, depth[rows, np.clip(left, 0, width - 1)], np.nan)
     right_value = np.where(right < width, depth[rows, np.clip(right, 0, width - 1)], np.nan)
-    filled = np.where(known, depth, np.fmax(left_value, right_value))
+    # fmin: between two values the nearer one; at a row's end the one value there is.
+    filled = np.where(known, depth, np.fmin(left_value, right_value))
     row_known = known.any(axis=1)
-    if row_known.any():
-        index = np.arange(height)
-        above = np.maximum.accumulate(np.where(row_known, index, -1))
-        below = np.minimum.accumulate(np.where(row_known, index, height)[::-1])[::-1]
-        source = np.where(above >= 0, above, below)
-        filled = filled[source]
+    if not row_known.any():
+        return np.full_like(depth, DEVKIT_INVALID_M)
+    # After the row pass a row is either full or wholly empty, so the column pass copies rows.
+    index = np.arange(height)
+    first, last = int(np.argmax(row_known)), height - 1 - int(np.argmax(row_known[::-1]))
+    source = np.clip(index, first, last)
+    filled = filled[source]
+    filled[(index >= first) & (index <= last) & ~row_known] = DEVKIT_INVALID_M
     return filled
 
 

@@ -37,7 +37,8 @@ def complete(sparse: str, output: str, reconstruction: ReconstructorRequest, tru
     chosen reconstructor and write the dense map to OUTPUT in the same format.
 
     With --truth, the result is scored on every ground-truth pixel after the devkit's hole
-    filling (a method that leaves pixels empty gets the devkit's background fill there), and,
+    filling (a method that leaves pixels empty gets the devkit's fill there: the nearer of each
+    gap's two ends in its row), and,
     beside it, on the ground-truth pixels the result has a value at (unfilled).
     """
     from ..completion import finish_scan, prepare_scan, sparse_depth_scene
