@@ -30,6 +30,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUME
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import ast  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
@@ -61,11 +62,20 @@ REGIONS = ("top", "far", "edges", "rest")
 KEYS = ("rmse_mm", "mae_mm", "irmse_per_km", "imae_per_km", "delta1")
 
 
+def _option_value(text):
+    """A number where the text is one (``tol=2e-4``), else the text (``blur=gaussian``)."""
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return text
+
+
 def parse_method(spec, l1_iterations):
     """(reconstructor, its options, the completion's options) of a method spec (see METHODS)."""
     spec, raw = (spec[:-4], True) if spec.endswith("/raw") else (spec, False)
     name, _, text = spec.partition(":")
-    options = dict(item.split("=", 1) for item in filter(None, text.split("+")))
+    options = {key: _option_value(value) for key, value in
+               (item.split("=", 1) for item in filter(None, text.split("+")))}
     if name == "l1-tv2" and l1_iterations:
         options["max_iterations"] = l1_iterations
     steps = {"visibility": False, "above_top": "method"} if raw else {}

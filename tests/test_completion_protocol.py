@@ -4,6 +4,7 @@ of the shared raw drive."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -16,7 +17,7 @@ from hypothesis.extra import numpy as hnp
 from sparsescan.cli import main
 from scipy import ndimage
 
-from sparsescan.completion import TOP_REACH, complete_depth
+from sparsescan.completion import CAMERA_PLANE_DEFAULTS, TOP_REACH, complete_depth, prepare_scan, sparse_depth_scene
 from sparsescan.data.kitti_depth_png import (MAX_DEPTH_M, encode_depth_png, read_depth_png_m,
                                              write_depth_png)
 from sparsescan.metrics import DEVKIT_INVALID_M, devkit_fill, devkit_score, field_metrics
@@ -401,3 +402,15 @@ def test_the_kernel_and_numpy_run_the_same_morphological_pipeline():
     assert complete_depth(sparse, reconstructor="morphological")[1].options["engine"] == "numpy"   # the median
     with pytest.raises(ValueError, match="engine='native'"):
         complete_depth(sparse, reconstructor="morphological", engine="native")
+
+
+def test_camera_plane_scans_take_the_camera_plane_defaults_under_the_callers_options():
+    sparse = np.full((6, 8), np.nan)
+    sparse[::2, ::3] = 10.0
+    scan = prepare_scan(sparse_depth_scene(sparse), visibility=False)
+    assert scan.options_for("l1-tv2", {}) == CAMERA_PLANE_DEFAULTS["l1-tv2"]
+    assert scan.options_for("l1-tv2", {"tol": 1e-5, "max_iterations": 9}) == {"tol": 1e-5, "max_iterations": 9}
+    assert scan.options_for("biharmonic", {}) == {}
+    # A range image is no camera plane: the reconstructor's own defaults.
+    range_scan = dataclasses.replace(scan, scene=dataclasses.replace(scan.scene, metadata={}))
+    assert range_scan.options_for("l1-tv2", {}) == {}

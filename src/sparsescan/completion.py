@@ -107,6 +107,21 @@ class ScanInput:
     acquisition: Acquisition
     hidden_returns: int
 
+    def options_for(self, reconstructor: str, given: dict[str, Any]) -> dict[str, Any]:
+        """The options ``reconstructor`` runs with on this scan: ``given`` over
+        :data:`CAMERA_PLANE_DEFAULTS` on a camera-plane scan, ``given`` alone otherwise."""
+        if self.scene.metadata.get("format") != "camera-plane":
+            return dict(given)
+        return {**CAMERA_PLANE_DEFAULTS.get(reconstructor, {}), **given}
+
+
+#: What a reconstructor takes on a camera-plane scan (about 4.5 % of the pixels returned) where
+#: the caller does not say. l1-tv2: its stopping test at tol = 2e-4 rather than its 5e-5 (tuned on
+#: Middlebury's 10-20 % patterns) stops after 119-134 iterations instead of 648-731 on drive
+#: 0009's frames 8 and 10 (272 / 227 ms instead of 936 / 896 ms, one core) at RMSE -1 %, MAE
+#: +0.5 %; bench_completion.py gives the figures on every frame.
+CAMERA_PLANE_DEFAULTS: dict[str, dict[str, Any]] = {"l1-tv2": {"tol": 2e-4}}
+
 
 def prepare_scan(scene: Scene, *, visibility: bool | None = None, params: dict[str, Any] | None = None) -> ScanInput:
     """The scan of ``scene`` (its known pixels) as a reconstructor's input.
@@ -259,7 +274,7 @@ def complete_depth(sparse_m: ArrayLike, *, reconstructor: str, color: ArrayLike 
     above_top : str
         Above each column's topmost return: one of :data:`ABOVE_TOP` (:func:`finish_scan`).
     **options
-        The reconstructor's keyword options.
+        The reconstructor's keyword options (over :data:`CAMERA_PLANE_DEFAULTS`).
 
     Returns
     -------
@@ -277,7 +292,7 @@ def complete_depth(sparse_m: ArrayLike, *, reconstructor: str, color: ArrayLike 
 
     above_top = check_choice(above_top, name="above_top", choices=ABOVE_TOP)
     scan = prepare_scan(sparse_depth_scene(sparse_m, color=color), visibility=bool(visibility))
-    depth, info = reconstruct(scan.acquisition, method=reconstructor, **options)
+    depth, info = reconstruct(scan.acquisition, method=reconstructor, **scan.options_for(reconstructor, options))
     return scan.scene.to_original(finish_scan(depth, scan, above_top=above_top)), info
 
 
@@ -318,7 +333,7 @@ def complete_heldout(scene: Scene, *, reconstructor: str, heldout_share: float =
                 int(heldout.sum()))
     scan = prepare_scan(input_scene, visibility=visibility, params={"heldout_share": heldout_share})
     start = time.perf_counter()
-    depth, info = reconstruct(scan.acquisition, method=reconstructor, **options)
+    depth, info = reconstruct(scan.acquisition, method=reconstructor, **scan.options_for(reconstructor, options))
     wall = time.perf_counter() - start
     depth = finish_scan(depth, scan, above_top=above_top)
     record = {"scene": scene.name, "reconstructor": reconstructor, "heldout_share": heldout_share,
@@ -330,5 +345,5 @@ def complete_heldout(scene: Scene, *, reconstructor: str, heldout_share: float =
     return record
 
 
-__all__ = ["ABOVE_TOP", "ScanInput", "complete_depth", "complete_heldout", "finish_scan", "prepare_scan",
+__all__ = ["ABOVE_TOP", "CAMERA_PLANE_DEFAULTS", "ScanInput", "complete_depth", "complete_heldout", "finish_scan", "prepare_scan",
            "sparse_depth_scene", "split_heldout"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import click
@@ -66,7 +67,8 @@ def complete(sparse: str, output: str, reconstruction: ReconstructorRequest, tru
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="SPARSE") from None
     scene = scan.scene
-    depth, info = run_reconstruction(scan.acquisition, reconstruction)
+    given = scan.options_for(reconstruction.method, reconstruction.given)
+    depth, info = run_reconstruction(scan.acquisition, dataclasses.replace(reconstruction, given=given))
     dense_m = scene.to_original(finish_scan(depth, scan, above_top=above_top))
     try:
         written = write_depth_png(output, dense_m)
