@@ -401,7 +401,7 @@ def devkit_fill(estimate_m: ArrayLike) -> NDArray[np.float64]:
     right_value = np.where(right < width, depth[rows, np.clip(right, 0, width - 1)], np.nan)
     # fmin: between two values the nearer one; at a row's end the one value there is.
     filled = np.where(known, depth, np.fmin(left_value, right_value))
-    row_known = known.any(axis=1)
+    row_known: NDArray[np.bool_] = np.asarray(known.any(axis=1))
     if not row_known.any():
         return np.full_like(depth, DEVKIT_INVALID_M)
     # After the row pass a row is either full or wholly empty, so the column pass copies rows.

@@ -38,6 +38,7 @@ module is its reference, and the two agree to float32 rounding.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,6 +52,7 @@ from .interpolate import returned_samples
 from .reconstructor import Reconstructor
 from .result import Callback, ReconstructionInfo
 
+_native_fill: Callable[..., np.ndarray] | None
 try:  # the Rust kernel's core; a kernel built before it has none, and numpy runs
     _native_fill = native_function("morphological_fill")
 except AttributeError:
@@ -243,7 +245,7 @@ def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
                          f"blur={blur!r} (its median) runs in numpy: pass engine='numpy' or None")
     start = time.perf_counter()
     indices, values = returned_samples(acquisition)
-    if engine == "native":
+    if engine == "native" and _native_fill is not None:  # (None was refused above)
         depth = _native_fill(indices, values, acquisition.shape, extrapolate=bool(extrapolate), blur=blur == "gaussian")
     else:
         depth = morphological_fill(acquisition.shape, indices, values, extrapolate=bool(extrapolate), blur=blur)
