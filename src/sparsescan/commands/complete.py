@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import click
@@ -37,7 +38,8 @@ def complete(sparse: str, output: str, reconstruction: ReconstructorRequest, tru
     chosen reconstructor and write the dense map to OUTPUT in the same format.
 
     With --truth, the result is scored on every ground-truth pixel after the devkit's hole
-    filling (a method that leaves pixels empty gets the devkit's background fill there), and,
+    filling (a method that leaves pixels empty gets the devkit's fill there: the nearer of each
+    gap's two ends in its row), and,
     beside it, on the ground-truth pixels the result has a value at (unfilled).
     """
     from ..completion import finish_scan, prepare_scan, sparse_depth_scene
@@ -65,7 +67,8 @@ def complete(sparse: str, output: str, reconstruction: ReconstructorRequest, tru
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="SPARSE") from None
     scene = scan.scene
-    depth, info = run_reconstruction(scan.acquisition, reconstruction)
+    given = scan.options_for(reconstruction.method, reconstruction.given)
+    depth, info = run_reconstruction(scan.acquisition, dataclasses.replace(reconstruction, given=given))
     dense_m = scene.to_original(finish_scan(depth, scan, above_top=above_top))
     try:
         written = write_depth_png(output, dense_m)
