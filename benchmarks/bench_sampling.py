@@ -11,7 +11,10 @@ reference):
   (target <= 1.5x: sample() and the simulated sensor add at most half the kernel's own time);
 - grid: the median whole `sparsescan.sample(scene, "grid", ratio=xi)` call (target
   <= 100 us; the grid has no kernel stage, so it is the same for both engines);
-- where the rest goes: the sensor alone (a fresh SimulatedLidar measuring the same stages: the
+- where the rest goes: the sampler's entry run on a record checked once beforehand
+  (``SAMPLERS["knn"].run(SimulatedLidar(scene), record, seed)``, what a frame loop calls; the
+  whole call less this is the options record and the dispatch, paid per ``sample()`` call), the
+  sensor alone (a fresh SimulatedLidar measuring the same stages: the
   grid's one, the k-NN sampler's pilot and refinement) and the remainder of the call (sample()'s
   dispatch and option checks, the pilot grid, concatenating the stages, the Acquisition).
 
@@ -35,6 +38,7 @@ import sparsescan
 from sparsescan.engine import native_available
 from sparsescan.sampling.kernel.grid import grid_axes, grid_indices
 from sparsescan.sampling.kernel.pipeline import refine_knn
+from sparsescan.sampling.registry import SAMPLERS
 from sparsescan.scene import Scene
 from sparsescan.sensor import SimulatedLidar
 
@@ -143,6 +147,9 @@ def main(argv=None) -> int:
         variants[f"{engine}: refine_knn alone"] = kernel
         variants[f"{engine}: whole sample(knn)"] = (
             lambda engine=engine: sparsescan.sample(scene, "knn", ratio=xi, rng=SEED, engine=engine))
+        record = SAMPLERS["knn"].options_from({"ratio": xi, "engine": engine})
+        variants[f"{engine}: run(record)"] = (
+            lambda record=record: SAMPLERS["knn"].run(SimulatedLidar(scene), record, SEED))
     results = interleaved(variants, rounds, inner=10)
 
     print(f"pilot {rows.size}x{cols.size} = {pilot.size} samples, refinement {s2.size} samples")
@@ -163,10 +170,12 @@ def main(argv=None) -> int:
         whole, whole_p10 = results[f"{engine}: whole sample(knn)"]
         kernel, kernel_p10 = results[f"{engine}: refine_knn alone"]
         ratio = whole / kernel
+        run = results[f"{engine}: run(record)"][0]
         print(f"{engine}: whole / refine_knn = {ratio:.2f}x, of the p10s {whole_p10 / kernel_p10:.2f}x "
               f"(target <= 1.5x: {'met' if ratio <= 1.5 else 'NOT met'}); "
               f"of the {(whole - kernel) * 1e6:.0f} us beyond the kernel, the sensor's two stages take "
-              f"{sensor * 1e6:.0f} us, the rest of sample() {(whole - kernel - sensor) * 1e6:.0f} us")
+              f"{sensor * 1e6:.0f} us, the options record and dispatch {(whole - run) * 1e6:.0f} us, the rest of the "
+              f"sampler's run {(run - kernel - sensor) * 1e6:.0f} us; run(record) / refine_knn = {run / kernel:.2f}x")
     return 0
 
 

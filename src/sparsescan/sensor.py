@@ -190,12 +190,15 @@ class SimulatedLidar:
         capacity = min(self._flat.size, max(end, 2 * capacity))
         indices = np.empty(capacity, dtype=np.int64)
         values = np.empty(capacity, dtype=np.float64)
-        indices[:self._count] = self._record_indices[:self._count]
-        values[:self._count] = self._record_values[:self._count]
+        count = self._count
+        if count:
+            # Skipped for an empty record (a new sensor): the two empty copies took 1.4 of 3.1 us.
+            indices[:count] = self._record_indices[:count]
+            values[:count] = self._record_values[:count]
         self._record_indices, self._record_values = indices, values
         # The record stays writeable for the sensor; everything handed out is a slice of these.
         self._shown_indices, self._shown_values = _read_only(indices), _read_only(values)
-        if self._count:
+        if count:
             # Values handed out before keep the old buffer, which never changes again; the
             # stages move to the new one, so that the frame holds one buffer.
             start = 0
