@@ -241,7 +241,7 @@ def test_a_reconstruction_that_overflows_is_an_error_not_an_estimate():
     from sparsescan.data import load_scene
     from sparsescan.reconstruct import reconstruct
 
-    acq = sample(load_scene("synthetic/planes?shape=24x32"), sampler="grid", ratio=0.2)
+    acq = sample(load_scene("synthetic/planes?shape=24x32"), "grid", ratio=0.2)
     with pytest.raises(ValueError, match=r"admm-wt diverged: \d+ pixels of its estimate are not finite "
                                          r"\(.*gamma=1e\+308"):
         reconstruct(acq, method="admm-wt", gamma=1e308, max_iterations=3)
@@ -252,7 +252,7 @@ def test_huge_or_long_numbers_give_short_errors(ratio):
     from sparsescan.data import load_scene
 
     with pytest.raises(ValueError, match="ratio must be a finite real number in") as info:
-        sample(load_scene("synthetic/planes?shape=24x32"), sampler="knn", ratio=ratio)
+        sample(load_scene("synthetic/planes?shape=24x32"), "knn", ratio=ratio)
     assert len(str(info.value)) < 120
 
 
@@ -262,7 +262,7 @@ def test_counts_that_set_work_are_bounded_in_the_library(option, value, maximum)
     from sparsescan.data import load_scene
     from sparsescan.reconstruct import reconstruct
 
-    acq = sample(load_scene("synthetic/planes?shape=24x32"), sampler="grid", ratio=0.2)
+    acq = sample(load_scene("synthetic/planes?shape=24x32"), "grid", ratio=0.2)
     with pytest.raises(ValueError, match=rf"{option} must be an integer in \[1, {maximum}\]"):
         reconstruct(acq, method="admm-wt", **{option: value})
 
@@ -288,7 +288,7 @@ def test_frame_params_outside_their_fields_are_refused():
 
     from corpus.build import _with_params
 
-    frame = pack_frame(sample(load_scene("synthetic/planes?shape=24x32"), sampler="knn", ratio=0.2, rng=3), bits=8)
+    frame = pack_frame(sample(load_scene("synthetic/planes?shape=24x32"), "knn", ratio=0.2, rng=3), bits=8)
     assert unpack_frame(frame).params["seed"] == 3
     for params, message in (({"seed": 2**64}, r"seed must be an integer in \[0, 2\*\*64\)"), ({"seed": -1}, "seed"),
                             ({"k": 5}, r"params\['k'\] must be one of 4, 8"), ({"solver": "x"}, "solver")):

@@ -5,6 +5,7 @@ tests; malformed drives refused naming the file."""
 from __future__ import annotations
 
 import math
+import os
 import shutil
 
 import numpy as np
@@ -13,6 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sparsescan.data import CorruptFileError, SceneNotFoundError, camera_scene
+from sparsescan.files import FileRefusedError
 from sparsescan.data.kitti_raw import EARTH_RADIUS_M, KittiRawDrive, oxts_to_poses
 from sparsescan.scene import check_pose
 
@@ -167,3 +169,18 @@ def test_malformed_drives_are_refused(drive_dir, tmp_path):
         KittiRawDrive(target)
     with pytest.raises(TypeError, match="path must be"):
         KittiRawDrive(3)
+
+
+def test_an_oxts_record_that_is_no_regular_file_is_refused_unread(drive_dir, tmp_path):
+    """A pipe in place of an OXTS record is refused by name (it would block a reader forever), and
+    so is a record larger than one line can be."""
+    target = _copy_drive(drive_dir, tmp_path)
+    record = target / "oxts/data/0000000001.txt"
+    record.unlink()
+    os.mkfifo(record)
+    with pytest.raises(FileRefusedError, match="0000000001.txt"):
+        KittiRawDrive(target).poses
+    record.unlink()
+    record.write_text("1 " * 100_000)
+    with pytest.raises(FileRefusedError, match="0000000001.txt"):
+        KittiRawDrive(target).poses

@@ -41,10 +41,6 @@ MAX_SAMPLES_FILE_BYTES = 40 * MAX_SAMPLES + (1 << 20)
 #: The largest depth file (PNG, PFM, NPY) a loader reads: a float64 map of MAX_IMAGE_PIXELS
 #: (a colour PFM is 12 bytes a pixel, under this) plus its header.
 MAX_DEPTH_FILE_BYTES = 8 * MAX_IMAGE_PIXELS + (1 << 20)
-#: The most frames of one sequence (a drive, an odometry sequence, a recording): about 29 hours
-#: of a 10 Hz sensor. A sequence's listing and its per-frame text files (timestamps, poses) are
-#: counted against it before they are read.
-MAX_SEQUENCE_FRAMES = 1 << 20
 
 # --- memory (docs/limits.md, "Memory") -------------------------------------------------------------
 # A size the readers accept (up to 2^26 pixels) may still need more memory than the machine has;
@@ -141,7 +137,10 @@ MAX_WAVELET_LEVELS = 12
 #: Local worker processes (``--jobs``) and Dask workers (``--dask-workers``); the executors refuse
 #: more than 4 per core (at least 8) on the machine at hand, and never more than this.
 MAX_WORKERS = 1024
-#: Frames of one stream (a synthetic sequence's ``frames=``, a folder's depth maps).
+#: Frames of one sequence or stream (a synthetic sequence's ``frames=``, a folder's depth maps, a
+#: drive, an odometry sequence, a recording: about 2.8 hours of a 10 Hz sensor). A sequence's
+#: listing and its per-frame text files (timestamps, poses) are counted against it before they are
+#: read.
 MAX_FRAMES = 100_000
 #: Scenes of one experiment spec (each is loaded by every trial that names it).
 MAX_SPEC_SCENES = 1000
@@ -284,7 +283,7 @@ def _short(number) -> str:
 
 __all__ = ["DEFAULT_MEMORY_BUDGET_BYTES", "MAX_DEPTH_FILE_BYTES", "MAX_FRAMES", "MAX_FRAME_SAMPLES",
            "MAX_IMAGE_PIXELS", "MAX_IMAGE_SIDE", "MAX_POINTS", "MAX_POINT_CLOUD_FILE_BYTES", "MAX_SAMPLES",
-           "MAX_SAMPLES_FILE_BYTES", "MAX_SEQUENCE_FRAMES", "MAX_SOLVER_ITERATIONS", "MAX_SPEC_SCENES",
+           "MAX_SAMPLES_FILE_BYTES", "MAX_SOLVER_ITERATIONS", "MAX_SPEC_SCENES",
            "MAX_TAU_ITERATIONS", "MAX_WAVELET_LEVELS", "MAX_WORKERS", "MEMORY_BUDGET_ENV", "MEMORY_BYTES_PER_PIXEL",
            "PROCESS_BASE_BYTES", "STORE_LOCK_WAIT_S", "STORE_WAIT_S", "check_count", "check_file_bytes",
            "check_image_size", "check_memory", "check_sample_count", "memory_budget"]

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..limits import MAX_SEQUENCE_FRAMES
+from ..limits import MAX_FRAMES
 from ..scene import check_pose
 from .calibration import read_named_matrices
 from .errors import CorruptFileError, SceneNotFoundError
@@ -57,7 +57,7 @@ class KittiOdometrySequence(RangeSequence):
         The folder, its ``velodyne`` folder or the scans are missing.
     CorruptFileError
         A file in ``velodyne`` is not named ``<6 digits>.bin``, the scans are not numbered from
-        000000 without a gap, or there are more than MAX_SEQUENCE_FRAMES of them.
+        000000 without a gap, or there are more than MAX_FRAMES of them.
 
     Notes
     -----

@@ -158,7 +158,7 @@ class KittiRawDrive(RangeSequence):
         The folder, its ``velodyne_points/data`` or the scans are missing.
     CorruptFileError
         A file in ``velodyne_points/data`` is not named ``<10 digits>.bin``, or there are more
-        than MAX_SEQUENCE_FRAMES of them.
+        than MAX_FRAMES of them.
 
     Notes
     -----
@@ -209,7 +209,7 @@ class KittiRawDrive(RangeSequence):
         rows = np.empty((len(self), OXTS_VALUES))
         for i in range(len(self)):
             path = self._frame_file("oxts", i, ".txt")
-            if not path.is_file():
+            if not os.path.lexists(path):  # what is there but no regular file, read_numbers refuses by name
                 raise SceneNotFoundError(f"KITTI raw drive {self.path}: no OXTS record oxts/data/{path.name}")
             rows[i] = read_numbers(path, count=OXTS_VALUES, max_bytes=MAX_OXTS_BYTES, what="OXTS record")
         rows.setflags(write=False)

@@ -9,7 +9,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..files import FileRefusedError, check_input
+from ..files import FileRefusedError, check_input, read_input
 from ..limits import MAX_DEPTH_FILE_BYTES, check_file_bytes, check_image_size, check_memory
 from ..scene import UNKNOWN_POLICIES
 from .errors import CorruptFileError, DataError, SceneNotFoundError
@@ -130,14 +130,14 @@ def read_numbers(path: Path, *, count: int, max_bytes: int, what: str) -> list[f
 
     Raises
     ------
+    FileRefusedError
+        No regular file (a pipe, a device, a folder, a link loop), or larger than ``max_bytes``.
     CorruptFileError
-        Too large, not ASCII numbers, or not ``count`` finite ones.
+        Not ASCII numbers, or not ``count`` finite ones.
     """
-    size = path.stat().st_size
-    if size > max_bytes:
-        raise CorruptFileError(f"{what} {path} is {size} bytes; one is at most {max_bytes}")
+    data = read_input(path, what=what, max_bytes=max_bytes)  # a regular file of at most max_bytes
     try:
-        values = [float(v) for v in path.read_text(encoding="ascii").split()]
+        values = [float(v) for v in data.decode("ascii").split()]
     except (UnicodeDecodeError, ValueError):
         raise CorruptFileError(f"{what} {path} must be {count} numbers") from None
     if len(values) != count or not all(math.isfinite(v) for v in values):

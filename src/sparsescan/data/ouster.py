@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..limits import MAX_SEQUENCE_FRAMES
+from ..limits import MAX_FRAMES
 from ..options import OptionsRecord, option
 from ..scene import Scene
 from .errors import CorruptFileError, DataError, SceneNotFoundError
@@ -145,16 +145,16 @@ class OusterRecording:
             raise CorruptFileError(f"Ouster recording {self.path} with {self.metadata_path}: {exc}") from None
 
     def _lidar_frames(self) -> Any:
-        """The SDK's frames in order (complete or not), at most MAX_SEQUENCE_FRAMES."""
+        """The SDK's frames in order (complete or not), at most MAX_FRAMES."""
         count = 0
         for frame_set in self._open():
             for frame in frame_set:
                 if frame is None:
                     continue
                 count += 1
-                if count > MAX_SEQUENCE_FRAMES:
-                    raise CorruptFileError(f"Ouster recording {self.path} holds more than {MAX_SEQUENCE_FRAMES} "
-                                           "frames (sparsescan.limits.MAX_SEQUENCE_FRAMES)")
+                if count > MAX_FRAMES:
+                    raise CorruptFileError(f"Ouster recording {self.path} holds more than {MAX_FRAMES} "
+                                           "frames (sparsescan.limits.MAX_FRAMES)")
                 yield frame
 
     @cached_property

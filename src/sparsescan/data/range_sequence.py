@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..files import FileRefusedError, read_input
-from ..limits import MAX_SEQUENCE_FRAMES
+from ..limits import MAX_FRAMES
 from ..options import OptionsRecord, option
 from ..scene import Scene, check_pose
 from .errors import CorruptFileError, SceneNotFoundError
@@ -30,10 +30,10 @@ from .range_image import (DEFAULT_FOV_DEG, DEFAULT_MAX_RANGE_M, RangeImageGeomet
 
 def read_text_lines(path: Path, *, what: str, line_bytes: int, count: int) -> list[str]:
     """The first ``count`` lines of an ASCII text file with a line per frame; its size is checked
-    (at most ``line_bytes`` a line on average, MAX_SEQUENCE_FRAMES lines) before it is read, and a
+    (at most ``line_bytes`` a line on average, MAX_FRAMES lines) before it is read, and a
     file with fewer lines is refused."""
     try:  # a regular file of a bounded size, never a pipe or device (sparsescan.files)
-        data = read_input(path, what=what, max_bytes=line_bytes * MAX_SEQUENCE_FRAMES)
+        data = read_input(path, what=what, max_bytes=line_bytes * MAX_FRAMES)
     except FileRefusedError as exc:
         raise (SceneNotFoundError if exc.reason == "missing" else CorruptFileError)(str(exc)) from None
     try:
@@ -73,15 +73,15 @@ def kitti_pose_lines(lines: list[str], *, where: str) -> NDArray[np.float64]:
 
 def list_frame_numbers(folder: Path, pattern: re.Pattern[str], *, what: str) -> NDArray[np.int64]:
     """The numbers of the scans in ``folder`` (names matching ``pattern``, its group 1 the number),
-    increasing; more than MAX_SEQUENCE_FRAMES, none, or a file of another name is refused."""
+    increasing; more than MAX_FRAMES, none, or a file of another name is refused."""
     if not folder.is_dir():
         raise SceneNotFoundError(f"{what}: no folder {folder}")
     numbers: list[int] = []
     with os.scandir(folder) as entries:
         for entry in entries:
-            if len(numbers) >= MAX_SEQUENCE_FRAMES:
-                raise CorruptFileError(f"{what}: {folder} holds more than {MAX_SEQUENCE_FRAMES} scans "
-                                       "(sparsescan.limits.MAX_SEQUENCE_FRAMES)")
+            if len(numbers) >= MAX_FRAMES:
+                raise CorruptFileError(f"{what}: {folder} holds more than {MAX_FRAMES} scans "
+                                       "(sparsescan.limits.MAX_FRAMES)")
             match = pattern.match(entry.name)
             if match is None:
                 raise CorruptFileError(f"{what}: {folder / entry.name} is not a scan named as "
