@@ -1,7 +1,7 @@
 """Sequences benchmark: real LiDAR sequences through the library's frame loop, every sampler side
 by side, frame by frame.
 
-    python benchmarks/bench_sequences.py [--quick] [--ablation] [--streaming-tau] [--figure PNG]
+    python benchmarks/bench_sequences.py [--quick] [--ablation] [--timing] [--streaming-tau] [--figure PNG]
                                          [--data-dir DIR] [--json OUT]
 
 1. The shared KITTI raw drive (frames 0-19, 65 x 502 range images in one layout) and the Ouster
@@ -20,7 +20,8 @@ by side, frame by frame.
 3. ``--streaming-tau``: the budget knn-streaming spends with tau estimated while streaming, with
    the previous frame's tau_end carried, and with its solved tau carried.
 4. Bringing forward alone, median of 50 runs, on a drive frame and an Ouster frame; and the whole
-   frame warm (frame 1 run 9 times with frame 0 as its previous frame), k-NN against temporal.
+   frame warm (frame 1 run 9 times with frame 0 as its previous frame), k-NN against temporal;
+   ``--timing`` prints only these (no RMSE tables).
 5. ``--figure PNG``: one drive frame (frame 10, xi = 0.1): truth, the k-NN pattern, the temporal
    pattern and both reconstructions (biharmonic).
 
@@ -210,6 +211,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="The drive only, xi = 0.1 and 0.2, biharmonic.")
     parser.add_argument("--ablation", action="store_true", help="The temporal planner's ablation.")
+    parser.add_argument("--timing", action="store_true",
+                        help="Only the times: bringing forward and the warm whole frame, no RMSE tables.")
     parser.add_argument("--streaming-tau", action="store_true", help="knn-streaming's spent budget by tau.")
     parser.add_argument("--figure", default=None, help="Write the one-frame figure to this PNG.")
     parser.add_argument("--data-dir", default=os.environ.get("SPARSESCAN_DATA", "../shared/data"))
@@ -237,6 +240,8 @@ def main(argv=None) -> int:
                 print(f"  warm frame, {sampler:8s} xi = {ratio:g}: {1e3 * total:6.1f} ms ("
                       + ", ".join(f"{stage} {1e3 * seconds:.1f}" for stage, seconds in stages.items())
                       + "; medians of 9 repeats of frame 1, biharmonic)")
+    if args.timing:
+        return 0
     for label, frames in sequences.items():
         for ratio in ratios:
             for method in methods:
