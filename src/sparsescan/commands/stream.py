@@ -75,9 +75,10 @@ def stream(sequence, data_dir, unknown, request, reconstruction, fps, bits, bar,
                 if as_json:
                     echo_json(record)
                 if progress is not None:
-                    progress.update(1)
+                    # the postfix first: update() redraws the bar, so a postfix set after it shows one frame late
                     progress.set_postfix(total_ms=f"{1e3 * record['total_s']:.1f}",
                                          misses=sum(r["miss"] for r in records), refresh=False)
+                    progress.update(1)
     finally:
         if progress is not None:
             progress.close()
