@@ -161,3 +161,15 @@ def test_timing_a_temporal_sampler_needs_a_sequence(data_dir):
     result = run("timing", "middlebury/2006/Aloe", "--data-dir", data_dir, "--sampler", "temporal", "--ratio", "0.1")
     assert result.exit_code == 2 and "needs a sequence" in result.output and "SCENE" in result.output
     assert "Traceback" not in result.output
+
+
+def test_timing_knn_streaming_on_a_still_scene(data_dir):
+    """knn-streaming reads the previous frame only for its carried tau: on a still scene it is timed
+    as it is, not refused as a temporal sampler is (the README's timing command names it)."""
+    result = run("timing", "middlebury/2006/Aloe", "--data-dir", data_dir, "--sampler", "knn",
+                 "--sampler", "knn-streaming", "--ratio", "0.1", "--json")
+    assert result.exit_code == 0, result.output
+    record = json.loads(result.output)
+    assert record["sequence_frame"] is None
+    assert [row["sampler"] for row in record["samplers"]] == ["knn", "knn-streaming"]
+    assert all(row["fallback"] is None for row in record["samplers"])

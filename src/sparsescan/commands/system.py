@@ -135,18 +135,24 @@ def timing(scene, data_dir, unknown, request, fps, order, point_to_point, fov, s
         request = dataclasses.replace(request, samplers=DEMONSTRATION_SAMPLERS)
     refuse_options_no_sampler_takes(request)
     temporal = [name for name in request.samplers if SAMPLERS[name].uses_previous]
-    if temporal:
-        loaded, first_frame = _second_frame(scene, data_dir, unknown)
-    else:
-        loaded, first_frame = load_scene_or_fail(scene, data_dir, unknown), None
+    loaded, first_frame = _second_frame(scene, data_dir, unknown) if temporal else (None, None)
+    if first_frame is None:
+        loaded = load_scene_or_fail(scene, data_dir, unknown)
     ratio = request.ratio
     rows, skipped = [], []
     for name in request.samplers:
         try:
-            if name in temporal:
+            if name in temporal and first_frame is not None:
                 acq = _temporal_acquisition(first_frame, loaded, request, name)
             else:
                 acq = sample_from_request(loaded, request, name, strict=False)
+                # A sampler that reads the previous frame only where it has one (knn-streaming's
+                # carried tau) times a still scene as it is; one that plans from it would time
+                # only its k-NN fallback, which is not the sampler.
+                if name in temporal and acq.info.get("fallback"):
+                    raise click.BadParameter(f"a temporal sampler needs a sequence: {name!r} plans from the previous "
+                                             f"frame and on the still scene {scene!r} would time only its k-NN "
+                                             f"fallback ({acq.info['fallback']})", param_hint="SCENE")
         except ImportError as exc:  # a sampler whose module this install lacks
             if explicit:
                 raise click.ClickException(f"sampler {name!r} is not available: {exc}") from None
@@ -195,11 +201,11 @@ def timing(scene, data_dir, unknown, request, fps, order, point_to_point, fov, s
 
 def _second_frame(sequence, data_dir, unknown):
     """The sequence's frame 1 and its frame 0 (the scene a temporal sampler is timed on, and the
-    frame it brings forward)."""
+    frame it brings forward); (None, None) where ``sequence`` is no sequence (a still scene)."""
     try:
         _, frames = open_sequence(sequence, data_dir, unknown)
-    except click.BadParameter as exc:
-        raise click.BadParameter(f"a temporal sampler needs a sequence: {exc.message}", param_hint="SCENE") from None
+    except click.BadParameter:
+        return None, None
     first = next(frames)
     with library_errors():
         second = next(frames, None)
