@@ -29,7 +29,7 @@ LAYERS = (
     ("timing", "container", "completion", "samples_file"),
     ("pipeline",),
     ("experiments",),
-    ("commands", "cli"),
+    ("commands", "cli", "__main__"),
 )
 
 

@@ -72,3 +72,8 @@ def test_import_extra_refuses_a_package_of_no_extra():
 
     with pytest.raises(ValueError, match="module must belong to one of"):
         import_extra("numpy", purpose="x")
+
+
+def test_python_m_sparsescan_is_the_command():
+    result = subprocess.run([sys.executable, "-m", "sparsescan", "--version"], capture_output=True, text=True)
+    assert result.returncode == 0 and result.stdout.startswith("sparsescan, version ")

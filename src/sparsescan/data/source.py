@@ -239,7 +239,9 @@ def parse_sequence(text: str | os.PathLike[str] | SceneSource | None = None) -> 
     except SceneNotFoundError:
         source = None
     if source is None or not source.is_sequence:
-        raise ValueError(f"{str(text)!r} is neither a folder of frames nor a sequence; sequences: {_sequence_hint()}")
+        absent = " (no such file or folder)" if source is None and not os.path.lexists(str(text)) else ""
+        raise ValueError(f"{str(text)!r} is neither a folder of frames nor a sequence{absent}; "
+                         f"sequences: {_sequence_hint()}")
     if "frame" in source.given:
         raise ValueError(f"{str(text)!r} takes no frame= here: a sequence is streamed whole, every frame "
                          "(frame= picks one frame of it for load_scene)")
