@@ -12,13 +12,16 @@ pub const fn bitmap_bytes(bits: usize) -> usize {
 /// Whether bit `j` is set.
 #[inline]
 pub fn get(bitmap: &[u8], j: usize) -> bool {
-    bitmap[j >> 3] & (1 << (j & 7)) != 0
+    // `get`, not an index: callers check the length first, and a checked read has no panic path.
+    bitmap.get(j >> 3).is_some_and(|byte| byte & (1 << (j & 7)) != 0)
 }
 
 /// Sets bit `j`.
 #[inline]
 pub fn set(bitmap: &mut [u8], j: usize) {
-    bitmap[j >> 3] |= 1 << (j & 7);
+    if let Some(byte) = bitmap.get_mut(j >> 3) {
+        *byte |= 1 << (j & 7);
+    }
 }
 
 /// Clears the first `bits` bits (whole bytes), after checking the length.
@@ -32,9 +35,9 @@ pub fn clear(bitmap: &mut [u8], bits: usize) -> Result<()> {
 /// Number of set bits among the first `bits`.
 pub fn count_ones(bitmap: &[u8], bits: usize) -> usize {
     let full = bits / 8;
-    let mut total: usize = bitmap[..full].iter().map(|b| b.count_ones() as usize).sum();
-    if bits % 8 != 0 {
-        total += (bitmap[full] & ((1u8 << (bits % 8)) - 1)).count_ones() as usize;
+    let mut total: usize = bitmap.iter().take(full).map(|b| b.count_ones() as usize).sum();
+    if let (true, Some(&last)) = (bits % 8 != 0, bitmap.get(full)) {
+        total += (last & ((1u8 << (bits % 8)) - 1)).count_ones() as usize;
     }
     total
 }
@@ -42,7 +45,7 @@ pub fn count_ones(bitmap: &[u8], bits: usize) -> usize {
 /// Calls `visit(j)` for every set bit j < `bits`, in increasing order.
 #[inline]
 pub fn for_each_one(bitmap: &[u8], bits: usize, mut visit: impl FnMut(usize)) {
-    for (byte_index, &byte) in bitmap[..bitmap_bytes(bits)].iter().enumerate() {
+    for (byte_index, &byte) in bitmap.iter().take(bitmap_bytes(bits)).enumerate() {
         let mut rest = byte;
         while rest != 0 {
             let j = byte_index * 8 + rest.trailing_zeros() as usize;

@@ -104,13 +104,13 @@ pub fn select_representatives(
 /// The K largest, ties by lower index: the K-th largest value v by selection, then every a_j > v
 /// and the first (K - #{a_j > v}) pixels equal to v in raster order.
 fn select_largest(a: &[f64], count: usize, keys: &mut [u64], selected: &mut [u8]) {
-    if count == 0 {
-        return;
-    }
     for (key, &v) in keys.iter_mut().zip(a) {
         *key = order_key(v);
     }
-    let (_, &mut threshold, _) = keys.select_nth_unstable_by(count - 1, |x, y| y.cmp(x));
+    // None when count is 0 (nothing to select) or beyond the keys, which the callers rule out.
+    let Some(threshold) = count.checked_sub(1).and_then(|nth| crate::order::nth_largest(keys, nth)) else {
+        return;
+    };
     let above = a.iter().filter(|&&v| order_key(v) > threshold).count();
     let mut ties_left = count - above;
     for (j, &v) in a.iter().enumerate() {

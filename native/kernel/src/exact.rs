@@ -85,7 +85,7 @@ fn sorted(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> (usize, u128
         *key = to_fixed(v * scale);
         tail += *key as u128;
     }
-    keys.sort_unstable_by(|x, y| y.cmp(x));
+    crate::order::sort_descending(keys);
     // f(K - 1) >= 0 always (T_(K-1) >= s_(K-1)), so the scan ends by K - 1.
     for (r, &s) in keys.iter().enumerate().take(count) {
         if holds(count, r, s, tail) {
@@ -128,7 +128,7 @@ fn bracketed(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> Option<(u
     if !holds(count, above + band.len(), largest_below, below_sum) {
         return None;
     }
-    band.sort_unstable_by(|x, y| y.cmp(x));
+    crate::order::sort_descending(band);
     let mut tail = below_sum + band_sum;
     for (i, &s) in band.iter().enumerate() {
         if holds(count, above + i, s, tail) {

@@ -81,7 +81,8 @@ impl<'a> Grid<'a> {
     /// How far apart consecutive pilot positions are, which decides the checks the expansion
     /// needs (see [`Spacing`]).
     pub fn spacing(&self) -> Spacing {
-        let gap = |axis: &[u32]| axis.windows(2).map(|w| w[1] - w[0]).min().unwrap_or(u32::MAX);
+        // Pairs by zip, not `windows(2)` indexed: the optimiser keeps a panic path for `w[1]`.
+        let gap = |axis: &[u32]| axis.iter().zip(axis.iter().skip(1)).map(|(a, b)| b - a).min().unwrap_or(u32::MAX);
         match gap(self.rows).min(gap(self.cols)) {
             0..=1 => Spacing::Dense,
             2 => Spacing::Spaced,
@@ -100,7 +101,7 @@ impl<'a> Grid<'a> {
     fn find(axis: &[u32], near: usize, target: i64) -> Option<usize> {
         let lo = near.saturating_sub(2);
         let hi = (near + 3).min(axis.len());
-        (lo..hi).find(|&i| axis[i] as i64 == target)
+        (lo..hi).find(|&i| axis.get(i).is_some_and(|&position| position as i64 == target))
     }
 }
 
@@ -139,10 +140,17 @@ pub(crate) fn expand_checked(selected: &[u8], grid: &Grid<'_>, neighbourhood: Ne
     let offsets = neighbourhood.offsets();
     let spacing = grid.spacing();
     let mut written = 0usize;
+    // nw >= 1 by Grid::new; the test lets the optimiser drop the division's zero check.
+    if nw == 0 {
+        return 0;
+    }
     if spacing != Spacing::Sparse {
         bitmap::for_each_one(selected, m, |j| {
             for_each_neighbour(selected, grid, spacing, offsets, j / nw, j % nw, |index| {
-                out[written] = index;
+                // The caller sized `out` by expansion_capacity; `get_mut` has no panic path.
+                if let Some(slot) = out.get_mut(written) {
+                    *slot = index;
+                }
                 written += 1;
             });
         });
@@ -157,10 +165,10 @@ pub(crate) fn expand_checked(selected: &[u8], grid: &Grid<'_>, neighbourhood: Ne
     for (delta, &(dr, dc)) in deltas.iter_mut().zip(offsets) {
         *delta = dr as i64 * width as i64 + dc as i64;
     }
-    let deltas = &deltas[..k];
+    let deltas = &deltas[..k.min(8)];
     let (mut r, mut row_start) = (0usize, 0usize);
     let row_inside = |r: usize| {
-        let row = grid.rows[r] as usize;
+        let row = grid.rows.get(r).map_or(0, |&row| row as usize);
         (row >= 1 && row + 1 < height, row * width)
     };
     let (mut inside, mut row_base) = row_inside(0);
@@ -173,16 +181,20 @@ pub(crate) fn expand_checked(selected: &[u8], grid: &Grid<'_>, neighbourhood: Ne
             (inside, row_base) = row_inside(r);
         }
         let c = j - row_start;
-        let col = grid.cols[c] as usize;
+        let col = grid.cols.get(c).map_or(0, |&col| col as usize);
         if inside && col >= 1 && col + 1 < width {
             let base = (row_base + col) as i64;
-            for (slot, &delta) in out[written..written + k].iter_mut().zip(deltas) {
-                *slot = (base + delta) as u32;
+            if let Some(slots) = out.get_mut(written..written + k) {
+                for (slot, &delta) in slots.iter_mut().zip(deltas) {
+                    *slot = (base + delta) as u32;
+                }
             }
             written += k;
         } else {
             for_each_neighbour(selected, grid, spacing, offsets, r, c, |index| {
-                out[written] = index;
+                if let Some(slot) = out.get_mut(written) {
+                    *slot = index;
+                }
                 written += 1;
             });
         }
@@ -205,7 +217,11 @@ pub fn for_each_neighbour(
     mut emit: impl FnMut(u32),
 ) {
     let current = r * grid.cols.len() + c;
-    let (row, col) = (grid.rows[r] as i64, grid.cols[c] as i64);
+    // (r, c) is a pilot index by the callers; `get` has no panic path.
+    let (Some(&row), Some(&col)) = (grid.rows.get(r), grid.cols.get(c)) else {
+        return;
+    };
+    let (row, col) = (row as i64, col as i64);
     let (height, width) = (grid.height as i64, grid.width as i64);
     let sparse = spacing == Spacing::Sparse;
     if sparse && row >= 1 && col >= 1 && row + 1 < height && col + 1 < width {
@@ -250,7 +266,10 @@ fn emitted_before(
     x: i64,
 ) -> bool {
     let nw = grid.cols.len();
-    let (row, col) = (grid.rows[r] as i64, grid.cols[c] as i64);
+    let (Some(&row), Some(&col)) = (grid.rows.get(r), grid.cols.get(c)) else {
+        return false;
+    };
+    let (row, col) = (row as i64, col as i64);
     offsets.iter().any(|&(dr, dc)| {
         let (other_row, other_col) = (y - dr as i64, x - dc as i64);
         // Raster order: an earlier representative lies on an earlier row, or on this row to the

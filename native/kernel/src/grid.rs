@@ -76,7 +76,7 @@ fn position(step: f64, i: usize) -> f64 {
 /// Checks that `positions` are strictly increasing and inside an axis of `length` pixels.
 pub fn check_positions(positions: &[u32], length: usize) -> Result<()> {
     let inside = positions.last().map_or(true, |&last| (last as usize) < length);
-    let increasing = positions.windows(2).all(|w| w[0] < w[1]);
+    let increasing = positions.iter().zip(positions.iter().skip(1)).all(|(a, b)| a < b);
     if inside && increasing {
         Ok(())
     } else {

@@ -40,6 +40,7 @@ pub mod grid;
 pub mod l1tv2;
 pub mod morphological;
 pub mod multigrid;
+pub mod order;
 pub mod pipeline;
 pub mod streaming;
 pub mod tau;

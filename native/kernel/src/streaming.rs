@@ -200,23 +200,30 @@ impl<'a, 'g> Streamer<'a, 'g> {
     fn row(&self, r: usize) -> &[f64] {
         let nw = self.grid.cols.len();
         let slot = r % 3;
-        &self.scratch[slot * nw..(slot + 1) * nw]
+        // `new` sized the scratch for four rows; `get` keeps the row read free of a panic path.
+        self.scratch.get(slot * nw..(slot + 1) * nw).unwrap_or(&[])
     }
 
     /// Gradient of pilot row `r` into the fourth scratch row (the differences of
     /// [`crate::gradient::gradient_magnitude`], so the values are bit-identical to it).
     fn row_gradient(&mut self, r: usize) {
         let (nh, nw) = (self.grid.rows.len(), self.grid.cols.len());
+        // A row of nw samples (`row`), read by `get`: outside the image, and outside the row,
+        // counts as unknown (NaN), as in the two-pass gradient.
+        let at = |row: &[f64], c: usize| row.get(c).copied().unwrap_or(f64::NAN);
         for c in 0..nw {
             let here = self.row(r);
-            // Outside the image counts as unknown (NaN), as in the two-pass gradient.
-            let left = if c > 0 { here[c - 1] } else { f64::NAN };
-            let right = if c + 1 < nw { here[c + 1] } else { f64::NAN };
-            let above = if r > 0 { self.row(r - 1)[c] } else { f64::NAN };
-            let below = if r + 1 < nh { self.row(r + 1)[c] } else { f64::NAN };
-            let gx = axis_difference(left, here[c], right);
-            let gy = axis_difference(above, here[c], below);
-            self.scratch[3 * nw + c] = pixel_magnitude(here[c], gx, gy);
+            let left = if c > 0 { at(here, c - 1) } else { f64::NAN };
+            let right = at(here, c + 1);
+            let above = if r > 0 { at(self.row(r - 1), c) } else { f64::NAN };
+            let below = if r + 1 < nh { at(self.row(r + 1), c) } else { f64::NAN };
+            let centre = at(here, c);
+            let gx = axis_difference(left, centre, right);
+            let gy = axis_difference(above, centre, below);
+            let magnitude = pixel_magnitude(centre, gx, gy);
+            if let Some(slot) = self.scratch.get_mut(3 * nw + c) {
+                *slot = magnitude;
+            }
         }
     }
 
@@ -230,16 +237,17 @@ impl<'a, 'g> Streamer<'a, 'g> {
             return Err(Error::InvalidGradient);
         }
         if let TauSource::Running = self.options.tau {
-            for c in 0..nw {
-                self.seen_sum += self.scratch[3 * nw + c];
+            // Iterators, not indices: the row's slots are in bounds by `new`'s check, which the
+            // optimiser does not carry here (an index would keep a path to a panic).
+            for &a in self.scratch.iter().skip(3 * nw).take(nw) {
+                self.seen_sum += a;
             }
             let left = self.options.count as f64 - self.expected;
             let mean = self.seen_sum / ((r + 1) * nw) as f64;
             self.tau = if left <= 0.0 || mean <= 0.0 { 0.0 } else { left / (mean * (m - r * nw) as f64) };
         }
         let seed = self.options.seed;
-        for c in 0..nw {
-            let a = self.scratch[3 * nw + c];
+        for (c, &a) in self.scratch.iter().skip(3 * nw).take(nw).enumerate() {
             // p = 0 on flat pixels, also when tau overflowed to +inf (0 * inf would be NaN).
             let p = if a > 0.0 { crate::tau::min_one(self.tau * a) } else { 0.0 };
             self.expected += p;

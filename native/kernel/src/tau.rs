@@ -198,8 +198,11 @@ pub(crate) fn solve_tau_checked(
         let (mut positives, mut smallest) = (0usize, u64::MAX);
         for i in 0..scratch.len() {
             let value = scratch[i];
-            // positives <= i: in bounds, and only entries already read are overwritten.
-            scratch[positives] = value;
+            // positives <= i: in bounds (`get_mut`, since the optimiser does not see it and an
+            // index would keep a path to a panic), and only entries already read are overwritten.
+            if let Some(slot) = scratch.get_mut(positives) {
+                *slot = value;
+            }
             positives += (value > 0) as usize;
             smallest = smallest.min(if value > 0 { value } else { u64::MAX });
         }
@@ -207,7 +210,8 @@ pub(crate) fn solve_tau_checked(
             Ok(search) => search,
             Err(trivial) => return Ok(trivial),
         };
-        return Ok(search.run_partitioned(&mut scratch[..positives]));
+        // positives <= scratch.len(); `get_mut` keeps the slice free of a panic path.
+        return Ok(search.run_partitioned(scratch.get_mut(..positives).unwrap_or_default()));
     }
     if count == 0 {
         return Ok(Tau::trivial(0.0));
@@ -253,8 +257,10 @@ fn solve_bisection(a: &[f64], count: usize, iterations: u32, scratch: &mut [u64]
     // only the undecided a_j, the window, are partitioned again.
     let mut len = 0usize;
     for &v in a {
-        // len <= the index of v < a.len(): in bounds.
-        scratch[len] = v.to_bits();
+        // len <= the index of v < a.len(): in bounds (`get_mut`: an index would keep a panic path).
+        if let Some(slot) = scratch.get_mut(len) {
+            *slot = v.to_bits();
+        }
         len += (v > 0.0) as usize;
     }
     let (mut below_sum, mut saturated) = (0.0f64, 0usize);
@@ -339,7 +345,10 @@ fn compact_window(window: &mut [u64], keep: impl Fn(u64) -> bool) -> (usize, boo
     for i in 0..window.len() {
         let v = window[i];
         let mask = (keep(v) as u64).wrapping_neg();
-        window[w] = v;
+        // w <= i, which the optimiser does not see: `get_mut` has no panic path.
+        if let Some(slot) = window.get_mut(w) {
+            *slot = v;
+        }
         w += (mask & 1) as usize;
         low = low.min(v | !mask);
         high = high.max(v & mask);
