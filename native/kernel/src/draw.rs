@@ -132,6 +132,11 @@ fn select_largest(a: &[f64], count: usize, keys: &mut [u64], selected: &mut [u8]
 fn draw_bits(a: &[f64], seed: u64, selected: &mut [u8], skip_flat: bool, taken: impl Fn(f64, u64) -> bool) {
     let mut state = seed;
     let (head, tail) = a.split_at(a.len() / 8 * 8);
+    // The callers cleared bitmap_bytes(M) bytes; the test lets the optimiser drop the split's
+    // own check, a path to a panic (split_at_mut_checked is newer than the MSRV).
+    if head.len() / 8 > selected.len() {
+        return;
+    }
     let (bytes, last) = selected.split_at_mut(head.len() / 8);
     for (chunk, out) in head.chunks_exact(8).zip(bytes.iter_mut()) {
         if skip_flat && chunk.iter().fold(0u64, |bits, v| bits | v.to_bits()) == 0 {
@@ -152,7 +157,9 @@ fn draw_bits(a: &[f64], seed: u64, selected: &mut [u8], skip_flat: bool, taken: 
             state = state.wrapping_add(SPLITMIX_GAMMA);
             byte |= (taken(v, splitmix64_mix(state)) as u8) << bit;
         }
-        last[0] = byte;
+        if let Some(slot) = last.first_mut() {
+            *slot = byte;
+        }
     }
 }
 

@@ -85,7 +85,10 @@ fn sorted(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> (usize, u128
         *key = to_fixed(v * scale);
         tail += *key as u128;
     }
-    crate::order::sort_descending(keys);
+    // Core's sort (here and for the band), not order.rs's heapsort, which made refine_knn 1.85x
+    // slower at 1024 x 2048, xi = 0.2 (docs/kernel.md §9). It keeps the exact solver's one
+    // panic path, panic_on_ord_violation, which u64's total order cannot take.
+    keys.sort_unstable_by(|x, y| y.cmp(x));
     // f(K - 1) >= 0 always (T_(K-1) >= s_(K-1)), so the scan ends by K - 1.
     for (r, &s) in keys.iter().enumerate().take(count) {
         if holds(count, r, s, tail) {
@@ -128,7 +131,7 @@ fn bracketed(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> Option<(u
     if !holds(count, above + band.len(), largest_below, below_sum) {
         return None;
     }
-    crate::order::sort_descending(band);
+    band.sort_unstable_by(|x, y| y.cmp(x));
     let mut tail = below_sum + band_sum;
     for (i, &s) in band.iter().enumerate() {
         if holds(count, above + i, s, tail) {

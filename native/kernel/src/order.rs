@@ -10,6 +10,10 @@
 /// are indistinguishable, so any correct sort gives the same slice.
 pub fn sort_descending(keys: &mut [u64]) {
     let n = keys.len();
+    if n <= INSERTION_MAX {
+        insertion_sort_descending(keys);
+        return;
+    }
     for root in (0..n / 2).rev() {
         sift_down_min(keys, root);
     }
@@ -22,6 +26,30 @@ pub fn sort_descending(keys: &mut [u64]) {
             core::mem::swap(least, last);
         }
         sift_down_min(heap, 0);
+    }
+}
+
+/// Up to this length an insertion sort, which beats the heap on the exact solver's small bands.
+const INSERTION_MAX: usize = 24;
+
+fn insertion_sort_descending(keys: &mut [u64]) {
+    for i in 1..keys.len() {
+        let Some(&value) = keys.get(i) else {
+            return;
+        };
+        let mut hole = i;
+        while let Some(&before) = hole.checked_sub(1).and_then(|j| keys.get(j)) {
+            if before >= value {
+                break;
+            }
+            if let Some(slot) = keys.get_mut(hole) {
+                *slot = before;
+            }
+            hole -= 1;
+        }
+        if let Some(slot) = keys.get_mut(hole) {
+            *slot = value;
+        }
     }
 }
 

@@ -148,7 +148,11 @@ impl<'a, 'g> Streamer<'a, 'g> {
             return Err(Error::InvalidPilot);
         }
         let slot = self.rows_in % 3;
-        self.scratch[slot * nw..(slot + 1) * nw].copy_from_slice(values);
+        // values.len() == nw, checked above; zip instead of copy_from_slice (whose length check
+        // is a path to a panic the optimiser keeps).
+        for (cell, &v) in self.scratch.iter_mut().skip(slot * nw).take(nw).zip(values) {
+            *cell = v;
+        }
         self.rows_in += 1;
         if self.rows_in >= 2 {
             self.draw_row(self.rows_in - 2, emit)?;
@@ -233,7 +237,7 @@ impl<'a, 'g> Streamer<'a, 'g> {
         self.row_gradient(r);
         // Finite pilot values so large that their differences overflow: refused, as the two-pass
         // sampler refuses a non-finite gradient.
-        if self.scratch[3 * nw..4 * nw].iter().any(|a| !a.is_finite()) {
+        if self.scratch.iter().skip(3 * nw).take(nw).any(|a| !a.is_finite()) {
             return Err(Error::InvalidGradient);
         }
         if let TauSource::Running = self.options.tau {

@@ -191,7 +191,7 @@ pub(crate) fn solve_tau_checked(
     if solver == Solver::Fixed {
         // Quantise in a pass that vectorises, then keep the positive values (zeros add nothing
         // to any sum), counting them and finding the smallest.
-        let scratch = &mut scratch[..a.len()];
+        let scratch = scratch.get_mut(..a.len()).unwrap_or_default();
         for (slot, &v) in scratch.iter_mut().zip(a) {
             *slot = quantize_checked(v);
         }
@@ -221,8 +221,9 @@ pub(crate) fn solve_tau_checked(
         return Ok(Tau::trivial(f64::INFINITY));
     }
     match solver {
-        Solver::Exact => crate::exact::solve_exact(a, count, largest, &mut scratch[..a.len()]),
-        _ => Ok(solve_bisection(a, count, iterations, &mut scratch[..a.len()])),
+        // need() above: `get_mut` keeps the slice free of a panic path.
+        Solver::Exact => crate::exact::solve_exact(a, count, largest, scratch.get_mut(..a.len()).unwrap_or_default()),
+        _ => Ok(solve_bisection(a, count, iterations, scratch.get_mut(..a.len()).unwrap_or_default())),
     }
 }
 
@@ -273,7 +274,7 @@ fn solve_bisection(a: &[f64], count: usize, iterations: u32, scratch: &mut [u64]
             let (below, active_sum) = match uniform {
                 Some(v) if mid * v < 1.0 => (len, len as f64 * v),
                 Some(_) => (0, 0.0),
-                None => scan_window(&scratch[..len], mid),
+                None => scan_window(scratch.get(..len).unwrap_or_default(), mid),
             };
             let estimate = mid * (below_sum + active_sum) + (saturated + (len - below)) as f64;
             Some((below, active_sum, estimate))
@@ -304,9 +305,9 @@ fn solve_bisection(a: &[f64], count: usize, iterations: u32, scratch: &mut [u64]
         }
         let kept = if keep_below { below } else { len - below };
         if uniform.is_none() && kept != len {
-            let (_, same) = compact_window(&mut scratch[..len], |bits| (mid * f64::from_bits(bits) < 1.0) == keep_below);
+            let (_, same) = compact_window(scratch.get_mut(..len).unwrap_or_default(), |bits| (mid * f64::from_bits(bits) < 1.0) == keep_below);
             if same {
-                uniform = Some(f64::from_bits(scratch[0]));
+                uniform = scratch.first().map(|&bits| f64::from_bits(bits));
             }
         }
         len = kept;
@@ -552,7 +553,7 @@ impl FixedSearch {
             let (below, active_sum) = match uniform {
                 Some(v) if v < threshold => (len, len as u128 * v as u128),
                 Some(_) => (0, 0),
-                None => scan_fixed(&q[..len], threshold),
+                None => scan_fixed(q.get(..len).unwrap_or_default(), threshold),
             };
             let sum = mid as u128 * (below_sum + active_sum) + FIXED_ONE as u128 * (saturated + (len - below) as u128);
             // At most M * 2^32 < 2^64: the same value as the direct form's u64 sum.
@@ -570,9 +571,9 @@ impl FixedSearch {
             }
             let kept = if keep_below { below } else { len - below };
             if uniform.is_none() && kept != len {
-                let (_, same) = compact_window(&mut q[..len], |v| (v < threshold) == keep_below);
+                let (_, same) = compact_window(q.get_mut(..len).unwrap_or_default(), |v| (v < threshold) == keep_below);
                 if same {
-                    uniform = Some(q[0]);
+                    uniform = q.first().copied();
                 }
             }
             len = kept;
