@@ -4,10 +4,10 @@
 //! optimiser cannot prove dead. Every read and write here is a `get`/`get_mut`, whose miss
 //! (unreachable by the loop bounds) leaves the slice as it is.
 
-/// Sorts descending in place: a heapsort of our own, since core's sort of a `u64` slice keeps
-/// a path to `panic_on_ord_violation` on the embedded targets (docs/kernel.md §9), and `swap` one to
-/// `panic_bounds_check`. Equal keys
-/// are indistinguishable, so any correct sort gives the same slice.
+/// Sorts descending in place: an insertion sort up to [`INSERTION_MAX`] keys, a heapsort above,
+/// with no path to a panic. Equal keys are indistinguishable, so any correct sort gives the same
+/// slice. On a whole large frame it is slower than core's (1.85x the exact solver's
+/// `refine_knn` at 1024 x 2048, docs/kernel.md §9), so exact.rs keeps core's sort.
 pub fn sort_descending(keys: &mut [u64]) {
     let n = keys.len();
     if n <= INSERTION_MAX {
