@@ -19,14 +19,18 @@ pub fn gradient_magnitude(x: &[f64], height: usize, width: usize, out: &mut [f64
     if !all_finite && !no_infinity(x) {
         return Err(Error::InvalidPilot);
     }
-    let out = &mut out[..n];
-    let row = |i: usize| &x[i * width..(i + 1) * width];
+    // Slices by `get`: in bounds by the checks above, which the optimiser does not carry into
+    // the loop (an index would keep a path to a panic).
+    let out = out.get_mut(..n).ok_or(Error::SizeMismatch)?;
+    let row = |i: usize| x.get(i * width..(i + 1) * width).unwrap_or(&[]);
     // Whether a row is free of unknown samples: a fold without early exit, so that it vectorises.
     let known_row = |i: usize| all_finite || !row(i).iter().fold(false, |unknown, v| unknown | v.is_nan());
     let (mut above_known, mut here_known) = (true, known_row(0));
     for r in 0..height {
         let below_known = r + 1 >= height || known_row(r + 1);
-        let out_row = &mut out[r * width..(r + 1) * width];
+        let Some(out_row) = out.get_mut(r * width..(r + 1) * width) else {
+            return Err(Error::SizeMismatch);
+        };
         // A row outside the image is unknown; the four cases are separate loops so that the
         // interior needs no test of whether a neighbour row exists. An interior row whose
         // samples and neighbours are all known (most) takes the plain differences: the values
@@ -50,12 +54,26 @@ pub fn gradient_magnitude(x: &[f64], height: usize, width: usize, out: &mut [f64
 #[inline(always)]
 fn known_interior_row(up: &[f64], here: &[f64], down: &[f64], out: &mut [f64]) {
     let width = here.len();
-    let vertical = |c: usize| (down[c] - up[c]) / 2.0;
+    // Four rows of one width (the caller's); the test lets the optimiser drop the reads' checks.
+    if width < 2 || up.len() != width || down.len() != width || out.len() != width {
+        return;
+    }
     let at = |gx: f64, gy: f64| crate::sqrt(gx * gx + gy * gy);
-    out[0] = at(here[1] - here[0], vertical(0));
-    out[width - 1] = at(here[width - 1] - here[width - 2], vertical(width - 1));
-    for (c, slot) in out[1..width - 1].iter_mut().enumerate() {
-        *slot = at((here[c + 2] - here[c]) / 2.0, vertical(c + 1));
+    // Zipped iterators, not indices: the optimiser keeps index checks on c + 2 and c + 1.
+    let ends = |c: usize, left: usize, right: usize| {
+        let value = |row: &[f64], i: usize| row.get(i).copied().unwrap_or(0.0);
+        at(value(here, right) - value(here, left), (value(down, c) - value(up, c)) / 2.0)
+    };
+    let (first, last) = (ends(0, 0, 1), ends(width - 1, width - 2, width - 1));
+    let interior = here.iter().zip(here.iter().skip(2)).zip(up.iter().skip(1).zip(down.iter().skip(1)));
+    for (slot, ((&left, &right), (&above, &below))) in out.iter_mut().skip(1).zip(interior) {
+        *slot = at((right - left) / 2.0, (below - above) / 2.0);
+    }
+    if let Some(slot) = out.first_mut() {
+        *slot = first;
+    }
+    if let Some(slot) = out.last_mut() {
+        *slot = last;
     }
 }
 
@@ -93,20 +111,26 @@ pub(crate) fn pixel_magnitude(here: f64, gx: f64, gy: f64) -> f64 {
 #[inline(always)]
 fn row_magnitudes<const UP: bool, const DOWN: bool>(up: &[f64], here: &[f64], down: &[f64], out: &mut [f64]) {
     let width = here.len();
-    let vertical = |c: usize| {
-        let above = if UP { up[c] } else { f64::NAN };
-        let below = if DOWN { down[c] } else { f64::NAN };
-        axis_difference(above, here[c], below)
-    };
-    let at = |c: usize, left: f64, right: f64| pixel_magnitude(here[c], axis_difference(left, here[c], right), vertical(c));
-    if width < 2 {
-        out[0] = at(0, f64::NAN, f64::NAN);
+    // As in known_interior_row: one width for all, so that the reads need no checks.
+    if width == 0 || up.len() != width || down.len() != width || out.len() != width {
         return;
     }
-    out[0] = at(0, f64::NAN, here[1]);
-    out[width - 1] = at(width - 1, here[width - 2], f64::NAN);
-    for (c, slot) in out[1..width - 1].iter_mut().enumerate() {
-        *slot = at(c + 1, here[c], here[c + 2]);
+    // Reads by `get` (NaN outside the row, which the width test above rules out): the
+    // optimiser keeps index checks here; these rows (the image's first and last, and rows next
+    // to unknown samples) are few.
+    let value = |row: &[f64], c: usize| row.get(c).copied().unwrap_or(f64::NAN);
+    let vertical = |c: usize| {
+        let above = if UP { value(up, c) } else { f64::NAN };
+        let below = if DOWN { value(down, c) } else { f64::NAN };
+        axis_difference(above, value(here, c), below)
+    };
+    let at = |c: usize, left: f64, right: f64| {
+        let centre = value(here, c);
+        pixel_magnitude(centre, axis_difference(left, centre, right), vertical(c))
+    };
+    for (c, slot) in out.iter_mut().enumerate() {
+        let left = if c > 0 { value(here, c - 1) } else { f64::NAN };
+        *slot = at(c, left, value(here, c + 1));
     }
 }
 
