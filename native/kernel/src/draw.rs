@@ -104,13 +104,13 @@ pub fn select_representatives(
 /// The K largest, ties by lower index: the K-th largest value v by selection, then every a_j > v
 /// and the first (K - #{a_j > v}) pixels equal to v in raster order.
 fn select_largest(a: &[f64], count: usize, keys: &mut [u64], selected: &mut [u8]) {
-    if count == 0 {
-        return;
-    }
     for (key, &v) in keys.iter_mut().zip(a) {
         *key = order_key(v);
     }
-    let (_, &mut threshold, _) = keys.select_nth_unstable_by(count - 1, |x, y| y.cmp(x));
+    // None when count is 0 (nothing to select) or beyond the keys, which the callers rule out.
+    let Some(threshold) = count.checked_sub(1).and_then(|nth| crate::order::nth_largest(keys, nth)) else {
+        return;
+    };
     let above = a.iter().filter(|&&v| order_key(v) > threshold).count();
     let mut ties_left = count - above;
     for (j, &v) in a.iter().enumerate() {
@@ -132,6 +132,11 @@ fn select_largest(a: &[f64], count: usize, keys: &mut [u64], selected: &mut [u8]
 fn draw_bits(a: &[f64], seed: u64, selected: &mut [u8], skip_flat: bool, taken: impl Fn(f64, u64) -> bool) {
     let mut state = seed;
     let (head, tail) = a.split_at(a.len() / 8 * 8);
+    // The callers cleared bitmap_bytes(M) bytes; the test lets the optimiser drop the split's
+    // own check, a path to a panic (split_at_mut_checked is newer than the MSRV).
+    if head.len() / 8 > selected.len() {
+        return;
+    }
     let (bytes, last) = selected.split_at_mut(head.len() / 8);
     for (chunk, out) in head.chunks_exact(8).zip(bytes.iter_mut()) {
         if skip_flat && chunk.iter().fold(0u64, |bits, v| bits | v.to_bits()) == 0 {
@@ -152,7 +157,9 @@ fn draw_bits(a: &[f64], seed: u64, selected: &mut [u8], skip_flat: bool, taken: 
             state = state.wrapping_add(SPLITMIX_GAMMA);
             byte |= (taken(v, splitmix64_mix(state)) as u8) << bit;
         }
-        last[0] = byte;
+        if let Some(slot) = last.first_mut() {
+            *slot = byte;
+        }
     }
 }
 
