@@ -177,7 +177,7 @@ mod tests {
     fn sort_and_selection_agree_with_core() {
         for n in [0usize, 1, 2, 3, 16, 17, 100, 1000, 4097] {
             for distinct in [1u64, 2, 7, u64::MAX] {
-                let original = keys(n, n as u64 * 31 + distinct, distinct);
+                let original = keys(n, (n as u64 * 31).wrapping_add(distinct), distinct);
                 let mut expected = original.clone();
                 expected.sort_unstable_by(|x, y| y.cmp(x));
                 let mut sorted = original.clone();
