@@ -14,9 +14,9 @@ by side, frame by frame.
    unpack + reconstruct, median), and against knn: mean RMSE ratio and frames won (frames 1-19:
    frame 0 has no previous frame, every temporal sampler is k-NN there).
 2. ``--ablation``: the temporal planner's hardness (error, bilinear-error, gradient,
-   error+gradient), floor
-   share (0.2, 0.3, 0.5), rounds (1-3) and border rule (``borders="undecided"``), and the
-   prediction fed to Alg. 1 (temporal-knn), with biharmonic.
+   error+gradient), floor share (0.2, 0.3, 0.5), rounds (1-3) and border rule
+   (``borders="undecided"``), and the prediction fed to Alg. 1 (temporal-knn), with biharmonic,
+   on the drive and (without ``--quick``) on the Ouster recording.
 3. ``--streaming-tau``: the budget knn-streaming spends with tau estimated while streaming, with
    the previous frame's tau_end carried, and with its solved tau carried.
 4. Bringing forward alone, median of 50 runs, on a drive frame and an Ouster frame; and the whole
@@ -59,16 +59,20 @@ RECONSTRUCTORS = ("linear", "biharmonic")
 #: (column label, sampler, options beyond the ratio)
 SAMPLER_COLUMNS = (("grid", "grid", {}), ("knn", "knn", {}), ("knn-stream", "knn-streaming", {"carry_tau": True}),
                    ("temporal", "temporal", {}), ("temp-knn", "temporal-knn", {}), ("oracle", "oracle", {}))
-ABLATION = (("err.5 r1", "temporal", {"floor_share": 0.5, "rounds": 1}),
-            ("err.5 r2", "temporal", {"floor_share": 0.5, "rounds": 2}),
-            ("err.3 r1", "temporal", {"floor_share": 0.3, "rounds": 1}),
-            ("err.3 r2", "temporal", {"floor_share": 0.3, "rounds": 2}),
-            ("err.3 r3", "temporal", {"floor_share": 0.3, "rounds": 3}),
-            ("err.3 und", "temporal", {"floor_share": 0.3, "borders": "undecided"}),
-            ("err.2 r2", "temporal", {"floor_share": 0.2, "rounds": 2}),
+ABLATION = (("err.5 r1", "temporal", {"hardness": "error", "floor_share": 0.5, "rounds": 1}),
+            ("err.5 r2", "temporal", {"hardness": "error", "floor_share": 0.5, "rounds": 2}),
+            ("err.3 r1", "temporal", {"hardness": "error", "floor_share": 0.3, "rounds": 1}),
+            ("err.3 r2", "temporal", {"hardness": "error", "floor_share": 0.3, "rounds": 2}),
+            ("err.3 r3", "temporal", {"hardness": "error", "floor_share": 0.3, "rounds": 3}),
+            ("err.3 und", "temporal", {"hardness": "error", "floor_share": 0.3, "borders": "undecided"}),
+            ("err.2 r2", "temporal", {"hardness": "error", "floor_share": 0.2, "rounds": 2}),
             ("bilin.3", "temporal", {"floor_share": 0.3, "hardness": "bilinear-error"}),
             ("grad.3", "temporal", {"floor_share": 0.3, "hardness": "gradient"}),
             ("err+grad.3", "temporal", {"floor_share": 0.3, "hardness": "error+gradient"}),
+            ("e+g.5 r2", "temporal", {"floor_share": 0.5, "hardness": "error+gradient"}),
+            ("e+g.3 r1", "temporal", {"floor_share": 0.3, "hardness": "error+gradient", "rounds": 1}),
+            ("e+g.3 r3", "temporal", {"floor_share": 0.3, "hardness": "error+gradient", "rounds": 3}),
+            ("e+g.3 und", "temporal", {"floor_share": 0.3, "hardness": "error+gradient", "borders": "undecided"}),
             ("temp-knn", "temporal-knn", {}), ("knn", "knn", {}))
 
 
@@ -249,13 +253,15 @@ def main(argv=None) -> int:
                            for column, sampler, options in SAMPLER_COLUMNS}
                 side_by_side(f"{label}, xi = {ratio:g}, {method}: RMSE mm per frame", SAMPLER_COLUMNS, results)
                 dump.append({"sequence": label, "ratio": ratio, "reconstructor": method, "rows": results})
-    if args.ablation:
-        for ratio in (0.1, 0.2):
-            results = {column: run_sequence(drive, sampler, options, ratio, "biharmonic")
-                       for column, sampler, options in ABLATION}
-            side_by_side(f"ablation, KITTI drive 0009, xi = {ratio:g}, biharmonic (hardness, floor share)",
-                         ABLATION, results)
-            dump.append({"sequence": "ablation", "ratio": ratio, "reconstructor": "biharmonic", "rows": results})
+    if args.ablation:  # on every sequence read: a choice the held-out recording contradicts is not made
+        for label, frames in sequences.items():
+            for ratio in (0.1, 0.2):
+                results = {column: run_sequence(frames, sampler, options, ratio, "biharmonic")
+                           for column, sampler, options in ABLATION}
+                side_by_side(f"ablation, {label}, xi = {ratio:g}, biharmonic (hardness, floor share)",
+                             ABLATION, results)
+                dump.append({"sequence": f"ablation, {label}", "ratio": ratio, "reconstructor": "biharmonic",
+                             "rows": results})
     if args.streaming_tau:
         print("\nknn-streaming on the drive, frames 1-19: samples / N (mean, min, max)")
         for ratio in (0.1, 0.2):

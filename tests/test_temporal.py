@@ -140,7 +140,7 @@ def test_the_border_rule_is_a_checked_option(frames, previous):
 
 
 @pytest.mark.parametrize("choice", [{"borders": "no-return"}, {"borders": "undecided"},
-                                    {"hardness": "error+gradient"}, {"hardness": "gradient"}])
+                                    {"hardness": "error"}, {"hardness": "gradient"}])
 def test_a_receiver_rebuilds_the_plan_from_what_it_holds(frames, previous, choice):
     scene = frames[1]
     sent = temporal(scene, previous, **choice)

@@ -9,21 +9,22 @@ planner places the whole budget before it measures anything and measures it in o
    return (unless every other cell is taken already). That is ``borders="no-return"``, the
    default; ``borders="undecided"`` relaxes it at region borders: a no-return cell beside a
    predicted return in its row is taken for undecided, and planned as a return at its
-   neighbour's depth (:func:`undecided_as_returns`). ``hardness="error"`` (the default)
-   is where the real-time reconstruction from the floor grid alone (the biharmonic one,
-   :mod:`sparsescan.reconstruct.biharmonic`) would be most wrong on the prediction:
-   ``|prediction - biharmonic(prediction at the grid)|``; ``"bilinear-error"`` the same with a
-   bilinear reconstruction (cheaper, blind to the overshoot a smooth fill has at edges);
-   ``"gradient"`` the prediction's gradient magnitude (the paper's own criterion);
-   ``"error+gradient"`` the sum of the two, in the same unit (normalised depth, per cell). With
-   "error" and "error+gradient" the rest is placed in ``rounds`` equal parts (default 2), each
-   against the reconstruction from
-   the grid and the parts placed before it: one pass alone piles every sample on the edges the
-   grid misses most, where a few already fix most of the error.
-   ``benchmarks/bench_sequences.py --ablation`` measures them on the shared drive, and the
-   defaults are chosen there (README, "Sequences"): "error" with floor share 0.3 and 2 rounds
-   gives 0.727x and 0.513x k-NN's mean RMSE at xi = 0.1 and 0.2, where floor share 0.5 gives
-   0.794x / 0.598x but a lower MAE at xi = 0.1 (556 against 716 mm; k-NN's 594) and a stronger
+   neighbour's depth (:func:`undecided_as_returns`). ``hardness="error+gradient"`` (the default)
+   is the sum, in one unit (normalised depth, per cell), of ``"error"``: where the real-time
+   reconstruction from the floor grid alone (the biharmonic one,
+   :mod:`sparsescan.reconstruct.biharmonic`) would be most wrong on the prediction,
+   ``|prediction - biharmonic(prediction at the grid)|``, and ``"gradient"``: the prediction's
+   gradient magnitude (the paper's own criterion); ``"bilinear-error"`` is the error with a bilinear
+   reconstruction (cheaper, blind to the overshoot a smooth fill has at edges). With "error"
+   and "error+gradient" the rest is placed in ``rounds`` equal parts (default 2), each against
+   the reconstruction from the grid and the parts placed before it: one pass alone piles every
+   sample on the edges the grid misses most, where a few already fix most of the error.
+   ``benchmarks/bench_sequences.py --ablation`` measures them on the shared drive and on the
+   Ouster recording, and the defaults are chosen there (README, "Sequences"): with floor share
+   0.3 and 2 rounds, "error+gradient" gives 0.590x and 0.441x k-NN's mean RMSE on the drive at
+   xi = 0.1 and 0.2 (1591 / 849 mm), "error" 0.650x / 0.438x (1753 / 843 mm); on the Ouster
+   recording 0.662x / 0.620x against 0.669x / 0.634x. Floor share 0.5 gives 0.621x / 0.505x
+   on the drive, with a lower MAE at xi = 0.1 (513 against 672 mm; k-NN's 674), and a stronger
    bound (the grid at 0.5 xi).
 
 The budget is spent exactly: ``floor(xi N + 1/2)`` samples, grid included. On a first frame, a
@@ -81,7 +82,7 @@ class TemporalOptions(OptionsRecord):
     ratio: float = option(**RATIO)
     floor_share: float = option(0.3, check="fraction",
                                 help="Share of the budget on the uniform grid; the rest on the hardest cells.")
-    hardness: str = option("error", check="choice", choices=HARDNESS,
+    hardness: str = option("error+gradient", check="choice", choices=HARDNESS,
                            help="Where the rest goes: the grid-only reconstruction's error on the prediction, "
                                 "or the prediction's gradient.")
     rounds: int = option(2, check="positive_int",
