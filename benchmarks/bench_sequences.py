@@ -20,7 +20,8 @@ by side, frame by frame.
 3. ``--streaming-tau``: the budget knn-streaming spends with tau estimated while streaming, with
    the previous frame's tau_end carried, and with its solved tau carried.
 4. Bringing forward alone, median of 50 runs, on a drive frame and an Ouster frame; and the whole
-   frame warm (frame 1 run 9 times with frame 0 as its previous frame), k-NN against temporal;
+   frame warm (frame 1 run 9 times with frame 0 as its previous frame), k-NN against temporal
+   (and temporal with the former default hardness, "error");
    ``--timing`` prints only these (no RMSE tables).
 5. ``--figure PNG``: one drive frame (frame 10, xi = 0.1): truth, the k-NN pattern, the temporal
    pattern and both reconstructions (biharmonic).
@@ -146,13 +147,20 @@ def bring_forward_median(frames, repeats=50):
     return statistics.median(times)
 
 
-def warm_frame_times(frames, sampler, ratio, repeats=9):
+#: (label, sampler, options beyond the ratio) timed warm; the former default hardness beside the
+#: default, so that what the default's gradient costs is read in one run, at one load.
+WARM_FRAME_COLUMNS = (("knn", "knn", {}), ("temporal", "temporal", {}),
+                      ("temp/error", "temporal", {"hardness": "error"}))
+
+
+def warm_frame_times(frames, sampler, ratio, repeats=9, options=None):
     """Median seconds per stage and in all of frame 1 run again and again with frame 0 as its
     previous frame (the layout's tables and every allocation warm, as in a long sequence)."""
     from sparsescan.pipeline import run_frame
 
-    previous = run_frame(frames[0], sampler, "biharmonic", sampler_options={"ratio": ratio}, rng=0).previous()
-    runs = [run_frame(frames[1], sampler, "biharmonic", sampler_options={"ratio": ratio}, rng=0, previous=previous)
+    chosen = {"ratio": ratio, **(options or {})}
+    previous = run_frame(frames[0], sampler, "biharmonic", sampler_options=chosen, rng=0).previous()
+    runs = [run_frame(frames[1], sampler, "biharmonic", sampler_options=chosen, rng=0, previous=previous)
             for _ in range(repeats)]
     stages = {stage: statistics.median(run.latency[stage] for run in runs) for stage in runs[0].latency}
     return stages, statistics.median(run.total_s for run in runs)
@@ -239,9 +247,9 @@ def main(argv=None) -> int:
     for label, frames in sequences.items():
         print(f"\nbring forward, {label}: {1e3 * bring_forward_median(frames):.2f} ms (median of 50, one core)")
         for ratio in (0.1, 0.2):
-            for sampler in ("knn", "temporal"):
-                stages, total = warm_frame_times(frames, sampler, ratio)
-                print(f"  warm frame, {sampler:8s} xi = {ratio:g}: {1e3 * total:6.1f} ms ("
+            for column, sampler, options in WARM_FRAME_COLUMNS:
+                stages, total = warm_frame_times(frames, sampler, ratio, options=options)
+                print(f"  warm frame, {column:10s} xi = {ratio:g}: {1e3 * total:6.1f} ms ("
                       + ", ".join(f"{stage} {1e3 * seconds:.1f}" for stage, seconds in stages.items())
                       + "; medians of 9 repeats of frame 1, biharmonic)")
     if args.timing:

@@ -174,10 +174,17 @@ def plan_cells(prediction: Prediction, shape: tuple[int, int], ratio: float, *, 
     chosen = np.asarray(grid, dtype=np.int64)
     left = total - grid.size
     rounds = rounds if hardness in ("error", "error+gradient") else 1
+    # The prediction's gradient does not change between rounds: computed once (the same sum as
+    # hardness_map's "error+gradient", in the same order, so the same bits).
+    gradient = (hardness_map(prediction, rows, cols, chosen, measure="gradient", scale=scale)
+                if hardness == "error+gradient" else None)
     for part in range(rounds):
         wanted = left // (rounds - part)
         left -= wanted
-        score = hardness_map(prediction, rows, cols, chosen, measure=hardness, scale=scale).ravel()
+        if gradient is None:
+            score = hardness_map(prediction, rows, cols, chosen, measure=hardness, scale=scale).ravel()
+        else:
+            score = (hardness_map(prediction, rows, cols, chosen, measure="error", scale=scale) + gradient).ravel()
         # Order: predicted returns first, hardest first; then the predicted no-returns; never a chosen cell.
         key = np.where(returns, score, -1.0)
         key[chosen] = -np.inf
