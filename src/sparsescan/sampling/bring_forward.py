@@ -133,9 +133,10 @@ def no_returns_from_samples(shape: tuple[int, int], indices: ArrayLike, values: 
     planner with floor share 0.5 and one round: 0.81x k-NN's RMSE at xi = 0.1 with it, 0.88x with
     the row's). Where a no-return region ends is known only to within the sample spacing, and a
     far surface's returns come and go there, so its border cells keep the reconstruction's depth
-    and stay plannable: with the temporal planner's defaults this took its mean RMSE from 0.606x
-    to 0.513x k-NN's at xi = 0.2 on the drive (0.723x to 0.727x at 0.1), and on the Ouster
-    recording, not used to choose it, from 0.764x to 0.687x (0.837x to 0.754x at 0.1).
+    and stay plannable: with the temporal planner's defaults of the time (hardness "error") this
+    took its mean RMSE from 0.606x to 0.513x k-NN's at xi = 0.2 on the drive (0.723x to 0.727x at
+    0.1), and on the Ouster recording, not used to choose it, from 0.764x to 0.687x (0.837x to
+    0.754x at 0.1); measured against k-NN's kernel spec v1, whose gradient took a no-return for 0.
 
     Parameters
     ----------
