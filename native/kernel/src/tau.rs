@@ -191,15 +191,18 @@ pub(crate) fn solve_tau_checked(
     if solver == Solver::Fixed {
         // Quantise in a pass that vectorises, then keep the positive values (zeros add nothing
         // to any sum), counting them and finding the smallest.
-        let scratch = &mut scratch[..a.len()];
+        let scratch = scratch.get_mut(..a.len()).unwrap_or_default();
         for (slot, &v) in scratch.iter_mut().zip(a) {
             *slot = quantize_checked(v);
         }
         let (mut positives, mut smallest) = (0usize, u64::MAX);
         for i in 0..scratch.len() {
             let value = scratch[i];
-            // positives <= i: in bounds, and only entries already read are overwritten.
-            scratch[positives] = value;
+            // positives <= i: in bounds (`get_mut`, since the optimiser does not see it and an
+            // index would keep a path to a panic), and only entries already read are overwritten.
+            if let Some(slot) = scratch.get_mut(positives) {
+                *slot = value;
+            }
             positives += (value > 0) as usize;
             smallest = smallest.min(if value > 0 { value } else { u64::MAX });
         }
@@ -207,7 +210,8 @@ pub(crate) fn solve_tau_checked(
             Ok(search) => search,
             Err(trivial) => return Ok(trivial),
         };
-        return Ok(search.run_partitioned(&mut scratch[..positives]));
+        // positives <= scratch.len(); `get_mut` keeps the slice free of a panic path.
+        return Ok(search.run_partitioned(scratch.get_mut(..positives).unwrap_or_default()));
     }
     if count == 0 {
         return Ok(Tau::trivial(0.0));
@@ -217,8 +221,9 @@ pub(crate) fn solve_tau_checked(
         return Ok(Tau::trivial(f64::INFINITY));
     }
     match solver {
-        Solver::Exact => crate::exact::solve_exact(a, count, largest, &mut scratch[..a.len()]),
-        _ => Ok(solve_bisection(a, count, iterations, &mut scratch[..a.len()])),
+        // need() above: `get_mut` keeps the slice free of a panic path.
+        Solver::Exact => crate::exact::solve_exact(a, count, largest, scratch.get_mut(..a.len()).unwrap_or_default()),
+        _ => Ok(solve_bisection(a, count, iterations, scratch.get_mut(..a.len()).unwrap_or_default())),
     }
 }
 
@@ -253,8 +258,10 @@ fn solve_bisection(a: &[f64], count: usize, iterations: u32, scratch: &mut [u64]
     // only the undecided a_j, the window, are partitioned again.
     let mut len = 0usize;
     for &v in a {
-        // len <= the index of v < a.len(): in bounds.
-        scratch[len] = v.to_bits();
+        // len <= the index of v < a.len(): in bounds (`get_mut`: an index would keep a panic path).
+        if let Some(slot) = scratch.get_mut(len) {
+            *slot = v.to_bits();
+        }
         len += (v > 0.0) as usize;
     }
     let (mut below_sum, mut saturated) = (0.0f64, 0usize);
@@ -267,7 +274,7 @@ fn solve_bisection(a: &[f64], count: usize, iterations: u32, scratch: &mut [u64]
             let (below, active_sum) = match uniform {
                 Some(v) if mid * v < 1.0 => (len, len as f64 * v),
                 Some(_) => (0, 0.0),
-                None => scan_window(&scratch[..len], mid),
+                None => scan_window(scratch.get(..len).unwrap_or_default(), mid),
             };
             let estimate = mid * (below_sum + active_sum) + (saturated + (len - below)) as f64;
             Some((below, active_sum, estimate))
@@ -298,9 +305,9 @@ fn solve_bisection(a: &[f64], count: usize, iterations: u32, scratch: &mut [u64]
         }
         let kept = if keep_below { below } else { len - below };
         if uniform.is_none() && kept != len {
-            let (_, same) = compact_window(&mut scratch[..len], |bits| (mid * f64::from_bits(bits) < 1.0) == keep_below);
+            let (_, same) = compact_window(scratch.get_mut(..len).unwrap_or_default(), |bits| (mid * f64::from_bits(bits) < 1.0) == keep_below);
             if same {
-                uniform = Some(f64::from_bits(scratch[0]));
+                uniform = scratch.first().map(|&bits| f64::from_bits(bits));
             }
         }
         len = kept;
@@ -339,7 +346,10 @@ fn compact_window(window: &mut [u64], keep: impl Fn(u64) -> bool) -> (usize, boo
     for i in 0..window.len() {
         let v = window[i];
         let mask = (keep(v) as u64).wrapping_neg();
-        window[w] = v;
+        // w <= i, which the optimiser does not see: `get_mut` has no panic path.
+        if let Some(slot) = window.get_mut(w) {
+            *slot = v;
+        }
         w += (mask & 1) as usize;
         low = low.min(v | !mask);
         high = high.max(v & mask);
@@ -543,7 +553,7 @@ impl FixedSearch {
             let (below, active_sum) = match uniform {
                 Some(v) if v < threshold => (len, len as u128 * v as u128),
                 Some(_) => (0, 0),
-                None => scan_fixed(&q[..len], threshold),
+                None => scan_fixed(q.get(..len).unwrap_or_default(), threshold),
             };
             let sum = mid as u128 * (below_sum + active_sum) + FIXED_ONE as u128 * (saturated + (len - below) as u128);
             // At most M * 2^32 < 2^64: the same value as the direct form's u64 sum.
@@ -561,9 +571,9 @@ impl FixedSearch {
             }
             let kept = if keep_below { below } else { len - below };
             if uniform.is_none() && kept != len {
-                let (_, same) = compact_window(&mut q[..len], |v| (v < threshold) == keep_below);
+                let (_, same) = compact_window(q.get_mut(..len).unwrap_or_default(), |v| (v < threshold) == keep_below);
                 if same {
-                    uniform = Some(q[0]);
+                    uniform = q.first().copied();
                 }
             }
             len = kept;
