@@ -84,7 +84,7 @@ class TemporalOptions(OptionsRecord):
                                 help="Share of the budget on the uniform grid; the rest on the hardest cells.")
     hardness: str = option("error+gradient", check="choice", choices=HARDNESS,
                            help="Where the rest goes: the grid-only reconstruction's error on the prediction, "
-                                "or the prediction's gradient.")
+                                "the prediction's gradient, or their sum (the default).")
     rounds: int = option(2, check="positive_int",
                          help="Parts the rest is placed in, each against the reconstruction so far "
                               "(hardness error, error+gradient).")
