@@ -52,8 +52,8 @@ from sparsescan.reconstruct.interpolate import clear_pattern_cache  # noqa: E402
 BASELINE = "morphological"
 #: A method is NAME[:OPTION=VALUE[+...]][/raw]; /raw turns the real-scan steps off (no visibility
 #: step, the method's own extrapolation above the top).
-METHODS = ("morphological", "morphological:blur=gaussian", "biharmonic", "linear", "nearest", "l1-tv2",
-           "morphological/raw", "biharmonic/raw", "linear/raw", "l1-tv2/raw")
+METHODS = ("morphological", "morphological:blur=gaussian", "morphological:blur=gaussian+surfaces=near-far",
+           "biharmonic", "linear", "nearest", "l1-tv2", "morphological/raw", "biharmonic/raw", "linear/raw", "l1-tv2/raw")
 DRIVE = Path("kitti/raw/2011_09_26/2011_09_26_drive_0009_sync")
 FRAMES = tuple(range(5, 15))
 QUICK_FRAMES = (8, 9, 10)

@@ -21,7 +21,7 @@ from sparsescan.completion import CAMERA_PLANE_DEFAULTS, TOP_REACH, complete_dep
 from sparsescan.data.kitti_depth_png import (MAX_DEPTH_M, encode_depth_png, read_depth_png_m,
                                              write_depth_png)
 from sparsescan.metrics import DEVKIT_INVALID_M, devkit_fill, devkit_score, field_metrics
-from sparsescan.reconstruct.morphological import morphological_fill
+from sparsescan.reconstruct.morphological import blend_surfaces, morphological_fill
 from sparsescan.visibility import hidden_returns
 
 DRIVE = "kitti/raw/2011_09_26/2011_09_26_drive_0009_sync"
@@ -190,6 +190,29 @@ def test_morphological_through_complete_depth_and_its_options():
     assert devkit_score(dense, truth)["mae_mm"] < devkit_score(np.where(scored, 10.0, np.nan), truth)["mae_mm"]
     with pytest.raises(ValueError, match="blur"):
         complete_depth(sparse, reconstructor="morphological", blur="bilateral")
+
+
+def test_near_far_blends_the_two_fills_by_the_nearer_at_a_depth_edge_and_averages_elsewhere():
+    near = np.array([10.0, 10.0, 10.0])
+    far = np.array([10.5, 12.0, 30.0])              # within a tenth of the nearer, then beyond it twice
+    np.testing.assert_allclose(blend_surfaces(near, far), [10.25, 0.8 * 10 + 0.2 * 12, 0.8 * 10 + 0.2 * 30])
+    sparse, truth = _sparse_planes()
+    known = np.isfinite(sparse)
+    indices = np.flatnonzero(known)
+    near_only = morphological_fill(sparse.shape, indices, sparse.ravel()[indices], blur="none")
+    blended = morphological_fill(sparse.shape, indices, sparse.ravel()[indices], blur="none", surfaces="near-far")
+    # Inside the box both fills hold the box; the floor the nearer-wins fill gives the box around
+    # it takes a fifth of the farther-wins fill: less error there, and overall (1.25 against 1.40 m).
+    assert np.median(np.abs(blended[15:20, 25:30] - 4.0)) < 0.05
+    ring = np.zeros(sparse.shape, dtype=bool)
+    ring[7:28, 17:38] = True
+    ring[10:25, 20:35] = False
+    assert np.abs(blended - truth)[ring].mean() < np.abs(near_only - truth)[ring].mean()
+    assert np.sqrt(np.mean((blended - truth) ** 2)) < 0.95 * np.sqrt(np.mean((near_only - truth) ** 2))
+    dense, info = complete_depth(sparse, reconstructor="morphological", blur="gaussian", surfaces="near-far")
+    assert info.options["surfaces"] == "near-far" and np.all(np.isfinite(dense))
+    with pytest.raises(ValueError, match="surfaces"):
+        complete_depth(sparse, reconstructor="morphological", surfaces="farthest")
 
 
 def test_complete_depth_refuses_an_empty_map():
@@ -363,9 +386,10 @@ def test_morphological_is_finite_within_the_samples_range_on_any_samples(image):
         return
     indices = np.flatnonzero(known)
     for blur in ("median-gaussian", "gaussian", "none"):
-        dense = morphological_fill(image.shape, indices, image.ravel()[indices], blur=blur)
-        assert np.all(np.isfinite(dense))
-        assert dense.min() >= image[known].min() and dense.max() <= image[known].max()
+        for surfaces in ("near", "near-far"):
+            dense = morphological_fill(image.shape, indices, image.ravel()[indices], blur=blur, surfaces=surfaces)
+            assert np.all(np.isfinite(dense))
+            assert dense.min() >= image[known].min() and dense.max() <= image[known].max()
 
 
 def test_columns_without_a_return_within_reach_keep_the_methods_values():
@@ -396,6 +420,13 @@ def test_the_kernel_and_numpy_run_the_same_morphological_pipeline():
                                                   extrapolate=extrapolate)
             native = module._native_fill(indices, sparse.ravel()[indices], sparse.shape, extrapolate=extrapolate,
                                          blur=blur == "gaussian")
+            np.testing.assert_allclose(native, reference, rtol=1e-6, atol=1e-5)
+            # (jittered: the lattice floor puts fills exactly a tenth apart, where float32 rounding flips the rule)
+            jittered = sparse.ravel()[indices] * (1.0 + 1e-3 * np.random.default_rng(7).random(indices.size))
+            reference = module.morphological_fill(sparse.shape, indices, jittered, blur=blur,
+                                                  extrapolate=extrapolate, surfaces="near-far")
+            native = module._native_surfaces(sparse.shape, indices, jittered, blur=blur,
+                                             extrapolate=extrapolate, surfaces="near-far")
             np.testing.assert_allclose(native, reference, rtol=1e-6, atol=1e-5)
     dense, info = complete_depth(sparse, reconstructor="morphological", blur="gaussian")
     assert info.options["engine"] == "native"

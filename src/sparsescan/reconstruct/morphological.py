@@ -24,6 +24,15 @@ result instead: on the shared drive's frames 5-14 (semi-dense ground truth, devk
 0.16x in the kernel (``python benchmarks/bench_completion.py``; the README has the run).
 ``"none"`` skips both.
 
+``surfaces="near-far"`` runs steps 1-6 twice, once as above (the nearer surface wins where two
+meet) and once on depth itself (the farther wins), and blends the two fills before the blur:
+0.8 / 0.2 where they differ by more than a tenth of the nearer (a depth edge, where the paper's
+choice of the nearer is right more often than not but pays the full jump when wrong), their mean
+elsewhere (on a plane, the two bracket the surface). On the shared drive's frames 5-14 with
+``blur="gaussian"``: RMSE 2540 / MAE 635 mm (0.93x / 0.98x the paper's setting), in the
+kernel two fills without their Gaussian, the blend and the Gaussian in numpy
+(``python benchmarks/bench_completion.py``; the README has the run).
+
 Borders replicate the edge pixel, as OpenCV's median blur does (on a maximum or minimum this is
 no border effect). Pixels still empty after step 6 (more than 15 pixels from any filled pixel:
 in KITTI frames, the bottom corners below the lowest beam) take the nearest filled pixel's value
@@ -66,6 +75,12 @@ INVERSION_HEADROOM = 1.25
 NATIVE_BLURS = ("gaussian", "none")
 #: OpenCV's Gaussian sigma for a 5 x 5 kernel, 0.3 ((5 - 1) / 2 - 1) + 0.8.
 GAUSSIAN_SIGMA = 1.1
+#: Which surface wins where two meet: the nearer (the paper), or a blend of both fills.
+SURFACES = ("near", "near-far")
+#: ``"near-far"``: the fills differ by more than this fraction of the nearer at a depth edge.
+SURFACE_SPLIT = 0.1
+#: ``"near-far"``: the nearer fill's weight at a depth edge (the mean elsewhere).
+EDGE_NEAR_WEIGHT = 0.8
 
 
 
@@ -132,8 +147,47 @@ def _extend_to_top(image: np.ndarray) -> np.ndarray:
     return np.where(above, image[top, np.arange(image.shape[1])][None, :], image)
 
 
+def _fill_surface(shape: tuple[int, int], indices: np.ndarray, values: np.ndarray, *, extrapolate: bool,
+                  median: bool, nearer: bool) -> np.ndarray:
+    """Steps 1-6 (and the median and Gaussian of ``blur="median-gaussian"`` when ``median``) with
+    the nearer surface winning where two meet (``nearer``, the paper's inversion), or the
+    farther one (depth measured up from below the nearest return, so that a maximum keeps the
+    farther); float32 depth (H, W), finite, not clipped."""
+    low, high = float(values.min()), float(values.max())
+    # D_max = 1.25 x the farthest return for depth >= 0 (the paper's ratio); any sample set (zeros,
+    # a constant map) still inverts to values > 0, so that 0 keeps meaning "empty".
+    margin = (INVERSION_HEADROOM - 1.0) * max(abs(high), high - low) or 1.0
+    reference, sign = (high + margin, -1.0) if nearer else (low - margin, 1.0)
+    # float32: the filters are memory-bound, and its 24 bits are 5 um at 80 m.
+    image = np.zeros(shape, dtype=np.float32)
+    image.ravel()[indices] = sign * (values - reference)
+    image = _dilate_diamond_5(image)
+    image = ndimage.grey_closing(image, size=(5, 5), mode="nearest")
+    _fill_empty(image, 7)
+    if extrapolate:
+        image = _extend_to_top(image)
+    _fill_empty(image, 31)
+    if median:
+        filled = image > 0
+        image[filled] = ndimage.median_filter(image, size=5, mode="nearest")[filled]
+        filled = image > 0
+        image[filled] = _gaussian(image)[filled]
+    image = _fill_left_empty(image)
+    return reference + sign * image
+
+
+def blend_surfaces(near: np.ndarray, far: np.ndarray) -> np.ndarray:
+    """``surfaces="near-far"``'s blend of the nearer-wins and farther-wins fills (module notes):
+    :data:`EDGE_NEAR_WEIGHT` of the nearer where the two differ by more than
+    :data:`SURFACE_SPLIT` of it (a depth edge), their mean elsewhere."""
+    split = (far - near) > SURFACE_SPLIT * np.abs(near)
+    near_weight = np.where(split, EDGE_NEAR_WEIGHT, 0.5)
+    return near_weight * near + (1.0 - near_weight) * far
+
+
 def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarray, *,
-                       extrapolate: bool = True, blur: str = "median-gaussian") -> np.ndarray:
+                       extrapolate: bool = True, blur: str = "median-gaussian",
+                       surfaces: str = "near") -> np.ndarray:
     """Ku et al.'s pipeline on samples at flat ``indices`` with depth ``values`` (all > 0).
 
     Parameters
@@ -148,6 +202,9 @@ def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.n
         Step 5, the extension to the top.
     blur : str
         One of :data:`BLURS` (module notes).
+    surfaces : str
+        One of :data:`SURFACES`: the nearer surface wins (the paper), or the blend of the
+        nearer-wins and farther-wins fills (module notes).
 
     Returns
     -------
@@ -155,30 +212,34 @@ def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.n
         float64 (H, W), finite, within [min(values), max(values)].
     """
     blur = check_choice(blur, name="blur", choices=BLURS)
+    surfaces = check_choice(surfaces, name="surfaces", choices=SURFACES)
     low, high = float(values.min()), float(values.max())
-    # D_max = 1.25 x the farthest return for depth >= 0 (the paper's ratio); any sample set (zeros,
-    # a constant map) still inverts to values > 0, so that 0 keeps meaning "empty".
-    margin = (INVERSION_HEADROOM - 1.0) * max(abs(high), high - low) or 1.0
-    d_max = high + margin
-    # float32: the filters are memory-bound, and its 24 bits are 5 um at 80 m.
-    image = np.zeros(shape, dtype=np.float32)
-    image.ravel()[indices] = d_max - values
-    image = _dilate_diamond_5(image)
-    image = ndimage.grey_closing(image, size=(5, 5), mode="nearest")
-    _fill_empty(image, 7)
-    if extrapolate:
-        image = _extend_to_top(image)
-    _fill_empty(image, 31)
-    if blur == "median-gaussian":
-        filled = image > 0
-        image[filled] = ndimage.median_filter(image, size=5, mode="nearest")[filled]
-        filled = image > 0
-        image[filled] = _gaussian(image)[filled]
-    image = _fill_left_empty(image)
-    depth = d_max - image
+    median = blur == "median-gaussian"
+    depth = _fill_surface(shape, indices, values, extrapolate=extrapolate, median=median, nearer=True)
+    if surfaces == "near-far":
+        far = _fill_surface(shape, indices, values, extrapolate=extrapolate, median=median, nearer=False)
+        depth = blend_surfaces(depth, far)
     if blur == "gaussian":
         depth = _gaussian(depth)
     return np.clip(depth.astype(np.float64), low, high)
+
+
+def _native_surfaces(shape: tuple[int, int], indices: np.ndarray, values: np.ndarray, *, extrapolate: bool,
+                     blur: str, surfaces: str) -> np.ndarray:
+    """:func:`morphological_fill` with steps 1-6 in the kernel: its fill keeps the nearer
+    surface, so the farther-wins fill is the kernel's fill of ``c - values`` read back as
+    ``c - fill`` (``c`` above every return: the order flips, the steps pick, never mix, values,
+    and the clip maps onto the returns' range)."""
+    assert _native_fill is not None
+    if surfaces == "near":
+        return _native_fill(indices, values, shape, extrapolate=extrapolate, blur=blur == "gaussian")
+    near = _native_fill(indices, values, shape, extrapolate=extrapolate, blur=False)
+    flip = 2.0 * float(values.max()) + 1.0
+    far = flip - _native_fill(indices, flip - values, shape, extrapolate=extrapolate, blur=False)
+    depth = blend_surfaces(near, far)
+    if blur == "gaussian":
+        depth = _gaussian(depth)
+    return np.clip(depth, float(values.min()), float(values.max()))
 
 
 @dataclass(frozen=True)
@@ -191,6 +252,10 @@ class MorphologicalOptions(OptionsRecord):
     blur: str = option("median-gaussian", check="choice", choices=BLURS,
                        help="median-gaussian: the paper's 5x5 median and Gaussian blurs; gaussian: one Gaussian "
                             "of the result, no median; none: no blur.")
+    surfaces: str = option("near", check="choice", choices=SURFACES,
+                           help="near: the nearer surface wins where two meet (the paper); near-far: the fills "
+                                "where the nearer and where the farther wins, blended 0.8/0.2 at a depth edge "
+                                "(they differ by more than a tenth), averaged elsewhere.")
     engine: str | None = option(None, check="choice", choices=ENGINES, optional=True,
                                 cli="--morphological-engine",  # --engine is the samplers'
                                 help="Rust kernel (blur gaussian or none) or numpy (default: native where it runs).")
@@ -198,6 +263,7 @@ class MorphologicalOptions(OptionsRecord):
 
 def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
                   extrapolate: bool = MorphologicalOptions.extrapolate, blur: str = MorphologicalOptions.blur,
+                  surfaces: str = MorphologicalOptions.surfaces,
                   engine: str | None = MorphologicalOptions.engine) -> tuple[np.ndarray, ReconstructionInfo]:
     """Ku et al.'s classical depth completion (CRV 2018) of the acquisition's returned samples.
 
@@ -212,6 +278,9 @@ def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
     blur : str
         ``"median-gaussian"``: the paper's blurs; ``"gaussian"``: one Gaussian of the result,
         no median; ``"none"``.
+    surfaces : str
+        ``"near"``: the nearer surface wins where two meet (the paper); ``"near-far"``: the
+        blend of the nearer-wins and farther-wins fills (module notes).
     engine : {"native", "numpy"} or None
         The Rust kernel or numpy (the same pipeline to float32 rounding); the kernel runs
         ``blur="gaussian"`` and ``"none"``. None: native when built and the blur is one of those.
@@ -226,7 +295,7 @@ def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
     Raises
     ------
     ValueError
-        ``blur`` not one of :data:`BLURS`, ``engine="native"`` with the median, or no returned
+        ``blur`` not one of :data:`BLURS`, ``surfaces`` not one of :data:`SURFACES`, ``engine="native"`` with the median, or no returned
         sample.
     RuntimeError
         ``engine="native"`` without a kernel that has this core.
@@ -234,6 +303,7 @@ def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable or None; got {type(callback).__name__}")
     blur = check_choice(blur, name="blur", choices=BLURS)
+    surfaces = check_choice(surfaces, name="surfaces", choices=SURFACES)
     if engine is None:
         engine = "native" if _native_fill is not None and blur in NATIVE_BLURS else "numpy"
     engine = resolve_engine(engine)
@@ -246,15 +316,17 @@ def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
     start = time.perf_counter()
     indices, values = returned_samples(acquisition)
     if engine == "native" and _native_fill is not None:  # (None was refused above)
-        depth = _native_fill(indices, values, acquisition.shape, extrapolate=bool(extrapolate), blur=blur == "gaussian")
+        depth = _native_surfaces(acquisition.shape, indices, values, extrapolate=bool(extrapolate), blur=blur,
+                                 surfaces=surfaces)
     else:
-        depth = morphological_fill(acquisition.shape, indices, values, extrapolate=bool(extrapolate), blur=blur)
+        depth = morphological_fill(acquisition.shape, indices, values, extrapolate=bool(extrapolate), blur=blur,
+                                   surfaces=surfaces)
     wall = time.perf_counter() - start
     if callback is not None:
         callback(1, depth, {"iteration": 1, "objective": None, "wall_s": wall})
     return depth, ReconstructionInfo(method="morphological", iterations=1, objective=None, wall_s=wall, converged=True,
-                                     options={"extrapolate": bool(extrapolate), "blur": blur, "engine": engine,
-                                              "samples_used": int(indices.size)})
+                                     options={"extrapolate": bool(extrapolate), "blur": blur, "surfaces": surfaces,
+                                              "engine": engine, "samples_used": int(indices.size)})
 
 
 MORPHOLOGICAL = Reconstructor("morphological", morphological, MorphologicalOptions,
@@ -262,4 +334,5 @@ MORPHOLOGICAL = Reconstructor("morphological", morphological, MorphologicalOptio
                               "extension to the top, median + Gaussian blur.")
 
 
-__all__ = ["BLURS", "MORPHOLOGICAL", "MorphologicalOptions", "NATIVE_BLURS", "morphological", "morphological_fill"]
+__all__ = ["BLURS", "MORPHOLOGICAL", "MorphologicalOptions", "NATIVE_BLURS", "SURFACES", "blend_surfaces", "morphological",
+           "morphological_fill"]
