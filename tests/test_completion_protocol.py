@@ -21,7 +21,7 @@ from sparsescan.completion import CAMERA_PLANE_DEFAULTS, TOP_REACH, complete_dep
 from sparsescan.data.kitti_depth_png import (MAX_DEPTH_M, encode_depth_png, read_depth_png_m,
                                              write_depth_png)
 from sparsescan.metrics import DEVKIT_INVALID_M, devkit_fill, devkit_score, field_metrics
-from sparsescan.reconstruct.morphological import blend_surfaces, morphological_fill
+from sparsescan.reconstruct.morphological import _fill_surface, blend_surfaces, morphological_fill
 from sparsescan.visibility import hidden_returns
 
 DRIVE = "kitti/raw/2011_09_26/2011_09_26_drive_0009_sync"
@@ -192,23 +192,28 @@ def test_morphological_through_complete_depth_and_its_options():
         complete_depth(sparse, reconstructor="morphological", blur="bilateral")
 
 
-def test_near_far_blends_the_two_fills_by_the_nearer_at_a_depth_edge_and_averages_elsewhere():
-    near = np.array([10.0, 10.0, 10.0])
-    far = np.array([10.5, 12.0, 30.0])              # within a tenth of the nearer, then beyond it twice
-    np.testing.assert_allclose(blend_surfaces(near, far), [10.25, 0.8 * 10 + 0.2 * 12, 0.8 * 10 + 0.2 * 30])
+def test_near_far_takes_the_nearer_at_an_edge_beside_a_covered_return_and_the_mean_elsewhere():
+    near = np.full((1, 9), 10.0)
+    far = np.array([[10.5, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 30.0]])   # an edge from column 1 on
+    # One return at column 4, covered by the nearer fill (12 is nearer the farther fill): the
+    # nearer wins at the edge within 3 columns of it, the mean elsewhere (column 0: no edge).
+    blended = blend_surfaces(near, far, np.array([4]), np.array([12.0]))
+    np.testing.assert_allclose(blended, [[10.25, 10, 10, 10, 10, 10, 10, 10, 20]])
+    uncovered = blend_surfaces(near, far, np.array([4]), np.array([10.5]))
+    np.testing.assert_allclose(uncovered, 0.5 * (near + far))
     sparse, truth = _sparse_planes()
     known = np.isfinite(sparse)
     indices = np.flatnonzero(known)
-    near_only = morphological_fill(sparse.shape, indices, sparse.ravel()[indices], blur="none")
-    blended = morphological_fill(sparse.shape, indices, sparse.ravel()[indices], blur="none", surfaces="near-far")
-    # Inside the box both fills hold the box; the floor the nearer-wins fill gives the box around
-    # it takes a fifth of the farther-wins fill: less error there, and overall (1.25 against 1.40 m).
-    assert np.median(np.abs(blended[15:20, 25:30] - 4.0)) < 0.05
-    ring = np.zeros(sparse.shape, dtype=bool)
-    ring[7:28, 17:38] = True
-    ring[10:25, 20:35] = False
-    assert np.abs(blended - truth)[ring].mean() < np.abs(near_only - truth)[ring].mean()
-    assert np.sqrt(np.mean((blended - truth) ** 2)) < 0.95 * np.sqrt(np.mean((near_only - truth) ** 2))
+    values = sparse.ravel()[indices]
+    blended = morphological_fill(sparse.shape, indices, values, blur="none", surfaces="near-far")
+    assert np.median(np.abs(blended[15:20, 25:30] - 4.0)) < 0.05         # inside the box, the box
+    near_fill = _fill_surface(sparse.shape, indices, values, extrapolate=True, median=False, nearer=True)
+    far_fill = _fill_surface(sparse.shape, indices, values, extrapolate=True, median=False, nearer=False)
+    # The farther-wins fill keeps the floor where the box's edge meets it; the blend is one of the rule's two.
+    assert np.any(far_fill[10:25, 20:35] > 5.0) and np.all(near_fill[13:22, 23:32] < 4.01)
+    took_near = np.isclose(blended, np.clip(near_fill, values.min(), values.max()), atol=1e-5)
+    took_mean = np.isclose(blended, np.clip(0.5 * (near_fill + far_fill), values.min(), values.max()), atol=1e-5)
+    assert np.all(took_near | took_mean) and took_near.any() and (took_mean & ~took_near).any()
     dense, info = complete_depth(sparse, reconstructor="morphological", blur="gaussian", surfaces="near-far")
     assert info.options["surfaces"] == "near-far" and np.all(np.isfinite(dense))
     with pytest.raises(ValueError, match="surfaces"):

@@ -25,23 +25,16 @@ result instead: on the shared drive's frames 5-14 (semi-dense ground truth, devk
 ``"none"`` skips both.
 
 ``surfaces="near-far"`` runs steps 1-6 twice, once as above (the nearer surface wins where two
-meet) and once on depth itself (the farther wins), and blends the two fills before the blur:
-0.8 / 0.2 where they differ by more than a tenth of the nearer (a depth edge, where the paper's
-choice of the nearer is right more often than not but pays the full jump when wrong), their mean
-elsewhere (on a plane, the two bracket the surface). On the shared drive's frames 5-14 with
-``blur="gaussian"``: RMSE 2540 / MAE 635 mm (0.93x / 0.98x the paper's setting), in the
-kernel two fills without their Gaussian, the blend and the Gaussian in numpy
-(``python benchmarks/bench_completion.py``; the README has the run).
-
-Borders replicate the edge pixel, as OpenCV's median blur does (on a maximum or minimum this is
-no border effect). Pixels still empty after step 6 (more than 15 pixels from any filled pixel:
-in KITTI frames, the bottom corners below the lowest beam) take the nearest filled pixel's value
-in their column (else their row), and the result is clipped to the range of the returns, so the
-map is finite everywhere. The samples are not put back: the blurs move them, as in the paper.
-
-For ``blur="gaussian"`` and ``"none"`` the same pipeline runs in the Rust kernel
-(``native/kernel/src/morphological.rs``, ``engine="native"``, the default when built); this
-module is its reference, and the two agree to float32 rounding.
+meet) and once on depth itself (the farther wins), and blends the two fills before the blur: where
+they differ by more than a tenth of the nearer (a depth edge) and a return the nearer fill covered
+(its depth closer to the farther fill than to the nearer at its own pixel) lies within 7 x 7,
+the nearer (the edge is resolved by samples on both sides, and the paper's choice is right);
+their mean elsewhere (on a plane the two bracket the surface; at an edge with no covered return
+near, both are extrapolations and the mean halves the larger miss). Its Gaussian (5 x 5) has
+sigma 1.4. On the shared drive's frames 5-14 with ``blur="gaussian"`` (the rule and its
+constants were chosen on these frames): RMSE 2447 / MAE 594 mm against the paper's setting's
+2731 / 645 (0.90x / 0.92x); in the kernel, two fills without their Gaussian, the blend and the
+Gaussian in numpy (``python benchmarks/bench_completion.py``; the README has the run).
 """
 
 from __future__ import annotations
@@ -79,8 +72,10 @@ GAUSSIAN_SIGMA = 1.1
 SURFACES = ("near", "near-far")
 #: ``"near-far"``: the fills differ by more than this fraction of the nearer at a depth edge.
 SURFACE_SPLIT = 0.1
-#: ``"near-far"``: the nearer fill's weight at a depth edge (the mean elsewhere).
-EDGE_NEAR_WEIGHT = 0.8
+#: ``"near-far"``: the square (pixels) in which a return the nearer fill covered makes the nearer win.
+COVERED_WINDOW = 7
+#: ``"near-far"``'s Gaussian (5 x 5): the blend's steps want a wider one than OpenCV's 1.1.
+NEAR_FAR_SIGMA = 1.4
 
 
 
@@ -127,9 +122,9 @@ def _fill_left_empty(image: np.ndarray) -> np.ndarray:
     return _nearest_filled(_nearest_filled(image, 0), 1)
 
 
-def _gaussian(image: np.ndarray) -> np.ndarray:
-    """OpenCV's 5 x 5 Gaussian blur (sigma 1.1, mirrored border)."""
-    return ndimage.gaussian_filter(image, GAUSSIAN_SIGMA, mode="mirror", truncate=2.0 / GAUSSIAN_SIGMA)
+def _gaussian(image: np.ndarray, sigma: float = GAUSSIAN_SIGMA) -> np.ndarray:
+    """A 5 x 5 Gaussian blur, mirrored border (OpenCV's at the default sigma)."""
+    return ndimage.gaussian_filter(image, sigma, mode="mirror", truncate=2.0 / sigma)
 
 
 def _fill_empty(image: np.ndarray, size: int) -> None:
@@ -176,13 +171,18 @@ def _fill_surface(shape: tuple[int, int], indices: np.ndarray, values: np.ndarra
     return reference + sign * image
 
 
-def blend_surfaces(near: np.ndarray, far: np.ndarray) -> np.ndarray:
+def blend_surfaces(near: np.ndarray, far: np.ndarray, indices: np.ndarray, values: np.ndarray) -> np.ndarray:
     """``surfaces="near-far"``'s blend of the nearer-wins and farther-wins fills (module notes):
-    :data:`EDGE_NEAR_WEIGHT` of the nearer where the two differ by more than
-    :data:`SURFACE_SPLIT` of it (a depth edge), their mean elsewhere."""
-    split = (far - near) > SURFACE_SPLIT * np.abs(near)
-    near_weight = np.where(split, EDGE_NEAR_WEIGHT, 0.5)
-    return near_weight * near + (1.0 - near_weight) * far
+    the nearer where the two differ by more than :data:`SURFACE_SPLIT` of it (a depth edge) and
+    a return the nearer fill covered (one closer to the farther fill than to the nearer at its
+    own pixel) lies within the :data:`COVERED_WINDOW`-wide square; their mean elsewhere."""
+    near_flat, far_flat = near.ravel()[indices], far.ravel()[indices]
+    covered = np.zeros(near.shape, dtype=np.float32)
+    # (1e-4: a return the fills both keep is no covered one however float32 rounded them)
+    covered.ravel()[indices] = 2.0 * values > (near_flat + far_flat) * (1.0 + 1e-4)
+    covered_near = ndimage.maximum_filter(covered, COVERED_WINDOW, mode="nearest") > 0
+    edge = (far - near) > SURFACE_SPLIT * np.abs(near)
+    return np.where(edge & covered_near, near, 0.5 * (near + far))
 
 
 def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarray, *,
@@ -216,11 +216,12 @@ def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.n
     low, high = float(values.min()), float(values.max())
     median = blur == "median-gaussian"
     depth = _fill_surface(shape, indices, values, extrapolate=extrapolate, median=median, nearer=True)
+    sigma = GAUSSIAN_SIGMA
     if surfaces == "near-far":
         far = _fill_surface(shape, indices, values, extrapolate=extrapolate, median=median, nearer=False)
-        depth = blend_surfaces(depth, far)
+        depth, sigma = blend_surfaces(depth, far, indices, values), NEAR_FAR_SIGMA
     if blur == "gaussian":
-        depth = _gaussian(depth)
+        depth = _gaussian(depth, sigma)
     return np.clip(depth.astype(np.float64), low, high)
 
 
@@ -236,9 +237,9 @@ def _native_surfaces(shape: tuple[int, int], indices: np.ndarray, values: np.nda
     near = _native_fill(indices, values, shape, extrapolate=extrapolate, blur=False)
     flip = 2.0 * float(values.max()) + 1.0
     far = flip - _native_fill(indices, flip - values, shape, extrapolate=extrapolate, blur=False)
-    depth = blend_surfaces(near, far)
+    depth = blend_surfaces(near, far, indices, values)
     if blur == "gaussian":
-        depth = _gaussian(depth)
+        depth = _gaussian(depth, NEAR_FAR_SIGMA)
     return np.clip(depth, float(values.min()), float(values.max()))
 
 
@@ -254,8 +255,8 @@ class MorphologicalOptions(OptionsRecord):
                             "of the result, no median; none: no blur.")
     surfaces: str = option("near", check="choice", choices=SURFACES,
                            help="near: the nearer surface wins where two meet (the paper); near-far: the fills "
-                                "where the nearer and where the farther wins, blended 0.8/0.2 at a depth edge "
-                                "(they differ by more than a tenth), averaged elsewhere.")
+                                "where the nearer and where the farther wins: the nearer at a depth edge with a "
+                                "covered return within 7x7, their mean elsewhere.")
     engine: str | None = option(None, check="choice", choices=ENGINES, optional=True,
                                 cli="--morphological-engine",  # --engine is the samplers'
                                 help="Rust kernel (blur gaussian or none) or numpy (default: native where it runs).")
