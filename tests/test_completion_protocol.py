@@ -430,8 +430,8 @@ def test_the_kernel_and_numpy_run_the_same_morphological_pipeline():
             jittered = sparse.ravel()[indices] * (1.0 + 1e-3 * np.random.default_rng(7).random(indices.size))
             reference = module.morphological_fill(sparse.shape, indices, jittered, blur=blur,
                                                   extrapolate=extrapolate, surfaces="near-far")
-            native = module._native_surfaces(sparse.shape, indices, jittered, blur=blur,
-                                             extrapolate=extrapolate, surfaces="near-far")
+            native = module._native_fill(indices, jittered, sparse.shape, extrapolate=extrapolate,
+                                         blur=blur == "gaussian", near_far=True)
             np.testing.assert_allclose(native, reference, rtol=1e-6, atol=1e-5)
     dense, info = complete_depth(sparse, reconstructor="morphological", blur="gaussian")
     assert info.options["engine"] == "native"

@@ -22,6 +22,14 @@ const GAUSSIAN_RADIUS: usize = 2;
 /// (`no_std` has no `exp`; the test below recomputes them).
 const GAUSSIAN_WEIGHTS: [f64; 5] =
     [0.07076637133154647, 0.2444603989116239, 0.36954645951365933, 0.2444603989116239, 0.07076637133154647];
+/// `surfaces="near-far"`: the fills differ by more than this fraction of the nearer at a depth edge.
+pub const SURFACE_SPLIT: f64 = 0.1;
+/// `surfaces="near-far"`: the square in which a return the nearer fill covered makes the nearer win.
+pub const COVERED_WINDOW: usize = 7;
+/// `surfaces="near-far"`'s Gaussian sigma (5 x 5) and its weights, built as the ones above.
+pub const NEAR_FAR_SIGMA: f64 = 1.4;
+const NEAR_FAR_WEIGHTS: [f64; 5] =
+    [0.11020945604615712, 0.23691201406344845, 0.30575705978078893, 0.23691201406344845, 0.11020945604615712];
 
 /// f32 elements of scratch [`morphological_fill`] needs for a `height` x `width` image.
 pub fn morphological_scratch_len(height: usize, width: usize) -> Result<usize> {
@@ -190,11 +198,11 @@ fn mirror(i: isize, len: usize) -> usize {
 
 /// The 5-tap Gaussian down the columns (`src` into `dst`), mirrored border, whole rows at a
 /// time (in f32, which vectorises; scipy accumulates in f64: the two agree to f32 rounding).
-fn gaussian_columns(src: &[f32], dst: &mut [f32], h: usize, w: usize) {
+fn gaussian_columns(src: &[f32], dst: &mut [f32], h: usize, w: usize, weights: &[f64; 5]) {
     for r in 0..h {
         let target = &mut dst[r * w..(r + 1) * w];
         target.fill(0.0);
-        for (k, &weight) in GAUSSIAN_WEIGHTS.iter().enumerate() {
+        for (k, &weight) in weights.iter().enumerate() {
             let rr = mirror(r as isize + k as isize - GAUSSIAN_RADIUS as isize, h);
             let weight = weight as f32;
             for (o, &v) in target.iter_mut().zip(&src[rr * w..(rr + 1) * w]) {
@@ -205,8 +213,8 @@ fn gaussian_columns(src: &[f32], dst: &mut [f32], h: usize, w: usize) {
 }
 
 /// The 5-tap Gaussian along the rows, `src` into `dst`, through `line` (w + 4 values).
-fn gaussian_rows(src: &[f32], dst: &mut [f32], h: usize, w: usize, line: &mut [f32]) {
-    let taps = GAUSSIAN_WEIGHTS.map(|weight| weight as f32);
+fn gaussian_rows(src: &[f32], dst: &mut [f32], h: usize, w: usize, line: &mut [f32], weights: &[f64; 5]) {
+    let taps = weights.map(|weight| weight as f32);
     for r in 0..h {
         let row = &src[r * w..(r + 1) * w];
         for (k, slot) in line[..w + 2 * GAUSSIAN_RADIUS].iter_mut().enumerate() {
@@ -232,6 +240,79 @@ fn gaussian_rows(src: &[f32], dst: &mut [f32], h: usize, w: usize, line: &mut [f
 #[allow(clippy::too_many_arguments)]
 pub fn morphological_fill(height: usize, width: usize, indices: &[u32], values: &[f64], extrapolate: bool, blur: bool,
                           scratch: &mut [f32], out: &mut [f64]) -> Result<()> {
+    let n = check_fill(height, width, indices, values, out)?;
+    need(scratch, morphological_scratch_len(height, width)?)?;
+    let (h, w) = (height, width);
+    let (image, rest) = scratch.split_at_mut(n);
+    let (second, rest) = rest.split_at_mut(n);
+    let (temp, lines) = rest.split_at_mut(n);
+    let (low, high) = value_range(values);
+    fill_surface(h, w, indices, values, extrapolate, true, image, second, temp, lines);
+    if blur {
+        gaussian(image, temp, h, w, lines, &GAUSSIAN_WEIGHTS);
+    }
+    for (o, &v) in out[..n].iter_mut().zip(image.iter()) {
+        *o = f64::from(v).clamp(low, high);
+    }
+    Ok(())
+}
+
+/// f32 elements of scratch [`morphological_near_far`] needs for a `height` x `width` image.
+pub fn morphological_near_far_scratch_len(height: usize, width: usize) -> Result<usize> {
+    // Two image-sized arrays beyond the fill's: the second surface and the covered returns' window.
+    Ok(morphological_scratch_len(height, width)? + 2 * pixel_count(height, width)?)
+}
+
+/// `surfaces="near-far"` of `sparsescan.reconstruct.morphological`: the fill where the nearer
+/// surface wins and the fill where the farther wins (both as [`morphological_fill`] without its
+/// Gaussian); where they differ by more than [`SURFACE_SPLIT`] of the nearer and a return the
+/// nearer fill covered (its value above the mean of the two fills at its pixel, by more than
+/// float32 rounding) lies within the [`COVERED_WINDOW`]-wide square, the nearer; their mean
+/// elsewhere; then the 5 x 5 Gaussian of sigma [`NEAR_FAR_SIGMA`] when `blur`, clipped to the
+/// samples' range. `scratch` holds [`morphological_near_far_scratch_len`] f32.
+///
+/// Errors: those of [`morphological_fill`].
+#[allow(clippy::too_many_arguments)]
+pub fn morphological_near_far(height: usize, width: usize, indices: &[u32], values: &[f64], extrapolate: bool,
+                              blur: bool, scratch: &mut [f32], out: &mut [f64]) -> Result<()> {
+    let n = check_fill(height, width, indices, values, out)?;
+    need(scratch, morphological_near_far_scratch_len(height, width)?)?;
+    let (h, w) = (height, width);
+    let (near, rest) = scratch.split_at_mut(n);
+    let (far, rest) = rest.split_at_mut(n);
+    let (covered, rest) = rest.split_at_mut(n);
+    let (second, rest) = rest.split_at_mut(n);
+    let (temp, lines) = rest.split_at_mut(n);
+    let (low, high) = value_range(values);
+    fill_surface(h, w, indices, values, extrapolate, true, near, second, temp, lines);
+    fill_surface(h, w, indices, values, extrapolate, false, far, second, temp, lines);
+    second.fill(0.0);
+    for (&i, &v) in indices.iter().zip(values) {
+        let i = i as usize;
+        let pair = f64::from(near[i]) + f64::from(far[i]);
+        if 2.0 * v > pair * (1.0 + 1e-4) {
+            second[i] = 1.0;
+        }
+    }
+    box_filter(second, covered, temp, h, w, COVERED_WINDOW / 2, Order::Max, lines);
+    let split = SURFACE_SPLIT as f32;
+    for ((n_value, &f_value), &covered_near) in near.iter_mut().zip(far.iter()).zip(covered.iter()) {
+        let edge = f_value - *n_value > split * n_value.abs();
+        if !(edge && covered_near > 0.0) {
+            *n_value = 0.5 * (*n_value + f_value);
+        }
+    }
+    if blur {
+        gaussian(near, temp, h, w, lines, &NEAR_FAR_WEIGHTS);
+    }
+    for (o, &v) in out[..n].iter_mut().zip(near.iter()) {
+        *o = f64::from(v).clamp(low, high);
+    }
+    Ok(())
+}
+
+/// The pixel count after the checks both entries share (module notes, "Errors").
+fn check_fill(height: usize, width: usize, indices: &[u32], values: &[f64], out: &[f64]) -> Result<usize> {
     let n = pixel_count(height, width)?;
     if indices.len() != values.len() {
         return Err(Error::SizeMismatch);
@@ -240,19 +321,34 @@ pub fn morphological_fill(height: usize, width: usize, indices: &[u32], values: 
         return Err(Error::InvalidArgument);
     }
     need(out, n)?;
-    need(scratch, morphological_scratch_len(height, width)?)?;
-    let (h, w) = (height, width);
-    let (image, rest) = scratch.split_at_mut(n);
-    let (second, rest) = rest.split_at_mut(n);
-    let (temp, lines) = rest.split_at_mut(n);
+    Ok(n)
+}
+
+fn value_range(values: &[f64]) -> (f64, f64) {
     let low = values.iter().copied().fold(f64::INFINITY, f64::min);
     let high = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let span = high.abs().max(high - low) * 0.25;
-    let d_max = high + if span > 0.0 { span } else { 1.0 };
+    (low, high)
+}
 
+/// The 5-tap Gaussian of `weights`, columns then rows as scipy does, `image` in place through `temp`.
+fn gaussian(image: &mut [f32], temp: &mut [f32], h: usize, w: usize, lines: &mut [f32], weights: &[f64; 5]) {
+    gaussian_columns(image, temp, h, w, weights);
+    gaussian_rows(temp, image, h, w, lines, weights);
+}
+
+/// Steps 1-6 of the module notes into `image` as depth (float32): with the nearer surface
+/// winning where two meet (`nearer`, the paper's inversion `d_max - z`) or the farther
+/// (`z - d_min`, `d_min` as far below the nearest return as `d_max` lies above the farthest).
+#[allow(clippy::too_many_arguments)]
+fn fill_surface(h: usize, w: usize, indices: &[u32], values: &[f64], extrapolate: bool, nearer: bool,
+                image: &mut [f32], second: &mut [f32], temp: &mut [f32], lines: &mut [f32]) {
+    let (low, high) = value_range(values);
+    let span = high.abs().max(high - low) * 0.25;
+    let margin = if span > 0.0 { span } else { 1.0 };
+    let (reference, sign) = if nearer { (high + margin, -1.0) } else { (low - margin, 1.0) };
     image.iter_mut().for_each(|v| *v = 0.0);
     for (&i, &v) in indices.iter().zip(values) {
-        image[i as usize] = (d_max - v) as f32;
+        image[i as usize] = (sign * (v - reference)) as f32;
     }
     // The 5 x 5 diamond: the 3 x 3 cross twice.
     dilate_cross(image, second, h, w);
@@ -329,17 +425,8 @@ pub fn morphological_fill(height: usize, width: usize, indices: &[u32], values: 
         }
     }
     for v in image.iter_mut() {
-        *v = (d_max - f64::from(*v)) as f32;
+        *v = (reference + sign * f64::from(*v)) as f32;
     }
-    if blur {
-        // scipy filters axis 0 first, then axis 1.
-        gaussian_columns(image, temp, h, w);
-        gaussian_rows(temp, image, h, w, lines);
-    }
-    for (o, &v) in out[..n].iter_mut().zip(image.iter()) {
-        *o = f64::from(v).clamp(low, high);
-    }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -348,11 +435,38 @@ mod tests {
 
     #[test]
     fn the_gaussian_weights_are_the_normalised_exponentials() {
-        let raw: Vec<f64> = (-2..=2).map(|x: i32| (-0.5 * f64::from(x * x) / (GAUSSIAN_SIGMA * GAUSSIAN_SIGMA)).exp()).collect();
-        let total: f64 = raw.iter().sum();
-        for (weight, value) in GAUSSIAN_WEIGHTS.iter().zip(&raw) {
-            assert!((weight - value / total).abs() < 1e-15);
+        for (sigma, weights) in [(GAUSSIAN_SIGMA, GAUSSIAN_WEIGHTS), (NEAR_FAR_SIGMA, NEAR_FAR_WEIGHTS)] {
+            let raw: Vec<f64> = (-2..=2).map(|x: i32| (-0.5 * f64::from(x * x) / (sigma * sigma)).exp()).collect();
+            let total: f64 = raw.iter().sum();
+            for (weight, value) in weights.iter().zip(&raw) {
+                assert!((weight - value / total).abs() < 1e-15);
+            }
         }
+    }
+
+    #[test]
+    fn near_far_is_finite_within_the_samples_range_lies_between_the_fills_and_refuses_bad_input() {
+        let (h, w) = (20usize, 30usize);
+        let indices = [5u32, 77, 300, 301, 330, 599];
+        let values = [4.0, 30.0, 12.5, 40.0, 12.0, 8.0];
+        let mut scratch = vec![0f32; morphological_near_far_scratch_len(h, w).unwrap()];
+        let (mut blended, mut near, mut far) = (vec![0f64; h * w], vec![0f64; h * w], vec![0f64; h * w]);
+        morphological_near_far(h, w, &indices, &values, true, false, &mut scratch, &mut blended).unwrap();
+        morphological_fill(h, w, &indices, &values, true, false, &mut scratch, &mut near).unwrap();
+        let flipped: Vec<f64> = values.iter().map(|v| 100.0 - v).collect();
+        morphological_fill(h, w, &indices, &flipped, true, false, &mut scratch, &mut far).unwrap();
+        for ((&b, &n), &f) in blended.iter().zip(&near).zip(&far) {
+            let f = 100.0 - f;
+            assert!((4.0..=40.0).contains(&b));
+            assert!((b - n).abs() < 1e-4 || (b - 0.5 * (n + f)).abs() < 1e-4, "{b} is neither {n} nor the mean with {f}");
+        }
+        morphological_near_far(h, w, &indices, &values, true, true, &mut scratch, &mut blended).unwrap();
+        assert!(blended.iter().all(|&v| (4.0..=40.0).contains(&v)));
+        let short = morphological_scratch_len(h, w).unwrap();
+        assert_eq!(morphological_near_far(h, w, &indices, &values, true, true, &mut scratch[..short], &mut blended),
+                   Err(Error::BufferTooShort));
+        assert_eq!(morphological_near_far(h, w, &[600], &[1.0], true, true, &mut scratch, &mut blended),
+                   Err(Error::InvalidArgument));
     }
 
     #[test]

@@ -33,8 +33,8 @@ their mean elsewhere (on a plane the two bracket the surface; at an edge with no
 near, both are extrapolations and the mean halves the larger miss). Its Gaussian (5 x 5) has
 sigma 1.4. On the shared drive's frames 5-14 with ``blur="gaussian"`` (the rule and its
 constants were chosen on these frames): RMSE 2447 / MAE 594 mm against the paper's setting's
-2731 / 645 (0.90x / 0.92x); in the kernel, two fills without their Gaussian, the blend and the
-Gaussian in numpy (``python benchmarks/bench_completion.py``; the README has the run).
+2731 / 645 (0.90x / 0.92x). The kernel runs it whole (``morphological_fill(..., near_far=True)``)
+(``python benchmarks/bench_completion.py``; the README has the run).
 """
 
 from __future__ import annotations
@@ -225,24 +225,6 @@ def morphological_fill(shape: tuple[int, int], indices: np.ndarray, values: np.n
     return np.clip(depth.astype(np.float64), low, high)
 
 
-def _native_surfaces(shape: tuple[int, int], indices: np.ndarray, values: np.ndarray, *, extrapolate: bool,
-                     blur: str, surfaces: str) -> np.ndarray:
-    """:func:`morphological_fill` with steps 1-6 in the kernel: its fill keeps the nearer
-    surface, so the farther-wins fill is the kernel's fill of ``c - values`` read back as
-    ``c - fill`` (``c`` above every return: the order flips, the steps pick, never mix, values,
-    and the clip maps onto the returns' range)."""
-    assert _native_fill is not None
-    if surfaces == "near":
-        return _native_fill(indices, values, shape, extrapolate=extrapolate, blur=blur == "gaussian")
-    near = _native_fill(indices, values, shape, extrapolate=extrapolate, blur=False)
-    flip = 2.0 * float(values.max()) + 1.0
-    far = flip - _native_fill(indices, flip - values, shape, extrapolate=extrapolate, blur=False)
-    depth = blend_surfaces(near, far, indices, values)
-    if blur == "gaussian":
-        depth = _gaussian(depth, NEAR_FAR_SIGMA)
-    return np.clip(depth, float(values.min()), float(values.max()))
-
-
 @dataclass(frozen=True)
 class MorphologicalOptions(OptionsRecord):
     """The options of :func:`morphological` (``"morphological"``): its signature's defaults are
@@ -317,8 +299,8 @@ def morphological(acquisition: Acquisition, *, callback: Callback | None = None,
     start = time.perf_counter()
     indices, values = returned_samples(acquisition)
     if engine == "native" and _native_fill is not None:  # (None was refused above)
-        depth = _native_surfaces(acquisition.shape, indices, values, extrapolate=bool(extrapolate), blur=blur,
-                                 surfaces=surfaces)
+        depth = _native_fill(indices, values, acquisition.shape, extrapolate=bool(extrapolate), blur=blur == "gaussian",
+                             near_far=surfaces == "near-far")
     else:
         depth = morphological_fill(acquisition.shape, indices, values, extrapolate=bool(extrapolate), blur=blur,
                                    surfaces=surfaces)
