@@ -66,6 +66,13 @@ impl Order {
 fn filter_line(line: &[f32], out: &mut [f32], radius: usize, order: Order, padded: &mut [f32], forward: &mut [f32],
                backward: &mut [f32]) {
     let len = line.len();
+    if radius <= DIRECT_RADIUS {
+        match order {
+            Order::Max => shifted_line(line, &mut out[..len], radius, f32::max),
+            Order::Min => shifted_line(line, &mut out[..len], radius, f32::min),
+        }
+        return;
+    }
     let total = len + 2 * radius;
     let size = 2 * radius + 1;
     let (first, last) = (line[0], line[len - 1]);
@@ -90,6 +97,28 @@ fn filter_line(line: &[f32], out: &mut [f32], radius: usize, order: Order, padde
     // The window of x is [x, x + 2r] in padded coordinates: a block's end, then the next's start.
     for ((o, &b), &f) in out[..len].iter_mut().zip(&backward[..len]).zip(&forward[2 * radius..2 * radius + len]) {
         *o = order.pick(b, f);
+    }
+}
+
+/// A row with at least one empty pixel in this many takes the whole-row column pass of
+/// `fill_empty` (strided reads per empty pixel cost more beyond it).
+const DENSE_HOLE_ROW: usize = 16;
+
+/// Up to this radius a line's window order is taken from shifted copies of the line (2 r
+/// passes that vectorise), beyond it by van Herk / Gil-Werman (three passes whatever r).
+const DIRECT_RADIUS: usize = 3;
+
+/// `out[x] = pick over line[x - r ..= x + r]` (clipped), one shift at a time each way.
+fn shifted_line(line: &[f32], out: &mut [f32], radius: usize, pick: impl Fn(f32, f32) -> f32 + Copy) {
+    let len = line.len();
+    out.copy_from_slice(line);
+    for shift in 1..=radius.min(len.saturating_sub(1)) {
+        for (o, &v) in out[..len - shift].iter_mut().zip(&line[shift..]) {
+            *o = pick(*o, v);
+        }
+        for (o, &v) in out[shift..].iter_mut().zip(&line[..len - shift]) {
+            *o = pick(*o, v);
+        }
     }
 }
 
@@ -122,11 +151,7 @@ fn dilate_cross(image: &[f32], out: &mut [f32], h: usize, w: usize) {
     for r in 0..h {
         let row = &image[r * w..(r + 1) * w];
         let target = &mut out[r * w..(r + 1) * w];
-        target.copy_from_slice(row);
-        for c in 1..w {
-            target[c] = target[c].max(row[c - 1]);
-            target[c - 1] = target[c - 1].max(row[c]);
-        }
+        shifted_line(row, target, 1, f32::max);
         if r > 0 {
             for (o, &v) in target.iter_mut().zip(&image[(r - 1) * w..r * w]) {
                 *o = o.max(v);
@@ -148,13 +173,15 @@ fn fill_empty(image: &mut [f32], dilated: &mut [f32], h: usize, w: usize, radius
     let (padded, rest) = lines.split_at_mut(span);
     let (forward, rest) = rest.split_at_mut(span);
     let (backward, rest) = rest.split_at_mut(span);
-    // Per row: 1 where it holds an empty pixel (in the fourth line buffer, h <= span values).
-    let holes = &mut rest[..span];
+    // Per row: its count of empty pixels (in the fourth line buffer, h <= span values, exact in
+    // f32 below 2^24); the fifth holds a row's column pass.
+    let (holes, rest) = rest.split_at_mut(span);
+    let column_max = &mut rest[..w];
     let mut any = false;
     for r in 0..h {
-        let empty = image[r * w..(r + 1) * w].iter().any(|&v| v <= 0.0);
-        holes[r] = if empty { 1.0 } else { 0.0 };
-        any |= empty;
+        let empty = image[r * w..(r + 1) * w].iter().filter(|&&v| v <= 0.0).count();
+        holes[r] = empty as f32;
+        any |= empty > 0;
     }
     if !any {
         return;
@@ -173,6 +200,21 @@ fn fill_empty(image: &mut [f32], dilated: &mut [f32], h: usize, w: usize, radius
             continue;
         }
         let (low, high) = (r.saturating_sub(radius), (r + radius + 1).min(h));
+        if holes[r] as usize * DENSE_HOLE_ROW >= w {
+            // Many holes in the row: the whole row's column pass, row by row (which vectorises).
+            column_max.copy_from_slice(&dilated[low * w..(low + 1) * w]);
+            for rr in low + 1..high {
+                for (o, &v) in column_max.iter_mut().zip(&dilated[rr * w..(rr + 1) * w]) {
+                    *o = o.max(v);
+                }
+            }
+            for (o, &v) in image[r * w..(r + 1) * w].iter_mut().zip(column_max.iter()) {
+                if *o <= 0.0 {
+                    *o = v;
+                }
+            }
+            continue;
+        }
         for c in 0..w {
             if image[r * w + c] > 0.0 {
                 continue;
@@ -383,25 +425,42 @@ fn fill_surface(h: usize, w: usize, indices: &[u32], values: &[f64], extrapolate
     fill_empty(image, second, h, w, MAX_RADIUS, lines);
     // Still empty: the nearest filled pixel of the column (the upper on a tie), else of the row.
     if image.iter().any(|&v| v <= 0.0) {
+        // Two sweeps of whole rows: from the bottom, each empty pixel takes the nearest filled
+        // value below it and keeps its distance (in `second`; f32, exact below 2^24); from the
+        // top, the nearest above replaces it where it is as near or nearer. `temp` holds the
+        // first sweep's input, `lines` the per-column state (value, row) of a sweep.
         temp.copy_from_slice(image);
-        for c in 0..w {
-            for r in 0..h {
-                if temp[r * w + c] > 0.0 {
-                    continue;
+        let (column_value, rest) = lines.split_at_mut(w);
+        let column_row = &mut rest[..w];
+        column_row.fill(-1.0);
+        column_value.fill(0.0);
+        for r in (0..h).rev() {
+            let source = &temp[r * w..(r + 1) * w];
+            let target = &mut image[r * w..(r + 1) * w];
+            let distance = &mut second[r * w..(r + 1) * w];
+            for c in 0..w {
+                if source[c] > 0.0 {
+                    column_value[c] = source[c];
+                    column_row[c] = r as f32;
+                } else if column_row[c] >= 0.0 {
+                    target[c] = column_value[c];
+                    distance[c] = column_row[c] - r as f32;
+                } else {
+                    distance[c] = f32::INFINITY;
                 }
-                let mut found = None;
-                for d in 1..h {
-                    if r >= d && temp[(r - d) * w + c] > 0.0 {
-                        found = Some(temp[(r - d) * w + c]);
-                        break;
-                    }
-                    if r + d < h && temp[(r + d) * w + c] > 0.0 {
-                        found = Some(temp[(r + d) * w + c]);
-                        break;
-                    }
-                }
-                if let Some(v) = found {
-                    image[r * w + c] = v;
+            }
+        }
+        column_row.fill(-1.0);
+        for r in 0..h {
+            let source = &temp[r * w..(r + 1) * w];
+            let target = &mut image[r * w..(r + 1) * w];
+            let distance = &second[r * w..(r + 1) * w];
+            for c in 0..w {
+                if source[c] > 0.0 {
+                    column_value[c] = source[c];
+                    column_row[c] = r as f32;
+                } else if column_row[c] >= 0.0 && r as f32 - column_row[c] <= distance[c] {
+                    target[c] = column_value[c];
                 }
             }
         }
