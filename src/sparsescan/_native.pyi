@@ -110,6 +110,7 @@ def morphological_fill(
     *,
     extrapolate: bool = True,
     blur: bool = True,
+    near_far: bool = False,
 ) -> NDArray[np.float64]: ...
 def l1_tv2_step(
     z: NDArray[np.float32],
