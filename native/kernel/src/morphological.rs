@@ -12,6 +12,9 @@
 //! box filters are van Herk / Gil-Werman's (three comparisons a pixel whatever the window); down
 //! the columns, whole rows at a time (which vectorises), and the hole fills only near a hole.
 //! Every loop is bounded by the image size checked first; every buffer is the caller's.
+//!
+//! [`morphological_near_far`] is `surfaces="near-far"`: the same fill with the inversion flipped
+//! (the farther surface wins), and per pixel the nearer fill or the mean of the two.
 
 use crate::{need, pixel_count, Error, Result};
 
