@@ -21,7 +21,7 @@ from sparsescan.completion import CAMERA_PLANE_DEFAULTS, TOP_REACH, complete_dep
 from sparsescan.data.kitti_depth_png import (MAX_DEPTH_M, encode_depth_png, read_depth_png_m,
                                              write_depth_png)
 from sparsescan.metrics import DEVKIT_INVALID_M, devkit_fill, devkit_score, field_metrics
-from sparsescan.reconstruct.morphological import morphological_fill
+from sparsescan.reconstruct.morphological import _fill_surface, blend_surfaces, morphological_fill
 from sparsescan.visibility import hidden_returns
 
 DRIVE = "kitti/raw/2011_09_26/2011_09_26_drive_0009_sync"
@@ -190,6 +190,34 @@ def test_morphological_through_complete_depth_and_its_options():
     assert devkit_score(dense, truth)["mae_mm"] < devkit_score(np.where(scored, 10.0, np.nan), truth)["mae_mm"]
     with pytest.raises(ValueError, match="blur"):
         complete_depth(sparse, reconstructor="morphological", blur="bilateral")
+
+
+def test_near_far_takes_the_nearer_at_an_edge_beside_a_covered_return_and_the_mean_elsewhere():
+    near = np.full((1, 9), 10.0)
+    far = np.array([[10.5, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 12.0, 30.0]])   # an edge from column 1 on
+    # One return at column 4, covered by the nearer fill (12 is nearer the farther fill): the
+    # nearer wins at the edge within 3 columns of it, the mean elsewhere (column 0: no edge).
+    blended = blend_surfaces(near, far, np.array([4]), np.array([12.0]))
+    np.testing.assert_allclose(blended, [[10.25, 10, 10, 10, 10, 10, 10, 10, 20]])
+    uncovered = blend_surfaces(near, far, np.array([4]), np.array([10.5]))
+    np.testing.assert_allclose(uncovered, 0.5 * (near + far))
+    sparse, truth = _sparse_planes()
+    known = np.isfinite(sparse)
+    indices = np.flatnonzero(known)
+    values = sparse.ravel()[indices]
+    blended = morphological_fill(sparse.shape, indices, values, blur="none", surfaces="near-far")
+    assert np.median(np.abs(blended[15:20, 25:30] - 4.0)) < 0.05         # inside the box, the box
+    near_fill = _fill_surface(sparse.shape, indices, values, extrapolate=True, median=False, nearer=True)
+    far_fill = _fill_surface(sparse.shape, indices, values, extrapolate=True, median=False, nearer=False)
+    # The farther-wins fill keeps the floor where the box's edge meets it; the blend is one of the rule's two.
+    assert np.any(far_fill[10:25, 20:35] > 5.0) and np.all(near_fill[13:22, 23:32] < 4.01)
+    took_near = np.isclose(blended, np.clip(near_fill, values.min(), values.max()), atol=1e-5)
+    took_mean = np.isclose(blended, np.clip(0.5 * (near_fill + far_fill), values.min(), values.max()), atol=1e-5)
+    assert np.all(took_near | took_mean) and took_near.any() and (took_mean & ~took_near).any()
+    dense, info = complete_depth(sparse, reconstructor="morphological", blur="gaussian", surfaces="near-far")
+    assert info.options["surfaces"] == "near-far" and np.all(np.isfinite(dense))
+    with pytest.raises(ValueError, match="surfaces"):
+        complete_depth(sparse, reconstructor="morphological", surfaces="farthest")
 
 
 def test_complete_depth_refuses_an_empty_map():
@@ -363,9 +391,10 @@ def test_morphological_is_finite_within_the_samples_range_on_any_samples(image):
         return
     indices = np.flatnonzero(known)
     for blur in ("median-gaussian", "gaussian", "none"):
-        dense = morphological_fill(image.shape, indices, image.ravel()[indices], blur=blur)
-        assert np.all(np.isfinite(dense))
-        assert dense.min() >= image[known].min() and dense.max() <= image[known].max()
+        for surfaces in ("near", "near-far"):
+            dense = morphological_fill(image.shape, indices, image.ravel()[indices], blur=blur, surfaces=surfaces)
+            assert np.all(np.isfinite(dense))
+            assert dense.min() >= image[known].min() and dense.max() <= image[known].max()
 
 
 def test_columns_without_a_return_within_reach_keep_the_methods_values():
@@ -396,6 +425,13 @@ def test_the_kernel_and_numpy_run_the_same_morphological_pipeline():
                                                   extrapolate=extrapolate)
             native = module._native_fill(indices, sparse.ravel()[indices], sparse.shape, extrapolate=extrapolate,
                                          blur=blur == "gaussian")
+            np.testing.assert_allclose(native, reference, rtol=1e-6, atol=1e-5)
+            # (jittered: the lattice floor puts fills exactly a tenth apart, where float32 rounding flips the rule)
+            jittered = sparse.ravel()[indices] * (1.0 + 1e-3 * np.random.default_rng(7).random(indices.size))
+            reference = module.morphological_fill(sparse.shape, indices, jittered, blur=blur,
+                                                  extrapolate=extrapolate, surfaces="near-far")
+            native = module._native_fill(indices, jittered, sparse.shape, extrapolate=extrapolate,
+                                         blur=blur == "gaussian", near_far=True)
             np.testing.assert_allclose(native, reference, rtol=1e-6, atol=1e-5)
     dense, info = complete_depth(sparse, reconstructor="morphological", blur="gaussian")
     assert info.options["engine"] == "native"
