@@ -136,7 +136,7 @@ def timing(scene, data_dir, unknown, request, fps, order, point_to_point, fov, s
     refuse_options_no_sampler_takes(request)
     temporal = [name for name in request.samplers if SAMPLERS[name].uses_previous]
     loaded, first_frame = _second_frame(scene, data_dir, unknown) if temporal else (None, None)
-    if first_frame is None:
+    if loaded is None:  # no temporal sampler, or a still scene: (None, None) together
         loaded = load_scene_or_fail(scene, data_dir, unknown)
     ratio = request.ratio
     rows, skipped = [], []
