@@ -90,6 +90,31 @@ def test_no_returns_come_from_the_nearest_sample():
         no_returns_from_samples(shape, [24], [0.1])
 
 
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 12), st.integers(1, 12), st.floats(0.05, 1.0), st.floats(0.0, 1.0), st.integers(0, 2**31 - 1))
+def test_no_returns_are_the_nearest_samples_silence_eroded_by_the_3x3_square(height, width, share, silent_share,
+                                                                               seed):
+    """The estimate is scipy's nearest-sample map of the silent samples, eroded by the 3 x 3
+    square with outside the frame silent (the library formulation it was written as)."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(seed)
+    size = height * width
+    indices = np.flatnonzero(rng.random(size) < share)
+    if indices.size == 0:
+        indices = np.array([int(rng.integers(size))])
+    values = np.where(rng.random(indices.size) < silent_share, np.nan, 1.0)
+    missing = np.zeros(size, bool)
+    missing[indices[np.isnan(values)]] = True
+    unsampled = np.ones(size, bool)
+    unsampled[indices] = False
+    nearest = ndimage.distance_transform_edt(unsampled.reshape(height, width), return_distances=False,
+                                             return_indices=True)
+    expected = ndimage.binary_erosion(missing.reshape(height, width)[nearest[0], nearest[1]],
+                                      structure=np.ones((3, 3), bool), border_value=1)
+    assert np.array_equal(no_returns_from_samples((height, width), indices, values), expected)
+
 def test_bad_arguments_are_refused():
     layout = full_turn_layout()
     with pytest.raises(TypeError, match="RangeImageGeometry"):
