@@ -291,13 +291,17 @@ def fill_from_nearest(values: NDArray[np.float64], landed: NDArray[np.bool_], *,
     right = np.minimum.accumulate(np.where(landed, columns, width)[:, ::-1], axis=1)[:, ::-1]
     offsets = (np.arange(height) * width)[:, None]
     flat = values.ravel()
+    # left <= width - 1 and right >= 0 always: one bound each to clamp (the other case is masked).
     if prefer == "farther":
-        on_left = np.where(left >= 0, flat[np.clip(left, 0, width - 1) + offsets], np.nan)
-        on_right = np.where(right < width, flat[np.clip(right, 0, width - 1) + offsets], np.nan)
-        out = np.where(landed, values, np.fmax(on_left, on_right))
+        on_left = flat[np.maximum(left, 0) + offsets]
+        on_left[left < 0] = np.nan
+        on_right = flat[np.minimum(right, width - 1) + offsets]
+        on_right[right >= width] = np.nan
+        out = np.fmax(on_left, on_right, out=on_left)
+        out[landed] = values[landed]
     elif prefer == "nearer":
         use_right = (left < 0) | ((right < width) & (right - columns < columns - left))
-        out = flat[np.clip(np.where(use_right, right, left), 0, width - 1) + offsets]
+        out = flat[np.maximum(np.where(use_right, np.minimum(right, width - 1), left), 0) + offsets]
     else:
         raise ValueError(f"prefer must be 'nearer' or 'farther'; got {prefer!r}")
     if not rows_with.all():

@@ -143,7 +143,9 @@ def hardness_map(prediction: Prediction, rows: NDArray[np.int64], cols: NDArray[
         values = prediction.range_m.ravel()[chosen] / scale  # NaN: a no-return, left out as the sensor's
         estimate, _ = biharmonic(Acquisition(shape=returns.shape, indices=chosen, values=values, stages=(),
                                              sampler="prediction", ratio_target=chosen.size / returns.size))
-        return np.abs(np.nan_to_num(prediction.range_m / scale) - estimate)
+        error = np.nan_to_num(prediction.range_m / scale, copy=False)  # in place: a megabyte less at 128 x 1024
+        error -= estimate
+        return np.abs(error, out=error)
     # A no-return carries no depth: the reconstruction spans it from the returns beside it.
     predicted = fill_from_nearest(prediction.range_m, returns) / scale
     if measure == "bilinear-error":
@@ -182,11 +184,12 @@ def plan_cells(prediction: Prediction, shape: tuple[int, int], ratio: float, *, 
         wanted = left // (rounds - part)
         left -= wanted
         if gradient is None:
-            score = hardness_map(prediction, rows, cols, chosen, measure=hardness, scale=scale).ravel()
+            key = hardness_map(prediction, rows, cols, chosen, measure=hardness, scale=scale).ravel()
         else:
-            score = (hardness_map(prediction, rows, cols, chosen, measure="error", scale=scale) + gradient).ravel()
+            key = hardness_map(prediction, rows, cols, chosen, measure="error", scale=scale).ravel()
+            key += gradient.ravel()
         # Order: predicted returns first, hardest first; then the predicted no-returns; never a chosen cell.
-        key = np.where(returns, score, -1.0)
+        key[~returns] = -1.0
         key[chosen] = -np.inf
         chosen = np.concatenate([chosen, _largest(key, wanted)])
         chosen.sort()
