@@ -155,3 +155,20 @@ def test_a_no_return_regions_border_is_left_plannable():
     nearest_silent[:, 6:] = True  # the samples at columns 6, 8, 10 are silent; ties at 5 go to column 4's
     assert mask[:, 7:].all() and not mask[:, :7].any()  # column 6, beside column 5's returns, is undecided
     assert np.array_equal(mask | (nearest_silent & ~mask), nearest_silent)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-8.0 * math.pi, 8.0 * math.pi, allow_nan=False), min_size=1, max_size=40),
+       st.integers(0, 2**31 - 1))
+def test_the_azimuth_wrap_is_np_mod_bit_for_bit(values, seed):
+    from sparsescan.sampling.bring_forward import _wrap_turn
+
+    turn = 2.0 * math.pi
+    # Beside the drawn values, the edges of the fast range: 0, -0, +-2 pi and their neighbours, tiny negatives.
+    edges = [0.0, -0.0, turn, -turn, np.nextafter(turn, 0.0), np.nextafter(-turn, 0.0), -1e-17, -5e-324,
+             np.nextafter(2.0 * turn, 0.0)]
+    rng = np.random.default_rng(seed)
+    for offset in (np.array(values), np.array(edges), rng.uniform(-turn, 2.0 * turn, 64)):
+        expected = np.mod(offset, turn)
+        wrapped = _wrap_turn(offset.copy())
+        assert np.array_equal(expected, wrapped) and np.array_equal(np.signbit(expected), np.signbit(wrapped))
