@@ -313,7 +313,7 @@ def fill_from_nearest(values: NDArray[np.float64], landed: NDArray[np.bool_], *,
         on_right = flat[np.minimum(right, width - 1) + offsets]
         on_right[right >= width] = np.nan
         out = np.fmax(on_left, on_right, out=on_left)
-        out[landed] = values[landed]
+        np.copyto(out, values, where=landed)
     elif prefer == "nearer":
         use_right = (left < 0) | ((right < width) & (right - columns < columns - left))
         out = flat[np.maximum(np.where(use_right, np.minimum(right, width - 1), left), 0) + offsets]
