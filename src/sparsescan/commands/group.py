@@ -56,16 +56,20 @@ class CommandGroup(click.Group):
     """A group whose listing of commands shows each one's :func:`whole_short_help`, wrapped to the
     terminal's width instead of cut."""
 
-    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+    def listing(self, ctx: click.Context) -> list[tuple[str, str]]:
+        """(name, one-line description) of each command the group lists."""
         rows = []
         for name in self.list_commands(ctx):
             command = self.get_command(ctx, name)
             if command is not None and not command.hidden:
                 rows.append((name, whole_short_help(command)))
+        return rows
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        rows = self.listing(ctx)
         if rows:
             with formatter.section("Commands"):
                 formatter.write_dl(rows)
-
 
 
 class LazyCommandGroup(CommandGroup):
@@ -89,14 +93,13 @@ class LazyCommandGroup(CommandGroup):
             self.add_command(command, cmd_name)
         return self.commands.get(cmd_name)
 
-    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
-        rows = [(name, self.commands_table[name].short_help if name in self.commands_table
-                 and name not in self.commands else whole_short_help(self.commands[name]))
+    def listing(self, ctx: click.Context) -> list[tuple[str, str]]:
+        # A table command's line is its table entry, so that listing imports no command; a loaded
+        # one carries the same text (get_command sets it).
+        return [(name, self.commands_table[name].short_help if name in self.commands_table
+                 else whole_short_help(self.commands[name]))
                 for name in self.list_commands(ctx)
                 if name in self.commands_table or not self.commands[name].hidden]
-        if rows:
-            with formatter.section("Commands"):
-                formatter.write_dl(rows)
 
 
 __all__ = ["CommandGroup", "LazyCommand", "LazyCommandGroup", "whole_short_help"]
