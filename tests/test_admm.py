@@ -296,6 +296,7 @@ def test_no_returned_sample_is_refused():
     ("penalty_decay", 1.5, r"penalty_decay must be in \(0, 1\]"),
     ("residual_growth", 0.5, "residual_growth must be a real number >= 1"),
     ("coarse_data", "bilinear", "coarse_data must be one of"),
+    ("warm_start", "linear", "warm_start must be one of 'samples', 'biharmonic'"),
     ("wavelet", "bior2.2", "wavelet must be orthogonal"),
     ("wavelet_levels", 0, r"wavelet_levels must be an integer in \[1, 12\]"),
 ])
@@ -321,6 +322,10 @@ def test_wtct_only_options_are_validated():
         admm_wt(acq, initial=np.zeros((4, 4)))
     with pytest.raises(ValueError, match="initial cannot be combined with multiscale"):
         admm_wt(acq, initial=np.zeros((16, 16)), multiscale=True)
+    with pytest.raises(ValueError, match="warm_start='biharmonic' cannot be combined with multiscale"):
+        admm_wt(acq, warm_start="biharmonic", multiscale=True)
+    with pytest.raises(ValueError, match="initial and warm_start='biharmonic' name two starts"):
+        admm_wt(acq, warm_start="biharmonic", initial=np.zeros((16, 16)))
 
 
 def test_initial_warm_start_is_used():
@@ -329,6 +334,60 @@ def test_initial_warm_start_is_used():
     _, cold = admm_wt(acq, max_iterations=5)
     _, warm = admm_wt(acq, max_iterations=5, initial=truth)
     assert warm.history[0]["objective"] < cold.history[0]["objective"]
+
+
+@pytest.mark.parametrize("method,iterations", [("admm-wt", 6000), ("admm-wtct", 300)])
+def test_biharmonic_warm_start_converges_to_the_same_minimiser(method, iterations):
+    """The problem is convex: the biharmonic start ends where [13]'s start ends (measured 1e-5
+    apart for admm-wt converged to tol, 1e-4 for admm-wtct at 300 iterations), from a start far
+    nearer the minimum."""
+    if method == "admm-wtct":
+        contourlet_or_skip()
+    truth = planes((32, 48), seed=1)
+    acq = acquisition_of(truth, 0.3)
+    run = {"admm-wt": admm_wt, "admm-wtct": admm_wtct}[method]
+    _, cold = run(acq, max_iterations=iterations)
+    _, warm = run(acq, max_iterations=iterations, warm_start="biharmonic")
+    assert warm.options["warm_start"] == "biharmonic" and cold.options["warm_start"] == "samples"
+    if method == "admm-wt":
+        assert warm.converged and cold.converged
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-3)
+    fill, _ = reconstruct(acq, method="biharmonic")
+    assert admm_objective(acq, fill, method=method) < 0.5 * cold.history[0]["objective"]
+
+
+def test_biharmonic_warm_start_with_the_camera_plane_penalties_descends_sooner():
+    """The camera-plane setting (10x penalties from the biharmonic fill) is lower after every one
+    of its first 20 iterations than [13]'s start with the toolbox's penalties."""
+    from sparsescan.completion import CAMERA_PLANE_DEFAULTS
+
+    truth = planes((32, 48), seed=1)
+    acq = acquisition_of(truth, 0.3)
+    setting = {k: v for k, v in CAMERA_PLANE_DEFAULTS["admm-wt"].items() if k != "max_iterations"}
+    _, cold = admm_wt(acq, max_iterations=20)
+    _, warm = admm_wt(acq, max_iterations=20, **setting)
+    for before, after in zip(cold.history, warm.history):
+        assert after["objective"] < before["objective"]
+
+
+def test_camera_plane_defaults_start_from_the_biharmonic_fill():
+    from sparsescan.completion import CAMERA_PLANE_DEFAULTS, complete_depth
+
+    truth = 5.0 + 20.0 * planes((40, 64), seed=2)
+    sparse = np.full(truth.shape, np.nan)
+    sparse[::4, ::3] = truth[::4, ::3]
+    for method in ("admm-wt", "admm-wtct"):
+        if method == "admm-wtct":
+            contourlet_or_skip()
+        dense, info = complete_depth(sparse, reconstructor=method)
+        defaults = CAMERA_PLANE_DEFAULTS[method]
+        assert info.options["warm_start"] == "biharmonic"
+        assert info.iterations == defaults["max_iterations"]
+        assert info.options["mu"] == defaults["mu"] and info.options["gamma"] == defaults["gamma"]
+        assert np.isfinite(dense).all() and dense.min() >= np.nanmin(sparse) - 1e-9
+        # What the caller says wins over the camera-plane default.
+        _, told = complete_depth(sparse, reconstructor=method, max_iterations=2, warm_start="samples")
+        assert told.iterations == 2 and told.options["warm_start"] == "samples"
 
 
 # --- multiscale ----------------------------------------------------------------------------------

@@ -120,7 +120,16 @@ class ScanInput:
 #: Middlebury's 10-20 % patterns) stops after 119-134 iterations instead of 648-731 on drive
 #: 0009's frames 8 and 10 (272 / 227 ms instead of 936 / 896 ms, one core) at RMSE -1 %, MAE
 #: +0.5 %; bench_completion.py gives the figures on every frame.
-CAMERA_PLANE_DEFAULTS: dict[str, dict[str, Any]] = {"l1-tv2": {"tol": 2e-4}}
+#: admm-wt / admm-wtct: started from the biharmonic fill, every initial penalty 10x the toolbox's
+#: (the same problem; from a start near the minimiser larger penalties take smaller, monotone
+#: steps instead of [13]'s transient), stopped after 16 / 6 iterations to fit 0.5 s a frame;
+#: the objective gap this leaves is in the admm module's docstring ("On a camera plane").
+CAMERA_PLANE_DEFAULTS: dict[str, dict[str, Any]] = {
+    "l1-tv2": {"tol": 2e-4},
+    "admm-wt": {"warm_start": "biharmonic", "mu": 0.1, "gamma": 1.0, "rho1": 1e-2, "max_iterations": 16},
+    "admm-wtct": {"warm_start": "biharmonic", "mu": 0.1, "gamma": 1.0, "rho1": 1e-2, "rho2": 1e-2,
+                  "max_iterations": 6},
+}
 
 
 def prepare_scan(scene: Scene, *, visibility: bool | None = None, params: dict[str, Any] | None = None) -> ScanInput:

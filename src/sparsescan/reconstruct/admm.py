@@ -113,10 +113,13 @@ from .admm_solver import ADMMSolver, SparsityTerm, objective
 from .reconstructor import Reconstructor
 from .result import Callback, ReconstructionInfo
 
-__all__ = ["admm_wtct", "admm_wt", "admm_objective", "ADMMSolver", "SparsityTerm", "DEFAULTS",
+__all__ = ["admm_wtct", "admm_wt", "admm_objective", "ADMMSolver", "SparsityTerm", "DEFAULTS", "WARM_STARTS",
            "MULTISCALE_FACTORS", "MIN_COARSE_SIDE", "AdmmWTOptions", "AdmmWTCTOptions", "ADMM_WT", "ADMM_WTCT"]
 
 COARSE_DATA = ("block-mean", "nearest")
+#: Where the iteration starts: [13]'s b (the samples, zero elsewhere), or the ``biharmonic``
+#: reconstruction of the same samples (module docstring, "Warm start").
+WARM_STARTS = ("samples", "biharmonic")
 CONTOURLET_STEPS = ("inverse", "adjoint")
 FAN_FILTERS = ("9-7", "ideal")
 
@@ -156,7 +159,9 @@ class AdmmWTOptions(OptionsRecord):
     wavelet_levels: int = option(2, check="positive_int", maximum=MAX_WAVELET_LEVELS, help="Wavelet levels.")
     multiscale: bool = option(False, check="flag", help="Coarse-to-fine driver (1/4, 1/2, 1).")
     coarse_data: str = option("block-mean", check="text", help="How the coarse scales see the data.")
-    initial: object = option(None, optional=True, cli=False, help="Starting depth (H, W); None: the samples.")
+    warm_start: str = option("samples", check="choice", choices=WARM_STARTS,
+                             help="Start from the samples ([13]) or from the biharmonic fill of them.")
+    initial: object = option(None, optional=True, cli=False, help="Starting depth (H, W); None: as warm_start says.")
 
 
 @dataclass(frozen=True)
@@ -183,7 +188,7 @@ def admm_wtct(acquisition: Acquisition, *, callback: Callback | None = None, lam
               wavelet_levels: int = _WTCT.wavelet_levels, dfb_levels: Iterable[int] = _WTCT.dfb_levels,  # type: ignore[assignment]
               fan_filters: str = _WTCT.fan_filters, contourlet_step: str = _WTCT.contourlet_step,
               multiscale: bool = _WTCT.multiscale, coarse_data: str = _WTCT.coarse_data,
-              initial: ArrayLike | None = None) -> tuple[NDArray[np.float64], ReconstructionInfo]:
+              warm_start: str = _WTCT.warm_start, initial: ArrayLike | None = None) -> tuple[NDArray[np.float64], ReconstructionInfo]:
     """ADMM with wavelet + contourlet + TV regularisation [13] ("ADMM+WT+CT").
 
     Defaults are those of the authors' toolbox.
@@ -220,8 +225,12 @@ def admm_wtct(acquisition: Acquisition, *, callback: Callback | None = None, lam
         The 1/4, 1/2, 1 warm-started form.
     coarse_data : {"block-mean", "nearest"}
         How the samples are carried to a coarse scale.
+    warm_start : {"samples", "biharmonic"}
+        The start: [13]'s (the samples, zero elsewhere) or the ``biharmonic`` reconstruction of
+        the same samples (its time counts in ``info.wall_s``); the same problem either way. Not
+        with ``multiscale`` or ``initial``.
     initial : array_like, optional
-        An (H, W) warm start (default: the samples, zero elsewhere); not with ``multiscale``.
+        An (H, W) start in place of ``warm_start``'s; not with ``multiscale``.
 
     Returns
     -------
@@ -244,7 +253,7 @@ def admm_wtct(acquisition: Acquisition, *, callback: Callback | None = None, lam
     options = _common_options(lambda1=lambda1, beta=beta, rho1=rho1, mu=mu, gamma=gamma,
                               penalty_decay=penalty_decay, residual_growth=residual_growth, tol=tol,
                               max_iterations=max_iterations, wavelet=wavelet, wavelet_levels=wavelet_levels,
-                              multiscale=multiscale, coarse_data=coarse_data)
+                              multiscale=multiscale, coarse_data=coarse_data, warm_start=warm_start)
     options.update(lambda2=check_positive_real(lambda2, name="lambda2", allow_zero=True),
                    rho2=check_positive_real(rho2, name="rho2"), dfb_levels=dfb_levels,
                    fan_filters=fan_filters, contourlet_step=contourlet_step)
@@ -256,7 +265,8 @@ def admm_wt(acquisition: Acquisition, *, callback: Callback | None = None, lambd
             penalty_decay: float = _WT.penalty_decay, residual_growth: float = _WT.residual_growth,
             tol: float = _WT.tol, max_iterations: int = _WT.max_iterations, wavelet: str = _WT.wavelet,
             wavelet_levels: int = _WT.wavelet_levels, multiscale: bool = _WT.multiscale,
-            coarse_data: str = _WT.coarse_data, initial: ArrayLike | None = None) -> tuple[NDArray[np.float64], ReconstructionInfo]:
+            coarse_data: str = _WT.coarse_data, warm_start: str = _WT.warm_start,
+            initial: ArrayLike | None = None) -> tuple[NDArray[np.float64], ReconstructionInfo]:
     """ADMM with wavelet + TV regularisation ("ADMM-WT", the reconstruction of the paper's Fig. 8).
 
     The problem and options of :func:`admm_wtct` without the contourlet term (the toolbox's
@@ -270,7 +280,7 @@ def admm_wt(acquisition: Acquisition, *, callback: Callback | None = None, lambd
         As for :func:`admm_wtct`.
     lambda1, beta, rho1, mu, gamma, penalty_decay, residual_growth, tol, max_iterations : float or int
         As for :func:`admm_wtct`.
-    wavelet, wavelet_levels, multiscale, coarse_data, initial
+    wavelet, wavelet_levels, multiscale, coarse_data, warm_start, initial
         As for :func:`admm_wtct`.
 
     Returns
@@ -283,7 +293,7 @@ def admm_wt(acquisition: Acquisition, *, callback: Callback | None = None, lambd
     options = _common_options(lambda1=lambda1, beta=beta, rho1=rho1, mu=mu, gamma=gamma,
                               penalty_decay=penalty_decay, residual_growth=residual_growth, tol=tol,
                               max_iterations=max_iterations, wavelet=wavelet, wavelet_levels=wavelet_levels,
-                              multiscale=multiscale, coarse_data=coarse_data)
+                              multiscale=multiscale, coarse_data=coarse_data, warm_start=warm_start)
     return run("admm-wt", acquisition, options, callback=callback, initial=initial)
 
 
@@ -347,7 +357,7 @@ def admm_objective(acquisition: Acquisition, estimate: ArrayLike, *, method: str
 
 def _common_options(*, lambda1: float, beta: float, rho1: float, mu: float, gamma: float, penalty_decay: float,
                     residual_growth: float, tol: float, max_iterations: int, wavelet: str, wavelet_levels: int,
-                    multiscale: bool, coarse_data: str) -> dict[str, Any]:
+                    multiscale: bool, coarse_data: str, warm_start: str) -> dict[str, Any]:
     penalty_decay = check_positive_real(penalty_decay, name="penalty_decay")
     if penalty_decay > 1.0:
         raise ValueError(f"penalty_decay must be in (0, 1]; got {penalty_decay!r}")
@@ -357,6 +367,10 @@ def _common_options(*, lambda1: float, beta: float, rho1: float, mu: float, gamm
     if not isinstance(multiscale, (bool, np.bool_)):
         raise TypeError(f"multiscale must be True or False; got {multiscale!r}")
     check_choice(coarse_data, name="coarse_data", choices=COARSE_DATA)
+    check_choice(warm_start, name="warm_start", choices=WARM_STARTS)
+    if warm_start != "samples" and multiscale:
+        raise ValueError(f"warm_start={warm_start!r} cannot be combined with multiscale=True: the multiscale "
+                         "form warm-starts each scale from the coarser one")
     levels = check_positive_int(wavelet_levels, name="wavelet_levels", maximum=MAX_WAVELET_LEVELS)
     Wavelet2D((2 ** levels, 2 ** levels), wavelet=wavelet, levels=levels)  # validates the name
     return {
@@ -373,6 +387,7 @@ def _common_options(*, lambda1: float, beta: float, rho1: float, mu: float, gamm
         "wavelet_levels": levels,
         "multiscale": bool(multiscale),
         "coarse_data": coarse_data,
+        "warm_start": warm_start,
     }
 
 

@@ -1,9 +1,10 @@
 """The driver of the ADMM reconstructions: sparsity terms, the multiscale form, the result.
 
 :func:`run` turns an acquisition and checked options (from :mod:`sparsescan.reconstruct.admm`)
-into ``(depth, info)``: it builds the sparsity terms (transforms cached per shape), solves at
-1/4, 1/2 and full size when ``multiscale`` (each scale warm-started by the upsampled previous
-one, with its samples coarsened), and scores the clipped result on the true objective.
+into ``(depth, info)``: it builds the sparsity terms (transforms cached per shape), starts from
+the samples, a given ``initial`` or the ``biharmonic`` fill (``warm_start``), solves at 1/4, 1/2
+and full size when ``multiscale`` (each scale warm-started by the upsampled previous one, with
+its samples coarsened), and scores the clipped result on the true objective.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from ..acquisition import Acquisition
 from ..operators.restriction import Restriction
 from ..operators.wavelet import Wavelet2D
 from .admm_solver import ADMMSolver, SparsityTerm, objective
+from .biharmonic import biharmonic
 from .interpolate import returned_samples
 from .result import Callback, ReconstructionInfo
 
@@ -85,6 +87,10 @@ def run(method: str, acquisition: Acquisition, options: dict[str, Any], *, callb
     if initial is not None and options["multiscale"]:
         raise ValueError("initial cannot be combined with multiscale=True: the multiscale form "
                          "warm-starts each scale from the coarser one")
+    if options["warm_start"] == "biharmonic":
+        if x is not None:
+            raise ValueError("initial and warm_start='biharmonic' name two starts; give one")
+        x = biharmonic(acquisition)[0]
     factors = [f for f in MULTISCALE_FACTORS if f == 1 or min(shape) / f >= MIN_COARSE_SIDE] \
         if options["multiscale"] else [1]
     history: list[dict[str, Any]] = []
