@@ -256,12 +256,17 @@ class FourierSolver:
             self.axes = (0, 1)
             self.sizes = (height, width)
             self.gram = np.ascontiguousarray(gram[:, : width // 2 + 1])
+        # The penalties change only when the schedule decays one: the denominator is rebuilt then.
+        self._denominator_for: tuple[float, float] | None = None
+        self._denominator = np.empty_like(self.gram)
 
     def solve(self, rhs: np.ndarray, constant: float, gamma: float) -> np.ndarray:
         spectrum = scipy.fft.rfft2(rhs, axes=self.axes, workers=1)
-        denominator = self.gram * gamma
-        denominator += constant
-        spectrum /= denominator
+        if self._denominator_for != (constant, gamma):
+            np.multiply(self.gram, gamma, out=self._denominator)
+            self._denominator += constant
+            self._denominator_for = (constant, gamma)
+        spectrum /= self._denominator
         return scipy.fft.irfft2(spectrum, s=self.sizes, axes=self.axes, workers=1)
 
 
