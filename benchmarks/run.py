@@ -29,6 +29,7 @@ BENCHMARKS = {
     "kitti": ("bench_kitti.py", ["--quick"], []),
     "sequences": ("bench_sequences.py", ["--quick"], ["--ablation", "--streaming-tau"]),
     "completion": ("bench_completion.py", ["--quick"], []),
+    "admm_camera_plane": ("bench_admm_camera_plane.py", ["--quick"], []),
     "import": ("bench_import.py", ["--runs", "5"], []),
     "memory": ("bench_memory.py", ["--sizes", "128", "384"], []),
     # Instruction counts under QEMU of what .ci/embedded.sh built (skipped, saying so, without it).

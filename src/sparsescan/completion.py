@@ -122,11 +122,11 @@ class ScanInput:
 #: +0.5 %; bench_completion.py gives the figures on every frame.
 #: admm-wt / admm-wtct: started from the biharmonic fill, every initial penalty 10x the toolbox's
 #: (the same problem; from a start near the minimiser larger penalties take smaller, monotone
-#: steps instead of [13]'s transient), stopped after 16 / 6 iterations to fit 0.5 s a frame;
+#: steps instead of [13]'s transient), stopped after 20 / 6 iterations to fit 0.5 s a frame;
 #: the objective gap this leaves is in the admm module's docstring ("On a camera plane").
 CAMERA_PLANE_DEFAULTS: dict[str, dict[str, Any]] = {
     "l1-tv2": {"tol": 2e-4},
-    "admm-wt": {"warm_start": "biharmonic", "mu": 0.1, "gamma": 1.0, "rho1": 1e-2, "max_iterations": 16},
+    "admm-wt": {"warm_start": "biharmonic", "mu": 0.1, "gamma": 1.0, "rho1": 1e-2, "max_iterations": 20},
     "admm-wtct": {"warm_start": "biharmonic", "mu": 0.1, "gamma": 1.0, "rho1": 1e-2, "rho2": 1e-2,
                   "max_iterations": 6},
 }

@@ -90,7 +90,10 @@ def run(method: str, acquisition: Acquisition, options: dict[str, Any], *, callb
     if options["warm_start"] == "biharmonic":
         if x is not None:
             raise ValueError("initial and warm_start='biharmonic' name two starts; give one")
-        x = biharmonic(acquisition)[0]
+        # Without its harmonic fill of sparse tiles (holes="off"): 12 instead of 89 ms CPU on a
+        # 1216 x 352 KITTI frame, and the ADMM from it is lower after 16 iterations (4.045
+        # against 4.061 on drive 0009 frame 8): where that fill differs, the iteration moves anyway.
+        x = biharmonic(acquisition, holes="off")[0]
     factors = [f for f in MULTISCALE_FACTORS if f == 1 or min(shape) / f >= MIN_COARSE_SIDE] \
         if options["multiscale"] else [1]
     history: list[dict[str, Any]] = []
