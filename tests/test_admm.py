@@ -357,7 +357,7 @@ def test_biharmonic_warm_start_converges_to_the_same_minimiser(method, iteration
 
 
 def test_biharmonic_warm_start_with_the_camera_plane_penalties_descends_sooner():
-    """The camera-plane setting (10x penalties from the biharmonic fill) is lower after every one
+    """The camera-plane setting (its penalties, from the biharmonic fill) is lower after every one
     of its first 20 iterations than [13]'s start with the toolbox's penalties."""
     from sparsescan.completion import CAMERA_PLANE_DEFAULTS
 

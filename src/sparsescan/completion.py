@@ -120,14 +120,16 @@ class ScanInput:
 #: Middlebury's 10-20 % patterns) stops after 119-134 iterations instead of 648-731 on drive
 #: 0009's frames 8 and 10 (272 / 227 ms instead of 936 / 896 ms, one core) at RMSE -1 %, MAE
 #: +0.5 %; bench_completion.py gives the figures on every frame.
-#: admm-wt / admm-wtct: started from the biharmonic fill, every initial penalty 10x the toolbox's
-#: (the same problem; from a start near the minimiser larger penalties take smaller, monotone
-#: steps instead of [13]'s transient), stopped after 20 / 6 iterations to fit 0.5 s a frame;
-#: the objective gap this leaves is in the admm module's docstring ("On a camera plane").
+#: admm-wt / admm-wtct: started from the biharmonic fill (``warm_start``), the data split's
+#: penalty mu 300x and the others 10x the toolbox's (the same problem; from a start through the
+#: samples a stiff r = x keeps the iterate on them instead of [13]'s drift away and back), and
+#: stopped after 20 / 6 iterations to fit 0.5 s a frame. On drive 0009's frames 8 and 9 this is
+#: better in RMSE, MAE, iRMSE and iMAE than the toolbox's 400 iterations, and stops 36 / 42 %
+#: above the objective of a long run (the admm module's docstring, "On a camera plane").
 CAMERA_PLANE_DEFAULTS: dict[str, dict[str, Any]] = {
     "l1-tv2": {"tol": 2e-4},
-    "admm-wt": {"warm_start": "biharmonic", "mu": 0.1, "gamma": 1.0, "rho1": 1e-2, "max_iterations": 20},
-    "admm-wtct": {"warm_start": "biharmonic", "mu": 0.1, "gamma": 1.0, "rho1": 1e-2, "rho2": 1e-2,
+    "admm-wt": {"warm_start": "biharmonic", "mu": 3.0, "gamma": 1.0, "rho1": 1e-2, "max_iterations": 20},
+    "admm-wtct": {"warm_start": "biharmonic", "mu": 3.0, "gamma": 1.0, "rho1": 1e-2, "rho2": 1e-2,
                   "max_iterations": 6},
 }
 
