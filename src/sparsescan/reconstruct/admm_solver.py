@@ -267,7 +267,8 @@ class FourierSolver:
             self._denominator += constant
             self._denominator_for = (constant, gamma)
         spectrum /= self._denominator
-        return scipy.fft.irfft2(spectrum, s=self.sizes, axes=self.axes, workers=1)
+        # The spectrum is this call's own: the inverse may work in it rather than in a copy.
+        return scipy.fft.irfft2(spectrum, s=self.sizes, axes=self.axes, workers=1, overwrite_x=True)
 
 
 def _fft_cost(n: int) -> int:
