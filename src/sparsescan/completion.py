@@ -123,14 +123,14 @@ class ScanInput:
 #: admm-wt / admm-wtct: started from the biharmonic fill (``warm_start``), the data split's
 #: penalty mu 300x and the others 10x the toolbox's (the same problem; from a start through the
 #: samples a stiff r = x keeps the iterate on them instead of [13]'s drift away and back), and
-#: stopped after 16 / 5 iterations to fit 0.5 s a frame. On drive 0009's frames 8 and 9 this is
-#: better in RMSE, MAE, iRMSE and iMAE than the toolbox's 400 iterations, and stops 36 / 42 %
+#: stopped after 12 / 4 iterations to fit 0.5 s a frame. On drive 0009's frames 8 and 9 this is
+#: better in RMSE, MAE, iRMSE and iMAE than the toolbox's 400 iterations, and stops 38-40 / 43-46 %
 #: above the objective of a long run (the admm module's docstring, "On a camera plane").
 CAMERA_PLANE_DEFAULTS: dict[str, dict[str, Any]] = {
     "l1-tv2": {"tol": 2e-4},
-    "admm-wt": {"warm_start": "biharmonic", "mu": 3.0, "gamma": 1.0, "rho1": 1e-2, "max_iterations": 16},
+    "admm-wt": {"warm_start": "biharmonic", "mu": 3.0, "gamma": 1.0, "rho1": 1e-2, "max_iterations": 12},
     "admm-wtct": {"warm_start": "biharmonic", "mu": 3.0, "gamma": 1.0, "rho1": 1e-2, "rho2": 1e-2,
-                  "max_iterations": 5},
+                  "max_iterations": 4},
 }
 
 
