@@ -124,7 +124,7 @@ class ScanInput:
 #: penalty mu 300x and the others 10x the toolbox's (the same problem; from a start through the
 #: samples a stiff r = x keeps the iterate on them instead of [13]'s drift away and back), and
 #: stopped after 12 / 4 iterations to fit 0.5 s a frame. On drive 0009's frames 8 and 9 this is
-#: better in RMSE, MAE, iRMSE and iMAE than the toolbox's 400 iterations, and stops 38-40 / 43-46 %
+#: better in RMSE, MAE, iRMSE and iMAE than the toolbox's 400 iterations, and stops 40-42 / 44-47 %
 #: above the objective of a long run (the admm module's docstring, "On a camera plane").
 CAMERA_PLANE_DEFAULTS: dict[str, dict[str, Any]] = {
     "l1-tv2": {"tol": 2e-4},

@@ -54,6 +54,33 @@ uses every sample (a grid pattern can miss a decimation sub-grid almost entirely
 
 No-return samples (NaN) are not in S: they are left out of the data term.
 
+Warm start. ``warm_start="biharmonic"`` starts from the ``biharmonic`` fill of the same samples
+(without its harmonic fill of sparse tiles, ``holes="off"``: 12 ms CPU on a 1216 x 352 frame)
+instead of [13]'s b; the problem, and so its minimiser, is the same (the tests converge both
+starts to the same objective). An ``initial`` array does the same for any start.
+
+On a camera plane (issue 21; ``completion.CAMERA_PLANE_DEFAULTS``, which ``complete_depth``,
+``complete_heldout`` and ``sparsescan complete`` apply unless told otherwise). A KITTI scan
+fills 4 % of a 1216 x 352 frame; there [13]'s 400 iterations took 11.1 s (admm-wt) and 30.3 s
+(admm-wtct) a frame (drive 0009 frames 8 and 9, load 4.3-4.6) and had not converged: the
+objective falls for thousands of iterations (frame 8: 3.2303 at 400, 3.2110 at 1000, 3.2054 at
+3000), after a transient in which x leaves the samples and comes back (from [13]'s start the
+objective rises from 31 to 45 in six iterations). The camera-plane setting is the biharmonic
+start, the data split's penalty mu at 3.0 (300x the toolbox's) and the others at 10x (gamma
+1.0, rho 1e-2), and a cap of 12 (admm-wt) / 4 (admm-wtct) iterations: a stiff r = x keeps the
+iterate on the samples, so it descends from the start instead of leaving it; 317 / 357 ms a
+frame at load 3.8-4.1 (``benchmarks/bench_completion.py``). It is an early stop, and it says
+so: ``info.converged`` is False, and the objective it returns is 40-42 % (admm-wt) / 44-47 %
+(admm-wtct) above that of a 3000 / 1500-iteration run of [13]'s setting, where the toolbox's
+400 iterations end within 0.8 % of it (``benchmarks/bench_admm_camera_plane.py``). The minimum
+is not the more accurate map here: on frame 8 the long runs score RMSE 2653 / 2556 mm against
+2447 / 2456 for the camera-plane setting, and on frames 8 and 9 the setting beats the toolbox's 400
+iterations in RMSE, MAE, iRMSE and iMAE (2597 / 646 mm against 2888 / 716 for admm-wt, 2607 /
+649 against 2785 / 700 for admm-wtct), as on the held-out object frame; most of that is the
+biharmonic start, which the few iterations smooth. With every penalty at 10x instead, the MAE
+rose above the toolbox's (object frame: 574 against 526 mm for admm-wt), the iterate drifting
+off the samples before the data multiplier pulled it back.
+
 Known gap. At low rates we score below the paper's Table III and below linear interpolation of the
 same samples (150 iterations unless said; unknown="zero", rng 0): Art, 4-NN square, xi = 0.1: 29.15
 dB (29.25 at 400 and at 1000 iterations) against 33.11 in Table III and 30.87 for ``linear``; Art
