@@ -61,15 +61,15 @@ starts to the same objective). An ``initial`` array does the same for any start.
 
 On a camera plane (issue 21; ``completion.CAMERA_PLANE_DEFAULTS``, which ``complete_depth``,
 ``complete_heldout`` and ``sparsescan complete`` apply unless told otherwise). A KITTI scan
-fills 4 % of a 1216 x 352 frame; there [13]'s 400 iterations took 11.1 s (admm-wt) and 30.3 s
-(admm-wtct) a frame (drive 0009 frames 8 and 9, load 4.3-4.6) and had not converged: the
+fills 4 % of a 1216 x 352 frame; there [13]'s 400 iterations took 7.7 s (admm-wt) and 22.8 s
+(admm-wtct) a frame (drive 0009 frames 8 and 9, load 1.6-1.9) and had not converged: the
 objective falls for thousands of iterations (frame 8: 3.2303 at 400, 3.2110 at 1000, 3.2054 at
 3000), after a transient in which x leaves the samples and comes back (from [13]'s start the
 objective rises from 31 to 45 in six iterations). The camera-plane setting is the biharmonic
 start, the data split's penalty mu at 3.0 (300x the toolbox's) and the others at 10x (gamma
 1.0, rho 1e-2), and a cap of 12 (admm-wt) / 4 (admm-wtct) iterations: a stiff r = x keeps the
-iterate on the samples, so it descends from the start instead of leaving it; 317 / 357 ms a
-frame at load 3.8-4.1 (``benchmarks/bench_completion.py``). It is an early stop, and it says
+iterate on the samples, so it descends from the start instead of leaving it; 279-289 / 324-333
+ms a frame in the same runs (``benchmarks/bench_completion.py``). It is an early stop, and it says
 so: ``info.converged`` is False, and the objective it returns is 40-42 % (admm-wt) / 44-47 %
 (admm-wtct) above that of a 3000 / 1500-iteration run of [13]'s setting, where the toolbox's
 400 iterations end within 0.8 % of it (``benchmarks/bench_admm_camera_plane.py``). The minimum
