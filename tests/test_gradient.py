@@ -101,7 +101,10 @@ def test_gradient_matches_numpy_gradient_and_handles_nan_and_thin_images():
     rng = np.random.default_rng(0)
     x = rng.random((6, 7))
     gy, gx = np.gradient(x)
-    assert np.array_equal(gradient_magnitude(x), np.sqrt(gx * gx + gy * gy))
+    # docs/kernel.md §2 v1.2: the square root in binary32, of the binary64 sum rounded to it.
+    single = np.sqrt((gx * gx + gy * gy).astype(np.float32)).astype(np.float64)
+    assert np.array_equal(gradient_magnitude(x), single)
+    assert np.allclose(single, np.sqrt(gx * gx + gy * gy), rtol=2**-23, atol=0)
     x[2, 3] = np.nan
     assert np.all(np.isfinite(gradient_magnitude(x)))
     assert gradient_magnitude(np.ones((1, 5))).shape == (1, 5)

@@ -131,6 +131,20 @@ def test_same_seed_gives_bit_identical_patterns_in_both_engines(height, width, r
 
 
 @settings(max_examples=40, deadline=None)
+@given(height=st.integers(1, 40), width=st.integers(1, 40),
+       share=st.sampled_from([0.0, 0.005, 0.02, 0.1, 0.4, 1.0]), scale=st.sampled_from([1.0, 1e-20, 1e19]),
+       data_seed=st.integers(0, 2**32 - 1))
+def test_the_kernel_s_gradient_is_the_reference_s_bit_for_bit(height, width, share, scale, data_seed):
+    # Few unknowns take the kernel's plain rows with repairs, many its general form; tiny and
+    # huge scales put squared sums at binary32's subnormals and beyond its range (+inf).
+    rng = np.random.default_rng(data_seed)
+    x = np.floor(rng.uniform(0, 1, (height, width)) * 9) / 9 * scale
+    x[rng.uniform(size=x.shape) < share] = np.nan
+    expected = gradient.gradient_magnitude(x)
+    assert np.array_equal(_native.gradient_magnitude(x), expected)
+
+
+@settings(max_examples=40, deadline=None)
 @given(size=st.integers(450, 6000), spread=st.floats(0.0, 12.0), flat=st.floats(0.0, 0.6),
        levels=st.sampled_from([0, 3, 40]), fraction=st.floats(0.001, 0.9), data_seed=st.integers(0, 2**32 - 1))
 def test_the_kernel_s_exact_tau_selection_equals_the_reference_s_sort(size, spread, flat, levels, fraction,

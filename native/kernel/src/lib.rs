@@ -118,21 +118,6 @@ impl Error {
     }
 }
 
-/// The square root, correctly rounded (IEEE 754 requires it of every implementation, so each
-/// gives the same bits): std's with the `std` feature (the compiler vectorises it), libm's
-/// otherwise (an inline instruction where the target has one, which no loop can widen).
-#[inline(always)]
-pub(crate) fn sqrt(x: f64) -> f64 {
-    #[cfg(any(test, feature = "std"))]
-    {
-        x.sqrt()
-    }
-    #[cfg(not(any(test, feature = "std")))]
-    {
-        libm::sqrt(x)
-    }
-}
-
 /// Result of every fallible kernel call.
 pub type Result<T> = core::result::Result<T, Error>;
 

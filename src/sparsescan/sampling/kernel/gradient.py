@@ -14,6 +14,10 @@ def gradient_magnitude(x: np.typing.ArrayLike) -> np.typing.NDArray[np.float64]:
     it has none along that axis), and an unknown pixel has gradient 0. Counting a no-return as
     0.0 instead put large gradients on the edge of every unknown region and drew the refinement
     onto pixels that carry no depth (issue 23 item 6).
+
+    The square root is single precision (docs/kernel.md §2, v1.2): ``a = float64(sqrt(float32(gx^2
+    + gy^2)))``, both steps correctly rounded by IEEE 754, so the kernel's ``sqrtps`` gives the same
+    bits; a squared sum beyond float32's range becomes +inf, which the tau solvers refuse.
     """
     x = np.asarray(x, dtype=np.float64)
     if x.ndim != 2:
@@ -22,7 +26,9 @@ def gradient_magnitude(x: np.typing.ArrayLike) -> np.typing.NDArray[np.float64]:
     values = np.where(known, x, 0.0)
     gx = _axis_difference(values, known, axis=1)
     gy = _axis_difference(values, known, axis=0)
-    return np.where(known, np.sqrt(gx * gx + gy * gy), 0.0)
+    with np.errstate(over="ignore"):  # beyond float32's range: +inf, refused downstream
+        squared = (gx * gx + gy * gy).astype(np.float32)
+    return np.where(known, np.sqrt(squared).astype(np.float64), 0.0)
 
 
 def _axis_difference(x: np.ndarray, known: np.ndarray, *, axis: int) -> np.ndarray:
