@@ -35,7 +35,13 @@ pub fn clear(bitmap: &mut [u8], bits: usize) -> Result<()> {
 /// Number of set bits among the first `bits`.
 pub fn count_ones(bitmap: &[u8], bits: usize) -> usize {
     let full = bits / 8;
-    let mut total: usize = bitmap.iter().take(full).map(|b| b.count_ones() as usize).sum();
+    // Eight bytes a word: without a popcount instruction (the x86-64 baseline has none) a
+    // word's count costs about what a byte's does.
+    let bytes = bitmap.get(..full).unwrap_or(bitmap);
+    let words = bytes.chunks_exact(8);
+    let tail = words.remainder();
+    let mut total: usize = words.map(|w| <[u8; 8]>::try_from(w).map_or(0, |w| u64::from_le_bytes(w).count_ones() as usize)).sum();
+    total += tail.iter().map(|b| b.count_ones() as usize).sum::<usize>();
     if let (true, Some(&last)) = (bits % 8 != 0, bitmap.get(full)) {
         total += (last & ((1u8 << (bits % 8)) - 1)).count_ones() as usize;
     }
