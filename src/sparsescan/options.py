@@ -144,9 +144,37 @@ class OptionsRecord:
     __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
 
     def __post_init__(self) -> None:
-        for name, metadata in type(self)._plan()[0]:
-            object.__setattr__(self, name, check_field(name, getattr(self, name), metadata))
+        values = self.__dict__
+        checked = {}
+        for name, metadata, default, checked_default in type(self)._field_checks():
+            value = values[name]
+            # A field left at its default (the very object) takes the default's check, made once
+            # per class: the same object passes the same check; most fields of a record are.
+            checked[name] = checked_default if value is default else check_field(name, value, metadata)
+        # The instance's own dict: the generated frozen __init__ refuses attribute assignment.
+        values.update(checked)
         self.check()
+
+    @classmethod
+    def _field_checks(cls) -> tuple[tuple[str, Mapping[str, Any], Any, Any], ...]:
+        """(name, declaration, default, the default as its check returns it) per field, computed
+        once per class; a required field, or a default its own check refuses, gets a default no
+        value can be (so it is checked every time, and refused as before)."""
+        checks = cls.__dict__.get("_FIELD_CHECKS")
+        if checks is None:
+            unmatched = object()
+            rows = []
+            for item in dataclasses.fields(cls):
+                default, checked = unmatched, unmatched
+                if item.default is not dataclasses.MISSING:
+                    try:
+                        default, checked = item.default, check_field(item.name, item.default, item.metadata)
+                    except (ValueError, TypeError):
+                        default, checked = unmatched, unmatched
+                rows.append((item.name, item.metadata, default, checked))
+            checks = tuple(rows)
+            type.__setattr__(cls, "_FIELD_CHECKS", checks)
+        return checks
 
     @classmethod
     def _plan(cls) -> tuple[tuple[tuple[str, Mapping[str, Any]], ...], frozenset[str], tuple[str, ...]]:
