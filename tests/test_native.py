@@ -315,3 +315,57 @@ def test_any_memory_layout_or_dtype_gives_the_reference_pattern():
                                                 count=50, neighbourhood="square", seed=3)
         assert np.array_equal(selected, expected[0]) and np.array_equal(s2, expected[1])
     assert np.array_equal(_native.gradient_magnitude(np.asfortranarray(x1)), gradient.gradient_magnitude(x1))
+
+
+def _pilot_sensor(depth, ratio, reserve):
+    """A sensor over ``depth`` that has measured the pilot grid at ``ratio`` (reserving
+    ``reserve`` samples first, or none), with that grid."""
+    from sparsescan.sensor import SimulatedLidar
+
+    lidar = SimulatedLidar(Scene(depth=depth, valid=np.ones(depth.shape, dtype=bool)))
+    rows, cols = grid_positions(depth.shape[0], ratio), grid_positions(depth.shape[1], ratio)
+    if reserve:
+        lidar.reserve(reserve)
+    pilot = (rows[:, None] * depth.shape[1] + cols[None, :]).ravel()
+    x1 = lidar.measure(pilot, stage="pilot").reshape(rows.size, cols.size)
+    return lidar, x1, rows, cols
+
+
+@settings(max_examples=25, deadline=None)
+@given(height=st.integers(8, 50), width=st.integers(8, 50), ratio=st.floats(0.05, 0.3), fraction=st.floats(0.0, 1.0),
+       reserve=st.booleans(), shape=st.sampled_from(["square", "diamond", "8nn"]), seed=st.integers(0, 2**64 - 1),
+       data_seed=st.integers(0, 2**32 - 1))
+def test_refinement_measured_by_the_kernel_records_what_refine_and_measure_do(height, width, ratio, fraction, reserve,
+                                                                             shape, seed, data_seed):
+    depth = np.floor(np.random.default_rng(data_seed).uniform(0, 1, (height, width)) * 7) / 7
+    first, x1, rows, cols = _pilot_sensor(depth, ratio, 0)
+    if rows.size < 2 or cols.size < 2:
+        return
+    options = dict(count=int(fraction * x1.size), neighbourhood=shape, seed=seed)
+    selected, s2, tau, used = _native.refine_knn(x1, rows, cols, height, width, **options)
+    first.measure(s2, stage="refinement")
+    # Without a reservation the record has no room for S2: the sensor grows it and asks again.
+    second, x1, _, _ = _pilot_sensor(depth, ratio, (x1.size + s2.size) if reserve else 0)
+    values, result = second.measure_computed(
+        lambda *sensor: _native.refine_knn_measure(x1, rows, cols, height, width, *sensor, **options),
+        stage="refinement")
+    assert np.array_equal(result[0], selected) and result[1:] == (tau, used)
+    assert np.array_equal(second.measured_indices, first.measured_indices)
+    assert np.array_equal(second.measured_values, first.measured_values)
+    assert np.array_equal(values, depth.ravel()[s2]) and not values.flags.writeable
+    assert [(s.name, s.indices.tolist()) for s in second.stages] == [(s.name, s.indices.tolist()) for s in first.stages]
+    assert np.array_equal(second.measured_mask, first.measured_mask)
+
+
+def test_a_refinement_the_sensor_refuses_is_measured_by_nothing():
+    depth = np.linspace(0, 1, 40 * 50).reshape(40, 50)
+    lidar, x1, rows, cols = _pilot_sensor(depth, 0.1, 0)
+    selected, s2, _, _ = _native.refine_knn(x1, rows, cols, 40, 50, count=20, seed=3)
+    lidar.measure(s2[5:6], stage="earlier")
+    before = (lidar.measured_indices.copy(), lidar.measured_mask.copy(), len(lidar.stages))
+    kernel = lambda *sensor: _native.refine_knn_measure(x1, rows, cols, 40, 50, *sensor, count=20, seed=3)  # noqa: E731
+    assert lidar.measure_computed(kernel, stage="refinement") is None
+    assert np.array_equal(lidar.measured_indices, before[0]) and np.array_equal(lidar.measured_mask, before[1])
+    assert len(lidar.stages) == before[2]
+    with pytest.raises(ValueError, match="already measured"):
+        lidar.measure(s2, stage="refinement")

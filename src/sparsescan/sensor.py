@@ -150,6 +150,51 @@ class SimulatedLidar:
         self._last = self._clock()
         return values
 
+    def measure_computed(self, kernel: Callable[..., tuple[int, object]], *,
+                         stage: str = "stage") -> tuple[np.ndarray, object] | None:
+        """Measure the positions a native kernel computes, checked and recorded by the kernel in
+        the pass that makes them, with no array of positions in between.
+
+        Parameters
+        ----------
+        kernel : callable
+            A ``sparsescan._native`` function with its other arguments bound (the k-NN sampler's
+            ``refine_knn_measure``), called as ``kernel(depth, measured, record_indices,
+            record_values)`` with the free part of the record (views apart from what earlier
+            stages hold, which the kernel's input may view): it writes each position and the depth
+            there into them with :meth:`measure`'s checks (in range, not measured before, no
+            repeat) and returns ``(n, result)``, ``n`` the positions measured, or ``-needed - 1``
+            when it measured none: the record lacks room for ``needed`` (it is grown and the
+            kernel called again) or a check failed.
+        stage : str
+            The stage's name.
+
+        Returns
+        -------
+        (numpy.ndarray, object) or None
+            The values measured (read-only) and the kernel's ``result``; None without the Rust
+            kernel or when a check failed, nothing recorded: the caller then computes the
+            positions and :meth:`measure` says what is wrong with them. ``t_pos`` of the stage
+            ends when the kernel returns, so it holds the kernel's computation.
+        """
+        if self._kernel is None:
+            return None
+        start = self._count
+        while True:
+            n, result = kernel(self._flat, self._mark(), self._record_indices[start:], self._record_values[start:])
+            if n >= 0:
+                break
+            needed = -n - 1
+            if needed > self._flat.size - start or start + needed <= self._record_indices.size:
+                return None  # a check failed, or more positions than pixels: measure() says which
+            self._reserve(start + needed)
+        now = self._clock()
+        end = start + n
+        self._count = self._marked = end
+        self._stages.append(Stage(stage, self._shown_indices[start:end], float(now - self._last)))
+        self._last = self._clock()
+        return self._shown_values[start:end], result
+
     def _measure_native(self, kernel: Callable[..., bool], indices, start: int) -> bool:
         """The kernel's one pass; False where the numpy path must run (it raises the error)."""
         idx = np.asarray(indices)

@@ -329,6 +329,68 @@ fn refine_knn<'py>(
     solver: &str,
     iterations: i64,
 ) -> PyResult<Refined<'py>> {
+    let request = RefineRequest { x1, rows, cols, height, width, count, neighbourhood, draw, seed, solver, iterations };
+    refine(request, |bits, m, s2, tau| Ok((unpack_bits(py, bits, m), widen(py, s2), tau.tau, tau.iterations)))
+}
+
+/// [`refine_knn`] with its S2 measured in the same call: checked against `measured` and written,
+/// with the depth at each, into `record_indices` and `record_values` from their first entry (the
+/// sensor passes the free part of its record: a view apart from the pilot values that `x1` views),
+/// as [`sensor_measure`] does, with no array of positions in between. Returns
+/// `(n, (selected, tau, iterations used))`: n the length of S2 measured, or `-needed - 1` when
+/// nothing was measured, because the record has no room for the `needed` positions or a check
+/// failed (`measured` then is as it was; the caller computes S2 with `refine_knn` and its own
+/// checks say why).
+#[pyfunction]
+#[pyo3(signature = (x1, rows, cols, height, width, depth, measured, record_indices, record_values, *, count, neighbourhood = "square", draw = "random", seed = None, solver = "exact", iterations = 64))]
+#[allow(clippy::too_many_arguments)]
+fn refine_knn_measure<'py>(
+    py: Python<'py>,
+    x1: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+    rows: PyArrayLike1<'py, i64, AllowTypeChange>,
+    cols: PyArrayLike1<'py, i64, AllowTypeChange>,
+    height: i64,
+    width: i64,
+    depth: numpy::PyReadonlyArray1<'py, f64>,
+    measured: &Bound<'py, PyArray1<bool>>,
+    record_indices: &Bound<'py, PyArray1<i64>>,
+    record_values: &Bound<'py, PyArray1<f64>>,
+    count: i64,
+    neighbourhood: &str,
+    draw: &str,
+    seed: Option<Bound<'py, PyAny>>,
+    solver: &str,
+    iterations: i64,
+) -> PyResult<(i64, (Bound<'py, PyArray1<bool>>, f64, u32))> {
+    let mut record = SensorRecord::borrow(&depth, measured, record_indices, record_values)?;
+    let request = RefineRequest { x1, rows, cols, height, width, count, neighbourhood, draw, seed, solver, iterations };
+    refine(request, |bits, m, s2, tau| {
+        // S2 holds image indices (below 2^32), which the record's checks take as they come.
+        let recorded = matches!(record.measure(s2.iter().map(|&i| i as i64), s2.len(), 0)?, Measurement::Recorded);
+        let n = if recorded { s2.len() as i64 } else { -(s2.len() as i64) - 1 };
+        Ok((n, (unpack_bits(py, bits, m), tau.tau, tau.iterations)))
+    })
+}
+
+/// The arguments of a refinement as Python passes them.
+struct RefineRequest<'py, 'a> {
+    x1: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+    rows: PyArrayLike1<'py, i64, AllowTypeChange>,
+    cols: PyArrayLike1<'py, i64, AllowTypeChange>,
+    height: i64,
+    width: i64,
+    count: i64,
+    neighbourhood: &'a str,
+    draw: &'a str,
+    seed: Option<Bound<'py, PyAny>>,
+    solver: &'a str,
+    iterations: i64,
+}
+
+/// Checks `request`, runs the kernel's refinement in the thread's scratch and hands
+/// `finish(S_eta bytes, M, S2, tau)` what it produced.
+fn refine<R>(request: RefineRequest<'_, '_>, finish: impl FnOnce(&[u8], usize, &[u32], tau::Tau) -> PyResult<R>) -> PyResult<R> {
+    let RefineRequest { x1, rows, cols, height, width, count, neighbourhood, draw, seed, solver, iterations } = request;
     let (height, width) = image_size((height, width))?;
     let rows = positions("rows", &rows)?;
     let cols = positions("cols", &cols)?;
@@ -361,7 +423,7 @@ fn refine_knn<'py>(
         grow(s2, m * options.neighbourhood.k());
         let refined = kernel_refine(&values, &grid, &options, Workspace { gradient, keys }, bits, s2)
             .map_err(|e| kernel_error("refine_knn", e))?;
-        Ok((unpack_bits(py, bits, m), widen(py, &s2[..refined.s2_len]), refined.tau.tau, refined.tau.iterations))
+        finish(bits, m, &s2[..refined.s2_len], refined.tau)
     })
 }
 
@@ -667,68 +729,111 @@ fn sensor_measure<'py>(
     record_values: &Bound<'py, PyArray1<f64>>,
     start: usize,
 ) -> PyResult<bool> {
-    use numpy::PyArrayMethods;
-    let contiguous = |name: &str| PyValueError::new_err(format!("{name} must be a contiguous 1-D array"));
     let indices = indices.as_slice().map_err(|_| contiguous("indices"))?;
-    let depth = depth.as_slice().map_err(|_| contiguous("depth"))?;
-    let mut measured = measured.try_readwrite().map_err(|_| PyValueError::new_err("measured must be writeable"))?;
-    let marks = measured.as_slice_mut().map_err(|_| contiguous("measured"))?;
-    let mut record_indices = record_indices
-        .try_readwrite()
-        .map_err(|_| PyValueError::new_err("record_indices must be writeable and not alias the other arrays"))?;
-    let mut record_values = record_values
-        .try_readwrite()
-        .map_err(|_| PyValueError::new_err("record_values must be writeable and not alias the other arrays"))?;
-    let record_indices = record_indices.as_slice_mut().map_err(|_| contiguous("record_indices"))?;
-    let record_values = record_values.as_slice_mut().map_err(|_| contiguous("record_values"))?;
-    if marks.len() != depth.len() {
-        return Err(PyValueError::new_err(format!(
-            "measured must have len(depth) = {} entries; got {}",
-            depth.len(),
-            marks.len()
-        )));
-    }
-    let room = record_indices.len().min(record_values.len()).saturating_sub(start);
-    if record_indices.len() != record_values.len() || room < indices.len() {
-        return Err(PyValueError::new_err(format!(
+    let mut record = SensorRecord::borrow(&depth, measured, record_indices, record_values)?;
+    match record.measure(indices.iter().copied(), indices.len(), start)? {
+        Measurement::Recorded => Ok(true),
+        Measurement::Refused => Ok(false),
+        Measurement::NoRoom { indices: indices_len, values: values_len } => Err(PyValueError::new_err(format!(
             "record_indices and record_values must have one length, with room for len(indices) = {} \
-             entries from start = {start}; got lengths {} and {}",
-            indices.len(),
-            record_indices.len(),
-            record_values.len()
-        )));
+             entries from start = {start}; got lengths {indices_len} and {values_len}",
+            indices.len()
+        ))),
     }
-    let end = start + indices.len();
-    let (out_indices, out_values) = (&mut record_indices[start..end], &mut record_values[start..end]);
-    // One pass: on this machine each pass over the indices costs about as much as the work in it.
-    let mut accepted = 0;
-    for ((&index, out_index), out_value) in indices.iter().zip(out_indices.iter_mut()).zip(out_values.iter_mut()) {
-        // A negative index has no usize; one past the end has no entry: both refused here.
-        let Ok(position) = usize::try_from(index) else { break };
-        let (Some(mark), Some(&value)) = (marks.get_mut(position), depth.get(position)) else { break };
-        if *mark {
-            break;
+}
+
+/// How a [`SensorRecord::measure`] went.
+enum Measurement {
+    /// Every index passed and is recorded.
+    Recorded,
+    /// An index is out of range or measured before: nothing is marked.
+    Refused,
+    /// The record (of these lengths) has no room from the start: nothing is read or written.
+    NoRoom { indices: usize, values: usize },
+}
+
+fn contiguous(name: &str) -> PyErr {
+    PyValueError::new_err(format!("{name} must be a contiguous 1-D array"))
+}
+
+/// The simulated sensor's state, borrowed from its arrays for one measurement: the depth map,
+/// the map of measured pixels and the record of indices and values.
+struct SensorRecord<'py, 'a> {
+    depth: &'a [f64],
+    marks: numpy::PyReadwriteArray1<'py, bool>,
+    record_indices: numpy::PyReadwriteArray1<'py, i64>,
+    record_values: numpy::PyReadwriteArray1<'py, f64>,
+}
+
+impl<'py, 'a> SensorRecord<'py, 'a> {
+    fn borrow(
+        depth: &'a numpy::PyReadonlyArray1<'py, f64>,
+        measured: &Bound<'py, PyArray1<bool>>,
+        record_indices: &Bound<'py, PyArray1<i64>>,
+        record_values: &Bound<'py, PyArray1<f64>>,
+    ) -> PyResult<Self> {
+        use numpy::PyArrayMethods;
+        let depth = depth.as_slice().map_err(|_| contiguous("depth"))?;
+        let marks = measured.try_readwrite().map_err(|_| PyValueError::new_err("measured must be writeable"))?;
+        let record_indices = record_indices
+            .try_readwrite()
+            .map_err(|_| PyValueError::new_err("record_indices must be writeable and not alias the other arrays"))?;
+        let record_values = record_values
+            .try_readwrite()
+            .map_err(|_| PyValueError::new_err("record_values must be writeable and not alias the other arrays"))?;
+        Ok(SensorRecord { depth, marks, record_indices, record_values })
+    }
+
+    /// The check-and-set of `sensor_measure` over the `len` indices of `indices`.
+    fn measure(&mut self, indices: impl Iterator<Item = i64> + Clone, len: usize, start: usize) -> PyResult<Measurement> {
+        let depth = self.depth;
+        let marks = self.marks.as_slice_mut().map_err(|_| contiguous("measured"))?;
+        let record_indices = self.record_indices.as_slice_mut().map_err(|_| contiguous("record_indices"))?;
+        let record_values = self.record_values.as_slice_mut().map_err(|_| contiguous("record_values"))?;
+        if marks.len() != depth.len() {
+            return Err(PyValueError::new_err(format!(
+                "measured must have len(depth) = {} entries; got {}",
+                depth.len(),
+                marks.len()
+            )));
         }
-        *mark = true;
-        *out_index = index;
-        *out_value = value;
-        accepted += 1;
-    }
-    if accepted < indices.len() {
-        // Only entries that were unmarked were set, so clearing them restores the map.
-        for &index in &indices[..accepted] {
-            marks[index as usize] = false;
+        if record_indices.len() != record_values.len() || record_indices.len().saturating_sub(start) < len {
+            return Ok(Measurement::NoRoom { indices: record_indices.len(), values: record_values.len() });
         }
-        return Ok(false);
+        let end = start + len;
+        let (out_indices, out_values) = (&mut record_indices[start..end], &mut record_values[start..end]);
+        // One pass: on this machine each pass over the indices costs about as much as the work in it.
+        let mut accepted = 0;
+        for ((index, out_index), out_value) in indices.clone().zip(out_indices.iter_mut()).zip(out_values.iter_mut()) {
+            // A negative index has no usize; one past the end has no entry: both refused here.
+            let Ok(position) = usize::try_from(index) else { break };
+            let (Some(mark), Some(&value)) = (marks.get_mut(position), depth.get(position)) else { break };
+            if *mark {
+                break;
+            }
+            *mark = true;
+            *out_index = index;
+            *out_value = value;
+            accepted += 1;
+        }
+        if accepted < len {
+            // Only entries that were unmarked were set, so clearing them restores the map.
+            for index in indices.take(accepted) {
+                if let Some(mark) = marks.get_mut(index as usize) {
+                    *mark = false;
+                }
+            }
+            return Ok(Measurement::Refused);
+        }
+        Ok(Measurement::Recorded)
     }
-    Ok(true)
 }
 
 /// The Rust kernel of docs/kernel.md (see native/README.md).
 /// The version of this module's Python interface: what `sparsescan.engine.ABI_VERSION` expects.
 /// Raise both together whenever a function's arguments, results or presence change, so that a
 /// build left over from an older source fails at import instead of misbehaving in a frame.
-const ABI_VERSION: u32 = 2;
+const ABI_VERSION: u32 = 3;
 
 #[pymodule]
 fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -740,6 +845,7 @@ fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(splitmix64_uniform, module)?)?;
     module.add_function(wrap_pyfunction!(expand_representatives, module)?)?;
     module.add_function(wrap_pyfunction!(refine_knn, module)?)?;
+    module.add_function(wrap_pyfunction!(refine_knn_measure, module)?)?;
     module.add_function(wrap_pyfunction!(stream_refine, module)?)?;
     module.add_class::<Streamer>()?;
     module.add_function(wrap_pyfunction!(biharmonic_fill, module)?)?;

@@ -140,16 +140,25 @@ def _sample_expanding(lidar: SimulatedLidar, options: KnnOptions | KnnAdditiveOp
     # of them, so that the record is allocated once (it grows if ever the draw exceeds that).
     lidar.reserve(pilot.size + k * (count + 4 * math.isqrt(count) + 1))
     x1 = lidar.measure(pilot, stage="pilot").reshape(rows.size, cols.size)
+    refinement: dict[str, Any] = dict(count=count, neighbourhood=neighbourhood, draw=draw, seed=seed, solver=solver,
+                                      iterations=iterations)
+    measured = None
     if engine == "native":
-        # The binding returns a bool bitmap and int64 indices (sparsescan/_native.pyi).
-        selected, s2, tau, used = native_kernel().refine_knn(
-            x1, rows, cols, height, width, count=count, neighbourhood=neighbourhood,
-            draw=draw, seed=seed, solver=solver, iterations=iterations)
+        kernel = native_kernel()
+        # The kernel measures S2 as it makes it (the sensor's checks, no array of positions in
+        # between); it returns the bool bitmap, tau and its iterations (sparsescan/_native.pyi).
+        measured = lidar.measure_computed(
+            lambda *sensor: kernel.refine_knn_measure(x1, rows, cols, height, width, *sensor, **refinement),
+            stage="refinement")
+    if measured is not None:
+        result = measured[1]
+        assert isinstance(result, tuple)  # (selected, tau, iterations): the binding's own
+        selected, tau, used = result
     else:
-        selected, s2, tau, used = refine_knn(
-            x1, rows, cols, height, width, count=count, neighbourhood=neighbourhood, draw=draw,
-            seed=seed, solver=solver, iterations=iterations)
-    lidar.measure(s2, stage="refinement")
+        # The numpy reference, or a sensor whose checks refuse S2 (measure says why).
+        refine = kernel.refine_knn if engine == "native" else refine_knn
+        selected, s2, tau, used = refine(x1, rows, cols, height, width, **refinement)
+        lidar.measure(s2, stage="refinement")
     return SamplerResult(
         ratio_target, pattern_code=selected, params={"seed": seed},
         info={**info, "tau": float(tau), "tau_iterations": int(used), "engine": engine,
