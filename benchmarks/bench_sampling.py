@@ -12,7 +12,7 @@ reference):
 - grid: the median whole `sparsescan.sample(scene, "grid", ratio=xi)` call (target
   <= 100 us; the grid has no kernel stage, so it is the same for both engines);
 - where the rest goes (the native engine's k-NN run measures S2 inside the kernel's call,
-  ``refine_knn_measure``, so its "sensor" share is the pilot stage's and that pass; the figures
+  ``refine_knn(..., into=...)``, so its "sensor" share is the pilot stage's and that pass; the figures
   below time the two stages as the numpy engine measures them): the sampler's entry run on a
   record checked once beforehand
   (``SAMPLERS["knn"].run(SimulatedLidar(scene), record, seed)``, what a frame loop calls; the

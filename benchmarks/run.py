@@ -20,6 +20,7 @@ HERE = Path(__file__).resolve().parent
 BENCHMARKS = {
     "native": ("bench_native.py", ["--quick"], []),
     "sampling": ("bench_sampling.py", ["--quick"], []),
+    "kernel_stages": ("bench_kernel_stages.py", ["--repeat", "101"], []),
     "no_returns": ("bench_no_returns.py", ["--quick"], []),
     "contourlet": ("bench_contourlet.py", ["--repeats", "5"], []),
     "reconstruct": ("bench_reconstruct.py", ["--quick"], []),

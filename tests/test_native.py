@@ -346,9 +346,11 @@ def test_refinement_measured_by_the_kernel_records_what_refine_and_measure_do(he
     first.measure(s2, stage="refinement")
     # Without a reservation the record has no room for S2: the sensor grows it and asks again.
     second, x1, _, _ = _pilot_sensor(depth, ratio, (x1.size + s2.size) if reserve else 0)
-    values, result = second.measure_computed(
-        lambda *sensor: _native.refine_knn_measure(x1, rows, cols, height, width, *sensor, **options),
-        stage="refinement")
+    def kernel(*sensor):
+        chosen, n, *solved = _native.refine_knn(x1, rows, cols, height, width, into=sensor, **options)
+        return n, (chosen, *solved)
+
+    values, result = second.measure_computed(kernel, stage="refinement")
     assert np.array_equal(result[0], selected) and result[1:] == (tau, used)
     assert np.array_equal(second.measured_indices, first.measured_indices)
     assert np.array_equal(second.measured_values, first.measured_values)
@@ -363,7 +365,11 @@ def test_a_refinement_the_sensor_refuses_is_measured_by_nothing():
     selected, s2, _, _ = _native.refine_knn(x1, rows, cols, 40, 50, count=20, seed=3)
     lidar.measure(s2[5:6], stage="earlier")
     before = (lidar.measured_indices.copy(), lidar.measured_mask.copy(), len(lidar.stages))
-    kernel = lambda *sensor: _native.refine_knn_measure(x1, rows, cols, 40, 50, *sensor, count=20, seed=3)  # noqa: E731
+    def kernel(*sensor):
+        chosen, n, *solved = _native.refine_knn(x1, rows, cols, 40, 50, count=20, seed=3, into=sensor)
+        assert n == -s2.size - 1 and np.array_equal(chosen, selected)
+        return n, solved
+
     assert lidar.measure_computed(kernel, stage="refinement") is None
     assert np.array_equal(lidar.measured_indices, before[0]) and np.array_equal(lidar.measured_mask, before[1])
     assert len(lidar.stages) == before[2]

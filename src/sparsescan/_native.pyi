@@ -21,7 +21,6 @@ __all__ = [
     "splitmix64_uniform",
     "expand_representatives",
     "refine_knn",
-    "refine_knn_measure",
     "stream_refine",
     "Streamer",
     "biharmonic_fill",
@@ -74,25 +73,8 @@ def refine_knn(
     seed: int | None = None,
     solver: str = "exact",
     iterations: int = 64,
-) -> tuple[NDArray[np.bool_], NDArray[np.int64], float, int]: ...
-def refine_knn_measure(
-    x1: ArrayLike,
-    rows: ArrayLike,
-    cols: ArrayLike,
-    height: int,
-    width: int,
-    depth: NDArray[np.float64],
-    measured: NDArray[np.bool_],
-    record_indices: NDArray[np.int64],
-    record_values: NDArray[np.float64],
-    *,
-    count: int,
-    neighbourhood: str = "square",
-    draw: str = "random",
-    seed: int | None = None,
-    solver: str = "exact",
-    iterations: int = 64,
-) -> tuple[int, tuple[NDArray[np.bool_], float, int]]: ...
+    into: tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64], NDArray[np.float64]] | None = None,
+) -> tuple[NDArray[np.bool_], NDArray[np.int64] | int, float, int]: ...
 def stream_refine(
     x1: ArrayLike,
     rows: ArrayLike,

@@ -159,7 +159,7 @@ class SimulatedLidar:
         ----------
         kernel : callable
             A ``sparsescan._native`` function with its other arguments bound (the k-NN sampler's
-            ``refine_knn_measure``), called as ``kernel(depth, measured, record_indices,
+            ``refine_knn(..., into=...)``), called as ``kernel(depth, measured, record_indices,
             record_values)`` with the free part of the record (views apart from what earlier
             stages hold, which the kernel's input may view): it writes each position and the depth
             there into them with :meth:`measure`'s checks (in range, not measured before, no

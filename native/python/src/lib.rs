@@ -25,8 +25,9 @@ mod harmonic;
 mod l1tv2;
 mod morphological;
 
-/// (S_eta bitmap, S2 flat indices, tau, tau iterations), as `refine_knn` returns them to Python.
-type Refined<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>, f64, u32);
+/// (S_eta bitmap, S2 flat indices or the length measured, tau, tau iterations), as `refine_knn`
+/// returns them to Python.
+type Refined<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyAny>, f64, u32);
 /// (S_eta bitmap, S2 flat indices, tau of the last row), as `stream_refine` returns them.
 type Streamed<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>, f64);
 
@@ -312,8 +313,17 @@ fn expand_representatives<'py>(
 
 /// The fused refinement stage on the pilot image `x1` (nh, nw): returns
 /// (selected bool (nh*nw,), s2 int64, tau, iterations used).
+///
+/// With `into = (depth, measured, record_indices, record_values)`, the simulated sensor's arrays,
+/// S2 is measured in the same call instead of returned: checked against `measured` and written,
+/// with the depth at each, into `record_indices` and `record_values` from their first entry (the
+/// sensor passes the free part of its record: a view apart from the pilot values that `x1`
+/// views), as [`sensor_measure`] does, with no array of positions in between; the second item is
+/// then n, the length of S2 measured, or `-needed - 1` when nothing was measured, because the
+/// record has no room for the `needed` positions or a check failed (`measured` then is as it was;
+/// the caller computes S2 without `into` and its own checks say why).
 #[pyfunction]
-#[pyo3(signature = (x1, rows, cols, height, width, *, count, neighbourhood = "square", draw = "random", seed = None, solver = "exact", iterations = 64))]
+#[pyo3(signature = (x1, rows, cols, height, width, *, count, neighbourhood = "square", draw = "random", seed = None, solver = "exact", iterations = 64, into = None))]
 #[allow(clippy::too_many_arguments)]
 fn refine_knn<'py>(
     py: Python<'py>,
@@ -328,69 +338,8 @@ fn refine_knn<'py>(
     seed: Option<Bound<'py, PyAny>>,
     solver: &str,
     iterations: i64,
+    into: Option<SensorArrays<'py>>,
 ) -> PyResult<Refined<'py>> {
-    let request = RefineRequest { x1, rows, cols, height, width, count, neighbourhood, draw, seed, solver, iterations };
-    refine(request, |bits, m, s2, tau| Ok((unpack_bits(py, bits, m), widen(py, s2), tau.tau, tau.iterations)))
-}
-
-/// [`refine_knn`] with its S2 measured in the same call: checked against `measured` and written,
-/// with the depth at each, into `record_indices` and `record_values` from their first entry (the
-/// sensor passes the free part of its record: a view apart from the pilot values that `x1` views),
-/// as [`sensor_measure`] does, with no array of positions in between. Returns
-/// `(n, (selected, tau, iterations used))`: n the length of S2 measured, or `-needed - 1` when
-/// nothing was measured, because the record has no room for the `needed` positions or a check
-/// failed (`measured` then is as it was; the caller computes S2 with `refine_knn` and its own
-/// checks say why).
-#[pyfunction]
-#[pyo3(signature = (x1, rows, cols, height, width, depth, measured, record_indices, record_values, *, count, neighbourhood = "square", draw = "random", seed = None, solver = "exact", iterations = 64))]
-#[allow(clippy::too_many_arguments)]
-fn refine_knn_measure<'py>(
-    py: Python<'py>,
-    x1: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
-    rows: PyArrayLike1<'py, i64, AllowTypeChange>,
-    cols: PyArrayLike1<'py, i64, AllowTypeChange>,
-    height: i64,
-    width: i64,
-    depth: numpy::PyReadonlyArray1<'py, f64>,
-    measured: &Bound<'py, PyArray1<bool>>,
-    record_indices: &Bound<'py, PyArray1<i64>>,
-    record_values: &Bound<'py, PyArray1<f64>>,
-    count: i64,
-    neighbourhood: &str,
-    draw: &str,
-    seed: Option<Bound<'py, PyAny>>,
-    solver: &str,
-    iterations: i64,
-) -> PyResult<(i64, (Bound<'py, PyArray1<bool>>, f64, u32))> {
-    let mut record = SensorRecord::borrow(&depth, measured, record_indices, record_values)?;
-    let request = RefineRequest { x1, rows, cols, height, width, count, neighbourhood, draw, seed, solver, iterations };
-    refine(request, |bits, m, s2, tau| {
-        // S2 holds image indices (below 2^32), which the record's checks take as they come.
-        let recorded = matches!(record.measure(s2.iter().map(|&i| i as i64), s2.len(), 0)?, Measurement::Recorded);
-        let n = if recorded { s2.len() as i64 } else { -(s2.len() as i64) - 1 };
-        Ok((n, (unpack_bits(py, bits, m), tau.tau, tau.iterations)))
-    })
-}
-
-/// The arguments of a refinement as Python passes them.
-struct RefineRequest<'py, 'a> {
-    x1: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
-    rows: PyArrayLike1<'py, i64, AllowTypeChange>,
-    cols: PyArrayLike1<'py, i64, AllowTypeChange>,
-    height: i64,
-    width: i64,
-    count: i64,
-    neighbourhood: &'a str,
-    draw: &'a str,
-    seed: Option<Bound<'py, PyAny>>,
-    solver: &'a str,
-    iterations: i64,
-}
-
-/// Checks `request`, runs the kernel's refinement in the thread's scratch and hands
-/// `finish(S_eta bytes, M, S2, tau)` what it produced.
-fn refine<R>(request: RefineRequest<'_, '_>, finish: impl FnOnce(&[u8], usize, &[u32], tau::Tau) -> PyResult<R>) -> PyResult<R> {
-    let RefineRequest { x1, rows, cols, height, width, count, neighbourhood, draw, seed, solver, iterations } = request;
     let (height, width) = image_size((height, width))?;
     let rows = positions("rows", &rows)?;
     let cols = positions("cols", &cols)?;
@@ -412,6 +361,11 @@ fn refine<R>(request: RefineRequest<'_, '_>, finish: impl FnOnce(&[u8], usize, &
         solver: parse_solver(solver)?,
         iterations: parse_iterations(iterations)?,
     };
+    // The sensor's arrays are borrowed before the kernel runs, so that a bad one is refused first.
+    let mut record = match &into {
+        Some((depth, measured, record_indices, record_values)) => Some(SensorRecord::borrow(depth, measured, record_indices, record_values)?),
+        None => None,
+    };
     let values = flat(&x1);
     SCRATCH.with(|cell| {
         let mut scratch = cell.borrow_mut();
@@ -423,9 +377,24 @@ fn refine<R>(request: RefineRequest<'_, '_>, finish: impl FnOnce(&[u8], usize, &
         grow(s2, m * options.neighbourhood.k());
         let refined = kernel_refine(&values, &grid, &options, Workspace { gradient, keys }, bits, s2)
             .map_err(|e| kernel_error("refine_knn", e))?;
-        finish(bits, m, &s2[..refined.s2_len], refined.tau)
+        let s2 = &s2[..refined.s2_len];
+        let second = match record.as_mut() {
+            None => widen(py, s2).into_any(),
+            Some(record) => {
+                // S2 holds image indices (below 2^32), which the record's checks take as they come.
+                let recorded = matches!(record.measure(s2.iter().map(|&i| i as i64), s2.len(), 0)?, Measurement::Recorded);
+                let n = if recorded { s2.len() as i64 } else { -(s2.len() as i64) - 1 };
+                n.into_pyobject(py)?.into_any()
+            }
+        };
+        Ok((unpack_bits(py, bits, m), second, refined.tau.tau, refined.tau.iterations))
     })
 }
+
+/// The simulated sensor's arrays a refinement measures S2 into: the depth map, the map of
+/// measured pixels and the free part of the record (indices, values).
+type SensorArrays<'py> =
+    (numpy::PyReadonlyArray1<'py, f64>, Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>);
 
 /// Working memory kept between calls, so that a frame pays no allocation or zeroing: the kernel
 /// overwrites (or clears) whatever it reads.
@@ -845,7 +814,6 @@ fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(splitmix64_uniform, module)?)?;
     module.add_function(wrap_pyfunction!(expand_representatives, module)?)?;
     module.add_function(wrap_pyfunction!(refine_knn, module)?)?;
-    module.add_function(wrap_pyfunction!(refine_knn_measure, module)?)?;
     module.add_function(wrap_pyfunction!(stream_refine, module)?)?;
     module.add_class::<Streamer>()?;
     module.add_function(wrap_pyfunction!(biharmonic_fill, module)?)?;

@@ -146,10 +146,13 @@ def _sample_expanding(lidar: SimulatedLidar, options: KnnOptions | KnnAdditiveOp
     if engine == "native":
         kernel = native_kernel()
         # The kernel measures S2 as it makes it (the sensor's checks, no array of positions in
-        # between); it returns the bool bitmap, tau and its iterations (sparsescan/_native.pyi).
-        measured = lidar.measure_computed(
-            lambda *sensor: kernel.refine_knn_measure(x1, rows, cols, height, width, *sensor, **refinement),
-            stage="refinement")
+        # between) and returns the bool bitmap, how much of S2 it measured, tau and its
+        # iterations (sparsescan/_native.pyi).
+        def refine_into(*sensor: Any) -> tuple[int, tuple[Any, ...]]:
+            selected, n, tau, used = kernel.refine_knn(x1, rows, cols, height, width, into=sensor, **refinement)
+            return int(n), (selected, tau, used)
+
+        measured = lidar.measure_computed(refine_into, stage="refinement")
     if measured is not None:
         result = measured[1]
         assert isinstance(result, tuple)  # (selected, tau, iterations): the binding's own
