@@ -57,7 +57,9 @@ class SimulatedLidar:
     it back (two indices that collide cannot both read back their own position), and marking the
     mask is deferred to the next call that needs it, so a single-stage sampler (the grid) never
     pays for it. When the kernel refuses a call, the numpy checks run to say why, so the errors
-    are the same either way.
+    are the same either way. A native kernel that computes positions itself can have them
+    measured in its own pass (:meth:`measure_computed`: the k-NN refinement's S2), with the same
+    checks and no array of positions in between.
     """
 
     def __init__(self, scene: Scene, *, clock=time.perf_counter) -> None:
