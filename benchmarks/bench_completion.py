@@ -1,7 +1,7 @@
 """Depth completion on the KITTI protocol: every camera-plane method beside Ku et al.'s baseline.
 
     python benchmarks/bench_completion.py [--quick] [--data-dir DIR] [--frames 5,6,...] [--methods a,b]
-                                          [--repeats N] [--l1-iterations N] [--json OUT]
+                                          [--repeats N] [--l1-iterations N] [--json OUT] [--iteration]
 
 1. **The shared raw drive** (kitti/raw 2011_09_26_drive_0009, frames 5-14: those with five sweeps
    on each side): the sparse input is the frame's own sweep projected into image_02, the
@@ -10,13 +10,19 @@
    method completes the input (``sparsescan.completion.complete_depth``), the result is
    written and read back as a KITTI depth PNG, and scored as the devkit scores it
    (``metrics.devkit_score``; mean per image): RMSE, MAE (mm), iRMSE, iMAE (1/km), delta1,
-   and the time per frame (median over frames of the median of ``--repeats`` runs).
+   the time per frame (median over frames of the median of ``--repeats`` runs) and the
+   reconstructor's iterations (median over frames).
 2. **The same table in regions** (ground-truth pixels of each image, pooled over the frames):
    ``top`` (above each column's topmost input return), ``far`` (truth beyond 40 m), ``edges``
    (the truth spans more than max(1 m, 10 %) in the pixel's 5 x 5 neighbourhood), ``rest``;
    with each region's share of the pixels and of each method's squared error.
 3. **The shared object frame** (kitti/000000/camera, 1224 x 370): 20 % of the returns held
    out (seed 0), scored on them (``completion.complete_heldout``).
+
+4. **One L1-TV2 iteration** (``--iteration``, alone): the primal-dual step of ``l1-tv2`` and
+   ``l1-tv2-diag`` at 1216 x 352 on frame 8's scan (from its biharmonic start), in the Rust
+   kernel and in numpy, the median over ``--repeats`` x 50 steps after 20 warm-up steps, with
+   their ratio.
 
 One core (thread counts pinned before numpy loads). ``--quick``: frames 8-10, one repeat,
 l1-tv2 capped at 100 iterations. Ratios to the baseline are printed in the same table.
@@ -106,6 +112,7 @@ def drive_frames(data_dir, frames):
 def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
     per_image = {method: [] for method in methods}
     times = {method: [] for method in methods}
+    iterations = {method: [] for method in methods}
     errors = {method: {region: [] for region in REGIONS} for method in methods}
     inverse = {method: {region: [] for region in REGIONS} for method in methods}
     squared = {method: 0.0 for method in methods}
@@ -125,6 +132,7 @@ def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
                     dense, info = complete_depth(sparse, reconstructor=name, **options, **steps)
                     walls.append(info.wall_s)
                 times[method].append(float(np.median(walls)))
+                iterations[method].append(info.iterations)
                 path = write_depth_png(Path(folder) / f"method{methods.index(method)}-{frame}.png",
                                        np.clip(dense, 0.0, None))
                 written = read_depth_png_m(path)
@@ -141,7 +149,8 @@ def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
     for method in methods:
         summary = mean_per_image(per_image[method])
         row = {"method": method, **{key: summary[key] for key in KEYS},
-               "time_ms": 1000.0 * float(np.median(times[method])), "regions": {}}
+               "time_ms": 1000.0 * float(np.median(times[method])),
+               "iterations": float(np.median(iterations[method])), "regions": {}}
         # The regions overlap (a far pixel may be at an edge): shares are of the whole image's error.
         squared_total = squared[method]
         for region in REGIONS:
@@ -168,7 +177,7 @@ def object_rows(data_dir, methods, repeats, l1_iterations):
             record = complete_heldout(scene, reconstructor=name, heldout_share=0.2, rng=0, **options, **steps)
             walls.append(record["reconstruct_s"])
         rows.append({"method": method, **{key: record[key] for key in KEYS},
-                     "time_ms": 1000.0 * float(np.median(walls))})
+                     "time_ms": 1000.0 * float(np.median(walls)), "iterations": record["iterations"]})
     return rows
 
 
@@ -178,11 +187,12 @@ def _ratio(value, base):
 
 def print_table(title, rows, baseline_row):
     print(f"\n{title}")
-    print("| method | RMSE mm | MAE mm | iRMSE 1/km | iMAE 1/km | delta1 % | time ms | RMSE / base | MAE / base | time / base |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| method | RMSE mm | MAE mm | iRMSE 1/km | iMAE 1/km | delta1 % | time ms | iterations | RMSE / base | "
+          "MAE / base | time / base |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for row in rows:
         print(f"| {row['method']} | {row['rmse_mm']:.0f} | {row['mae_mm']:.0f} | {row['irmse_per_km']:.2f} | "
-              f"{row['imae_per_km']:.2f} | {100 * row['delta1']:.2f} | {row['time_ms']:.1f} | "
+              f"{row['imae_per_km']:.2f} | {100 * row['delta1']:.2f} | {row['time_ms']:.1f} | {row['iterations']:g} | "
               f"{_ratio(row['rmse_mm'], baseline_row['rmse_mm'])} | {_ratio(row['mae_mm'], baseline_row['mae_mm'])} | "
               f"{_ratio(row['time_ms'], baseline_row['time_ms'])} |")
 
@@ -202,6 +212,35 @@ def print_regions(rows, shares):
         print(f"| {row['method']} | " + " | ".join(cells) + " |")
 
 
+def iteration_rows(data_dir, repeats):
+    """Milliseconds per L1-TV2 iteration (median), kernel and numpy, per variant (module notes, 4)."""
+    from sparsescan.completion import prepare_scan, sparse_depth_scene
+    from sparsescan.reconstruct.biharmonic import biharmonic
+    from sparsescan.reconstruct.l1_tv2 import L1TV2Solver
+    from sparsescan.reconstruct.interpolate import sample_pattern
+
+    _, sparse, _ = next(drive_frames(data_dir, (8,)))
+    acquisition = prepare_scan(sparse_depth_scene(sparse)).acquisition
+    pattern = sample_pattern(acquisition)
+    start = biharmonic(acquisition)[0]
+    rows = []
+    for variant in ("L1", "L1-diag"):
+        row = {"variant": variant}
+        for engine in ("native", "numpy"):
+            solver = L1TV2Solver(acquisition.shape, pattern.indices, pattern.values, variant=variant,
+                                 initial=start, engine=engine)
+            for _ in range(20):
+                solver.step()
+            steps = []
+            for _ in range(repeats * 50):
+                began = time.perf_counter()
+                solver.step()
+                steps.append(time.perf_counter() - began)
+            row[engine] = 1000.0 * float(np.median(steps))
+        rows.append(row)
+    return acquisition.shape, rows
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
@@ -211,8 +250,17 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=None, help="Runs per frame and method (default 3; quick 1).")
     parser.add_argument("--l1-iterations", type=int, default=None, help="l1-tv2's cap (default its own; quick 100).")
     parser.add_argument("--json", default=None, help="Also write the tables as JSON to this file.")
+    parser.add_argument("--iteration", action="store_true", help="Time one L1-TV2 iteration alone (module notes, 4).")
     args = parser.parse_args(argv)
     data_dir = resolve_data_dir(args.data_dir)
+    if args.iteration:
+        shape, rows = iteration_rows(data_dir, args.repeats or 3)
+        print(f"\nOne L1-TV2 iteration at {shape[1]} x {shape[0]} (frame 8's scan), median ms, one core")
+        print("| variant | kernel ms | numpy ms | numpy / kernel |")
+        print("| --- | --- | --- | --- |")
+        for row in rows:
+            print(f"| {row['variant']} | {row['native']:.3f} | {row['numpy']:.3f} | {row['numpy'] / row['native']:.2f}x |")
+        return 0
     frames = tuple(int(v) for v in args.frames.split(",")) if args.frames else (QUICK_FRAMES if args.quick else FRAMES)
     methods = tuple(args.methods.split(",")) if args.methods else METHODS
     if BASELINE not in methods:

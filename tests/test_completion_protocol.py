@@ -445,6 +445,7 @@ def test_camera_plane_scans_take_the_camera_plane_defaults_under_the_callers_opt
     sparse[::2, ::3] = 10.0
     scan = prepare_scan(sparse_depth_scene(sparse), visibility=False)
     assert scan.options_for("l1-tv2", {}) == CAMERA_PLANE_DEFAULTS["l1-tv2"]
+    assert scan.options_for("l1-tv2-diag", {}) == CAMERA_PLANE_DEFAULTS["l1-tv2-diag"] == {"tol": 2e-4}
     assert scan.options_for("l1-tv2", {"tol": 1e-5, "max_iterations": 9}) == {"tol": 1e-5, "max_iterations": 9}
     assert scan.options_for("biharmonic", {}) == {}
     # A range image is no camera plane: the reconstructor's own defaults.

@@ -251,8 +251,8 @@ def test_the_kernel_s_iterates_are_numpy_s_bit_for_bit(height, width, variant, e
         assert records[0]["objective"] == pytest.approx(records[1]["objective"], rel=1e-5, abs=1e-6)
         assert records[0]["relative_change"] == pytest.approx(records[1]["relative_change"], rel=1e-4, abs=1e-9)
     reference, kernel = solvers
-    assert np.array_equal(reference.z, kernel.z) and np.array_equal(reference._ktp, kernel._ktp)
-    for a, b in zip(reference.dual + reference._kz, kernel.dual + kernel._kz):
+    assert np.array_equal(reference.z, kernel.z)
+    for a, b in zip(reference.dual, kernel.dual):
         assert np.array_equal(a, b)
 
 
@@ -275,25 +275,27 @@ def test_both_engines_reconstruct_the_same_depth():
 
 @needs_step
 def test_the_kernel_step_refuses_what_does_not_fit():
-    z, ktp = np.zeros((5, 6), np.float32), np.zeros((5, 6), np.float32)
+    z = np.zeros((5, 6), np.float32)
     parts = lambda: [np.zeros((3, 6), np.float32), np.zeros((5, 4), np.float32)]  # noqa: E731
     indices, bounds = np.array([3], np.uint32), np.zeros(1, np.float32)
     step = native.l1_tv2_step
-    assert step(z, ktp, parts(), parts(), indices, bounds, bounds, sigma=10.0, tau=1 / 320) == (0.0, 0.0)
+    assert step(z, parts(), indices, bounds, bounds, sigma=10.0, tau=1 / 320) == (0.0, 0.0)
     with pytest.raises(ValueError, match="a list of 2 parts .* or 3"):
-        step(z, ktp, parts()[:1], parts()[:1], indices, bounds, bounds, sigma=10.0, tau=0.1)
-    with pytest.raises(ValueError, match="the shapes of z, kz and dual"):
-        step(z, ktp, [np.zeros((3, 5), np.float32), np.zeros((5, 4), np.float32)], parts(), indices, bounds,
-             bounds, sigma=10.0, tau=0.1)
-    with pytest.raises(ValueError, match="ktp must have z's shape"):
-        step(z, np.zeros((5, 5), np.float32), parts(), parts(), indices, bounds, bounds, sigma=10.0, tau=0.1)
+        step(z, parts()[:1], indices, bounds, bounds, sigma=10.0, tau=0.1)
+    with pytest.raises(ValueError, match="the shapes of z and dual"):
+        step(z, [np.zeros((3, 5), np.float32), np.zeros((5, 4), np.float32)], indices, bounds, bounds,
+             sigma=10.0, tau=0.1)
     with pytest.raises(ValueError, match="indices must lie in"):
-        step(z, ktp, parts(), parts(), np.array([30], np.uint32), bounds, bounds, sigma=10.0, tau=0.1)
+        step(z, parts(), np.array([30], np.uint32), bounds, bounds, sigma=10.0, tau=0.1)
+    with pytest.raises(ValueError, match="indices must be in increasing order"):
+        step(z, parts(), np.array([7, 3], np.uint32), np.zeros(2, np.float32), np.zeros(2, np.float32),
+             sigma=10.0, tau=0.1)
     with pytest.raises(ValueError, match="one bound per index"):
-        step(z, ktp, parts(), parts(), indices, np.zeros(2, np.float32), bounds, sigma=10.0, tau=0.1)
+        step(z, parts(), indices, np.zeros(2, np.float32), bounds, sigma=10.0, tau=0.1)
     with pytest.raises(ValueError, match="sigma must be a finite number > 0"):
-        step(z, ktp, parts(), parts(), indices, bounds, bounds, sigma=float("nan"), tau=0.1)
+        step(z, parts(), indices, bounds, bounds, sigma=float("nan"), tau=0.1)
+    dual = parts()
     with pytest.raises(ValueError, match="not alias"):
-        step(z, z, parts(), parts(), indices, bounds, bounds, sigma=10.0, tau=0.1)
+        step(z, [dual[0], dual[0]], indices, bounds, bounds, sigma=10.0, tau=0.1)
     with pytest.raises(TypeError):  # float64 is not the kernel's float32
-        step(z.astype(np.float64), ktp, parts(), parts(), indices, bounds, bounds, sigma=10.0, tau=0.1)
+        step(z.astype(np.float64), parts(), indices, bounds, bounds, sigma=10.0, tau=0.1)

@@ -114,8 +114,6 @@ def morphological_fill(
 ) -> NDArray[np.float64]: ...
 def l1_tv2_step(
     z: NDArray[np.float32],
-    ktp: NDArray[np.float32],
-    kz: list[NDArray[np.float32]],
     dual: list[NDArray[np.float32]],
     indices: NDArray[np.uint32],
     low: NDArray[np.float32],

@@ -119,8 +119,13 @@ class ScanInput:
 #: the caller does not say. l1-tv2: its stopping test at tol = 2e-4 rather than its 5e-5 (tuned on
 #: Middlebury's 10-20 % patterns) stops after 119-134 iterations instead of 648-731 on drive
 #: 0009's frames 8 and 10 (272 / 227 ms instead of 936 / 896 ms, one core) at RMSE -1 %, MAE
-#: +0.5 %; bench_completion.py gives the figures on every frame.
-CAMERA_PLANE_DEFAULTS: dict[str, dict[str, Any]] = {"l1-tv2": {"tol": 2e-4}}
+#: +0.5 %; bench_completion.py gives the figures on every frame. l1-tv2-diag likewise: on frames
+#: 8 and 9 (devkit scoring) a median of 144 iterations instead of 806 at RMSE 2566 / MAE 624 mm
+#: against 2622 / 624, and 2622 / 622 after 20,000 iterations (``python
+#: benchmarks/bench_completion.py --frames 8,9 --methods
+#: l1-tv2-diag,l1-tv2-diag:tol=5e-5,l1-tv2-diag:tol=1e-7+max_iterations=20000 --repeats 1``): what the
+#: later iterations still lower in the objective does not bring the map nearer the truth.
+CAMERA_PLANE_DEFAULTS: dict[str, dict[str, Any]] = {"l1-tv2": {"tol": 2e-4}, "l1-tv2-diag": {"tol": 2e-4}}
 
 
 def prepare_scan(scene: Scene, *, visibility: bool | None = None, params: dict[str, Any] | None = None) -> ScanInput:

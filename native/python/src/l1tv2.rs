@@ -1,12 +1,12 @@
 //! `l1_tv2_step`: one iteration of the L1-TV2 primal-dual solver of
 //! `sparsescan.reconstruct.l1_tv2` in the kernel (`sparsescan_kernel::l1tv2`), in place on the
-//! solver's float32 arrays, with the GIL released while it runs.
+//! solver's float32 depth and dual, with the GIL released while it runs.
 
 use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use sparsescan_kernel::l1tv2::{pdhg_step, Constraints, Parts};
+use sparsescan_kernel::l1tv2::{pdhg_step, Constraints, Parts, SCRATCH_ROWS};
 
 use crate::kernel_error;
 
@@ -15,18 +15,16 @@ fn contiguous(name: &str) -> PyErr {
 }
 
 /// One iteration of `L1TV2Solver.step` (bit for bit the same iterates): `z` ((H, W), becomes
-/// z'), `ktp` ((H, W), K^T p, becomes K^T p'), `kz` and `dual` (lists of the vertical
-/// (H-2, W), horizontal (H, W-2) and, for "L1-diag", mixed (H-2, W-2) parts, become K z' and p'),
-/// the sample constraints (`indices` flat uint32, `low`, `high` float32) and the steps. Returns
-/// (||K z'||_1, ||z' - z|| / ||z'||), summed in float64.
+/// z'), `dual` (a list of the vertical (H-2, W), horizontal (H, W-2) and, for "L1-diag", mixed
+/// (H-2, W-2) parts, becomes p'), the sample constraints (`indices` flat uint32 in increasing
+/// order, `low`, `high` float32) and the steps. Returns (||K z'||_1, ||z' - z|| / ||z'||), summed
+/// in float64.
 #[pyfunction]
-#[pyo3(signature = (z, ktp, kz, dual, indices, low, high, *, sigma, tau))]
+#[pyo3(signature = (z, dual, indices, low, high, *, sigma, tau))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn l1_tv2_step<'py>(
     py: Python<'py>,
     z: Bound<'py, PyArray2<f32>>,
-    ktp: Bound<'py, PyArray2<f32>>,
-    kz: Vec<Bound<'py, PyArray2<f32>>>,
     dual: Vec<Bound<'py, PyArray2<f32>>>,
     indices: PyReadonlyArray1<'py, u32>,
     low: PyReadonlyArray1<'py, f32>,
@@ -34,10 +32,9 @@ pub(crate) fn l1_tv2_step<'py>(
     sigma: f64,
     tau: f64,
 ) -> PyResult<(f64, f64)> {
-    if !(2..=3).contains(&kz.len()) || kz.len() != dual.len() {
+    if !(2..=3).contains(&dual.len()) {
         return Err(PyValueError::new_err(format!(
-            "kz and dual must each be a list of 2 parts (L1) or 3 (L1-diag); got {} and {}",
-            kz.len(),
+            "dual must be a list of 2 parts (L1) or 3 (L1-diag); got {}",
             dual.len()
         )));
     }
@@ -47,17 +44,10 @@ pub(crate) fn l1_tv2_step<'py>(
         }
     }
     let (height, width) = (z.shape()[0], z.shape()[1]);
-    if ktp.shape() != [height, width] {
-        return Err(PyValueError::new_err(format!("ktp must have z's shape ({height}, {width}); got {:?}", ktp.shape())));
-    }
     let busy = |name: &str| PyValueError::new_err(format!("{name} must be writeable and not alias another argument"));
     let mut z = z.try_readwrite().map_err(|_| busy("z"))?;
-    let mut ktp = ktp.try_readwrite().map_err(|_| busy("ktp"))?;
-    let mut kz = kz.iter().map(|a| a.try_readwrite().map_err(|_| busy("kz"))).collect::<PyResult<Vec<_>>>()?;
     let mut dual = dual.iter().map(|a| a.try_readwrite().map_err(|_| busy("dual"))).collect::<PyResult<Vec<_>>>()?;
     let z = z.as_slice_mut().map_err(|_| contiguous("z"))?;
-    let ktp = ktp.as_slice_mut().map_err(|_| contiguous("ktp"))?;
-    let kz_parts = kz.iter_mut().map(|a| a.as_slice_mut().map_err(|_| contiguous("kz"))).collect::<PyResult<Vec<_>>>()?;
     let dual_parts = dual.iter_mut().map(|a| a.as_slice_mut().map_err(|_| contiguous("dual"))).collect::<PyResult<Vec<_>>>()?;
     let indices = indices.as_slice().map_err(|_| contiguous("indices"))?;
     let low = low.as_slice().map_err(|_| contiguous("low"))?;
@@ -73,11 +63,20 @@ pub(crate) fn l1_tv2_step<'py>(
     if let Some(&bad) = indices.iter().find(|&&i| i as usize >= height * width) {
         return Err(PyValueError::new_err(format!("indices must lie in [0, {}); got {bad}", height * width)));
     }
-    let (kz, dual) = (split(kz_parts), split(dual_parts));
+    if let Some(at) = indices.windows(2).position(|pair| pair[0] > pair[1]) {
+        return Err(PyValueError::new_err(format!(
+            "indices must be in increasing order; index {} ({}) is above the next ({})",
+            at,
+            indices[at],
+            indices[at + 1]
+        )));
+    }
+    let dual = split(dual_parts);
     let constraints = Constraints { indices, low, high };
+    let mut scratch = vec![0.0f32; SCRATCH_ROWS * width];
     let record = py
-        .allow_threads(|| pdhg_step(height, width, z, ktp, kz, dual, &constraints, sigma as f32, tau as f32))
-        .map_err(|e| kernel_error("l1_tv2_step (the shapes of z, kz and dual)", e))?;
+        .allow_threads(|| pdhg_step(height, width, z, dual, &constraints, &mut scratch, sigma as f32, tau as f32))
+        .map_err(|e| kernel_error("l1_tv2_step (the shapes of z and dual)", e))?;
     let relative_change = record.change_squared.sqrt() / record.norm_squared.sqrt().max(1e-30);
     Ok((record.objective, relative_change))
 }

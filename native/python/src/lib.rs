@@ -713,7 +713,7 @@ fn sensor_measure<'py>(
 /// The version of this module's Python interface: what `sparsescan.engine.ABI_VERSION` expects.
 /// Raise both together whenever a function's arguments, results or presence change, so that a
 /// build left over from an older source fails at import instead of misbehaving in a frame.
-const ABI_VERSION: u32 = 2;
+const ABI_VERSION: u32 = 3;
 
 #[pymodule]
 fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {

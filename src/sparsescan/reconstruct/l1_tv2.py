@@ -22,9 +22,11 @@ non-smooth problem is solved by the primal-dual hybrid gradient method of Chambo
 - the primal iterate is feasible at every iteration, so ``objective`` is always the L1 norm of
   TV2 at an admissible depth map, directly comparable with the reference's value;
 - one forward and one adjoint TV2 per iteration, a few passes over the image each; in the Rust
-  kernel (``engine="native"``, the default when built) the whole iteration is four passes, in
-  the same operations in the same order, so the iterates are numpy's bit for bit (0.75-0.83 ms
-  an iteration at 463x370 against 1.1-1.4 ms in numpy, one core).
+  kernel (``engine="native"``, the default when built) the whole iteration is one pass down the
+  rows, in the same operations in the same order, so the iterates are numpy's bit for bit: at
+  1216x352 (a KITTI scan) 0.69 ms an iteration for "L1" and 1.05-1.07 ms for "L1-diag", against
+  1.45-1.48 and 2.41-2.61 ms in numpy, and 1.13 and 1.55 ms in the four-pass kernel before it
+  (``python benchmarks/bench_completion.py --iteration``, one core, the two builds alternated).
 
 It starts from the real-time biharmonic fill of the samples (:mod:`.biharmonic`, about 10 ms
 at 463x370) and a zero dual. The reference starts from linear interpolation; a Delaunay
@@ -109,9 +111,11 @@ class L1TV2Solver:
     needs. ``result()`` returns the float64 estimate with the samples set exactly.
 
     ``engine="native"`` runs each iteration in the Rust kernel (``_native.l1_tv2_step``), in place
-    and operation for operation as ``_step_numpy``, so the iterates are the same bit for bit; the
-    two sums it records (the objective and the relative change) are summed in another order
-    there, so they agree with numpy's to rounding. It needs float32: with another ``dtype``,
+    and operation for operation as ``_step_numpy``, so the iterates (``z`` and ``dual``) are the
+    same bit for bit; it keeps neither K z nor K^T p (``_kz`` and ``_ktp`` are numpy's alone, and
+    stay at their start values there) but forms both from ``z`` and ``dual`` as it goes. The two
+    sums it records (the objective and the relative change) are summed in another order there,
+    so they agree with numpy's to rounding. It needs float32: with another ``dtype``,
     ``engine=None`` runs numpy and ``engine="native"`` is refused.
     """
 
@@ -150,7 +154,11 @@ class L1TV2Solver:
                                  f"got dtype {self._dtype} and {self.z.size} pixels (use engine='numpy')")
             self.engine = "numpy"
         if self.engine == "native":
-            self._indices_u32 = self._indices.astype(np.uint32)
+            # The kernel's one pass down the rows clips each row's samples as it goes: in increasing
+            # order (a stable sort, so that a repeated index keeps its bounds' order).
+            order = np.argsort(self._indices, kind="stable")
+            self._indices_u32 = self._indices[order].astype(np.uint32)
+            self._native_low, self._native_high = self._low[order], self._high[order]
 
     # -- the operator, written into fresh arrays without temporaries ------------------------
     def _forward(self, z: np.ndarray) -> list[np.ndarray]:
@@ -203,8 +211,8 @@ class L1TV2Solver:
         """z <- P_C(z - tau K^T p);  p <- clip(p + sigma K(2 z_new - z), -1, 1)."""
         if self.engine == "native":
             assert _native_step is not None  # resolve_engine checked it
-            self.objective, change = _native_step(self.z, self._ktp, self._kz, self.dual, self._indices_u32,
-                                                  self._low, self._high, sigma=self.sigma, tau=self.tau)
+            self.objective, change = _native_step(self.z, self.dual, self._indices_u32, self._native_low,
+                                                  self._native_high, sigma=self.sigma, tau=self.tau)
         else:
             change = self._step_numpy()
         self.iteration += 1
