@@ -409,6 +409,30 @@ def test_columns_without_a_return_within_reach_keep_the_methods_values():
     assert np.all(extended[:10, 60] == extended[10, 60])
 
 
+@settings(max_examples=40, deadline=None)
+@given(hnp.arrays(np.float64, st.tuples(st.integers(1, 14), st.integers(1, 40)),
+                  elements=st.one_of(st.just(np.nan), st.just(np.nan), st.floats(0.5, 80.0))),
+       st.booleans(), st.booleans(), st.integers(1, 40))
+def test_the_kernel_fills_small_and_holed_images_as_numpy_does(image, blur, extrapolate, first_blank_column):
+    # Widths from 1 (the Gaussian's mirrored ends), columns with no return at all (the fill left
+    # for the end: the nearest column's), holes the 7 x 7 and 31 x 31 fills do not reach.
+    from sparsescan.reconstruct import morphological as module
+
+    if module._native_fill is None:
+        pytest.skip("the native kernel is not built with morphological_fill")
+    image = image.copy()
+    image[:, first_blank_column:] = np.nan
+    known = np.isfinite(image)
+    if not known.any():
+        return
+    indices = np.flatnonzero(known)
+    values = image.ravel()[indices]
+    reference = module.morphological_fill(image.shape, indices, values, blur="gaussian" if blur else "none",
+                                          extrapolate=extrapolate)
+    native = module._native_fill(indices, values, image.shape, extrapolate=extrapolate, blur=blur)
+    np.testing.assert_allclose(native, reference, rtol=1e-6, atol=1e-5)
+
+
 def test_the_kernel_and_numpy_run_the_same_morphological_pipeline():
     from sparsescan.reconstruct import morphological as module
 

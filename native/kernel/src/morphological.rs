@@ -14,7 +14,20 @@
 //! Every loop is bounded by the image size checked first; every buffer is the caller's.
 //!
 //! [`morphological_near_far`] is `surfaces="near-far"`: the same fill with the inversion flipped
-//! (the farther surface wins), and per pixel the nearer fill or the mean of the two.
+//! (the farther surface wins), and per pixel the nearer fill or the mean of the two. The two fills
+//! run side by side (`fill_surfaces`): their hole masks are the same at every step, so what
+//! depends on the mask alone (the rows' hole counts, the columns' topmost filled rows, the columns
+//! left with a hole) is found once for both.
+//!
+//! Maxima and minima are plain comparisons (`larger`, `smaller`), the Gaussian's mirrored row
+//! is a copy with its four end values, and the pixels still empty after the fills are found by
+//! walking only the columns that hold one: on the shared drive's frames 5-14, 24.1 / 21.5 ms ->
+//! 14.4 / 11.2 ms a frame for `blur="gaussian", surfaces="near-far"` and 14.6 / 13.2 -> 7.8 /
+//! 7.3 ms for `blur="gaussian"` (alternated runs at load 3.1-5.5, `python
+//! benchmarks/bench_completion.py --frames 5,6,7,8,9,10,11,12,13,14 --methods
+//! morphological:blur=gaussian+surfaces=near-far,morphological:blur=gaussian --repeats 7`), the
+//! output the same bit for bit on frames 1-18 (both surfaces settings, with and without blur and
+//! extension).
 
 use crate::{need, pixel_count, Error, Result};
 
@@ -55,11 +68,35 @@ enum Order {
 }
 
 impl Order {
+    #[inline(always)]
     fn pick(self, a: f32, b: f32) -> f32 {
         match self {
-            Order::Max => a.max(b),
-            Order::Min => a.min(b),
+            Order::Max => larger(a, b),
+            Order::Min => smaller(a, b),
         }
+    }
+}
+
+/// The larger of two values by one comparison (one `maxps` a vector): the images filtered here
+/// hold no NaN and no -0 (finite samples inverted to values > 0, empty = +0, the covered map 0
+/// or 1), and there it is `f32::max`, whose NaN rule cost three more instructions a vector and
+/// made the filters 28 % of the near-far fill's time (perf, frame 8 of the shared drive).
+#[inline(always)]
+fn larger(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// The smaller of two values by one comparison: `f32::min` here (see [`larger`]).
+#[inline(always)]
+fn smaller(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
     }
 }
 
@@ -71,8 +108,8 @@ fn filter_line(line: &[f32], out: &mut [f32], radius: usize, order: Order, padde
     let len = line.len();
     if radius <= DIRECT_RADIUS {
         match order {
-            Order::Max => shifted_line(line, &mut out[..len], radius, f32::max),
-            Order::Min => shifted_line(line, &mut out[..len], radius, f32::min),
+            Order::Max => shifted_line(line, &mut out[..len], radius, larger),
+            Order::Min => shifted_line(line, &mut out[..len], radius, smaller),
         }
         return;
     }
@@ -140,8 +177,9 @@ fn box_filter(image: &[f32], out: &mut [f32], temp: &mut [f32], h: usize, w: usi
     }
     for r in 0..h {
         let target = &mut out[r * w..(r + 1) * w];
-        target.copy_from_slice(&temp[r * w..(r + 1) * w]);
-        for rr in r.saturating_sub(radius)..(r + radius + 1).min(h) {
+        let (low, high) = (r.saturating_sub(radius), (r + radius + 1).min(h));
+        target.copy_from_slice(&temp[low * w..(low + 1) * w]);
+        for rr in low + 1..high {
             for (o, &v) in target.iter_mut().zip(&temp[rr * w..(rr + 1) * w]) {
                 *o = order.pick(*o, v);
             }
@@ -154,41 +192,43 @@ fn dilate_cross(image: &[f32], out: &mut [f32], h: usize, w: usize) {
     for r in 0..h {
         let row = &image[r * w..(r + 1) * w];
         let target = &mut out[r * w..(r + 1) * w];
-        shifted_line(row, target, 1, f32::max);
+        shifted_line(row, target, 1, larger);
         if r > 0 {
             for (o, &v) in target.iter_mut().zip(&image[(r - 1) * w..r * w]) {
-                *o = o.max(v);
+                *o = larger(*o, v);
             }
         }
         if r + 1 < h {
             for (o, &v) in target.iter_mut().zip(&image[(r + 1) * w..(r + 2) * w]) {
-                *o = o.max(v);
+                *o = larger(*o, v);
             }
         }
     }
 }
 
-/// The empty pixels (<= 0) of `image` take the (2 r + 1)-box dilation's value. Only the rows
-/// that hold an empty pixel are filtered down the columns, and only the rows within `radius` of
-/// one along them (`dilated` holds the row pass), so a few holes cost a few rows.
-fn fill_empty(image: &mut [f32], dilated: &mut [f32], h: usize, w: usize, radius: usize, lines: &mut [f32]) {
+/// Per row of `image` (h x w), its count of empty pixels (<= 0) into `holes` (exact in f32 below
+/// 2^24); whether there is any.
+fn count_holes(image: &[f32], h: usize, w: usize, holes: &mut [f32]) -> bool {
+    let mut any = false;
+    for (count, row) in holes[..h].iter_mut().zip(image.chunks_exact(w)) {
+        let empty = row.iter().filter(|&&v| v <= 0.0).count();
+        *count = empty as f32;
+        any |= empty > 0;
+    }
+    any
+}
+
+/// The empty pixels (<= 0) of `image`, counted per row in `holes` ([`count_holes`]), take the
+/// (2 r + 1)-box dilation's value. Only the rows that hold an empty pixel are filtered down the
+/// columns, and only the rows within `radius` of one along them (`dilated` holds the row pass),
+/// so a few holes cost a few rows. `lines` holds three line buffers and a row.
+fn fill_empty(image: &mut [f32], dilated: &mut [f32], h: usize, w: usize, radius: usize, holes: &[f32],
+              lines: &mut [f32]) {
     let span = line_len(h, w);
     let (padded, rest) = lines.split_at_mut(span);
     let (forward, rest) = rest.split_at_mut(span);
     let (backward, rest) = rest.split_at_mut(span);
-    // Per row: its count of empty pixels (in the fourth line buffer, h <= span values, exact in
-    // f32 below 2^24); the fifth holds a row's column pass.
-    let (holes, rest) = rest.split_at_mut(span);
     let column_max = &mut rest[..w];
-    let mut any = false;
-    for r in 0..h {
-        let empty = image[r * w..(r + 1) * w].iter().filter(|&&v| v <= 0.0).count();
-        holes[r] = empty as f32;
-        any |= empty > 0;
-    }
-    if !any {
-        return;
-    }
     let near = |r: usize, holes: &[f32]| holes[r.saturating_sub(radius)..(r + radius + 1).min(h)].iter().any(|&x| x > 0.0);
     for r in 0..h {
         if near(r, holes) {
@@ -208,7 +248,7 @@ fn fill_empty(image: &mut [f32], dilated: &mut [f32], h: usize, w: usize, radius
             column_max.copy_from_slice(&dilated[low * w..(low + 1) * w]);
             for rr in low + 1..high {
                 for (o, &v) in column_max.iter_mut().zip(&dilated[rr * w..(rr + 1) * w]) {
-                    *o = o.max(v);
+                    *o = larger(*o, v);
                 }
             }
             for (o, &v) in image[r * w..(r + 1) * w].iter_mut().zip(column_max.iter()) {
@@ -224,7 +264,7 @@ fn fill_empty(image: &mut [f32], dilated: &mut [f32], h: usize, w: usize, radius
             }
             let mut best = 0.0f32;
             for rr in low..high {
-                best = best.max(dilated[rr * w + c]);
+                best = larger(best, dilated[rr * w + c]);
             }
             image[r * w + c] = best;
         }
@@ -262,8 +302,13 @@ fn gaussian_rows(src: &[f32], dst: &mut [f32], h: usize, w: usize, line: &mut [f
     let taps = weights.map(|weight| weight as f32);
     for r in 0..h {
         let row = &src[r * w..(r + 1) * w];
-        for (k, slot) in line[..w + 2 * GAUSSIAN_RADIUS].iter_mut().enumerate() {
-            *slot = row[mirror(k as isize - GAUSSIAN_RADIUS as isize, w)];
+        // The row mirrored at both ends: a copy, and 2 r values by `mirror` (per value it costs a
+        // remainder, which over the whole row was 5 % of the near-far fill's time).
+        let padded = &mut line[..w + 2 * GAUSSIAN_RADIUS];
+        padded[GAUSSIAN_RADIUS..GAUSSIAN_RADIUS + w].copy_from_slice(row);
+        for k in 0..GAUSSIAN_RADIUS {
+            padded[k] = row[mirror(k as isize - GAUSSIAN_RADIUS as isize, w)];
+            padded[GAUSSIAN_RADIUS + w + k] = row[mirror((w + k) as isize, w)];
         }
         let target = &mut dst[r * w..(r + 1) * w];
         target.fill(0.0);
@@ -292,7 +337,8 @@ pub fn morphological_fill(height: usize, width: usize, indices: &[u32], values: 
     let (second, rest) = rest.split_at_mut(n);
     let (temp, lines) = rest.split_at_mut(n);
     let (low, high) = value_range(values);
-    fill_surface(h, w, indices, values, extrapolate, true, image, second, temp, lines);
+    fill_surfaces(h, w, indices, values, extrapolate, &mut [Surface { image: &mut *image, nearer: true }], second, temp,
+                  lines);
     if blur {
         gaussian(image, temp, h, w, lines, &GAUSSIAN_WEIGHTS);
     }
@@ -329,8 +375,8 @@ pub fn morphological_near_far(height: usize, width: usize, indices: &[u32], valu
     let (second, rest) = rest.split_at_mut(n);
     let (temp, lines) = rest.split_at_mut(n);
     let (low, high) = value_range(values);
-    fill_surface(h, w, indices, values, extrapolate, true, near, second, temp, lines);
-    fill_surface(h, w, indices, values, extrapolate, false, far, second, temp, lines);
+    let mut surfaces = [Surface { image: &mut *near, nearer: true }, Surface { image: &mut *far, nearer: false }];
+    fill_surfaces(h, w, indices, values, extrapolate, &mut surfaces, second, temp, lines);
     second.fill(0.0);
     for (&i, &v) in indices.iter().zip(values) {
         let i = i as usize;
@@ -381,93 +427,218 @@ fn gaussian(image: &mut [f32], temp: &mut [f32], h: usize, w: usize, lines: &mut
     gaussian_rows(temp, image, h, w, lines, weights);
 }
 
-/// Steps 1-6 of the module notes into `image` as depth (float32): with the nearer surface
-/// winning where two meet (`nearer`, the paper's inversion `d_max - z`) or the farther
+/// One surface of [`fill_surfaces`]: its image and which surface wins where two meet.
+struct Surface<'a> {
+    image: &'a mut [f32],
+    nearer: bool,
+}
+
+/// Steps 1-6 of the module notes into each surface's image as depth (float32): with the nearer
+/// surface winning where two meet (`nearer`, the paper's inversion `d_max - z`) or the farther
 /// (`z - d_min`, `d_min` as far below the nearest return as `d_max` lies above the farthest).
+///
+/// The surfaces are filled side by side: every value a fill writes is above zero (at least the
+/// margin), so which pixels are empty after each step depends on the samples' positions alone,
+/// the same for every surface; the per-row hole counts, each column's topmost filled row and
+/// the test for pixels left empty are taken once, on the first surface, for all of them.
 #[allow(clippy::too_many_arguments)]
-fn fill_surface(h: usize, w: usize, indices: &[u32], values: &[f64], extrapolate: bool, nearer: bool,
-                image: &mut [f32], second: &mut [f32], temp: &mut [f32], lines: &mut [f32]) {
+fn fill_surfaces(h: usize, w: usize, indices: &[u32], values: &[f64], extrapolate: bool, surfaces: &mut [Surface<'_>],
+                 second: &mut [f32], temp: &mut [f32], lines: &mut [f32]) {
     let (low, high) = value_range(values);
     let span = high.abs().max(high - low) * 0.25;
     let margin = if span > 0.0 { span } else { 1.0 };
-    let (reference, sign) = if nearer { (high + margin, -1.0) } else { (low - margin, 1.0) };
-    image.iter_mut().for_each(|v| *v = 0.0);
-    for (&i, &v) in indices.iter().zip(values) {
-        image[i as usize] = (sign * (v - reference)) as f32;
+    let frame = |nearer: bool| if nearer { (high + margin, -1.0) } else { (low - margin, 1.0) };
+    for surface in surfaces.iter_mut() {
+        let (reference, sign) = frame(surface.nearer);
+        let image = &mut *surface.image;
+        image.iter_mut().for_each(|v| *v = 0.0);
+        for (&i, &v) in indices.iter().zip(values) {
+            image[i as usize] = (sign * (v - reference)) as f32;
+        }
+        // The 5 x 5 diamond: the 3 x 3 cross twice.
+        dilate_cross(image, second, h, w);
+        dilate_cross(second, image, h, w);
+        // The closing: a 5 x 5 dilation, then a 5 x 5 erosion.
+        box_filter(image, second, temp, h, w, 2, Order::Max, lines);
+        box_filter(second, image, temp, h, w, 2, Order::Min, lines);
     }
-    // The 5 x 5 diamond: the 3 x 3 cross twice.
-    dilate_cross(image, second, h, w);
-    dilate_cross(second, image, h, w);
-    // The closing: a 5 x 5 dilation, then a 5 x 5 erosion.
-    box_filter(image, second, temp, h, w, 2, Order::Max, lines);
-    box_filter(second, image, temp, h, w, 2, Order::Min, lines);
-    fill_empty(image, second, h, w, 3, lines);
+    let (holes, fill_lines) = lines.split_at_mut(line_len(h, w));
+    let fill_all = |surfaces: &mut [Surface<'_>], second: &mut [f32], radius: usize, holes: &mut [f32],
+                    fill_lines: &mut [f32]| {
+        if count_holes(surfaces[0].image, h, w, holes) {
+            for surface in surfaces.iter_mut() {
+                fill_empty(surface.image, second, h, w, radius, holes, fill_lines);
+            }
+        }
+    };
+    fill_all(surfaces, second, 3, holes, fill_lines);
     if extrapolate {
-        // Each column's topmost filled row, found row by row: its value in `temp`, its row (as
-        // f32, exact below 2^24) in `second`.
-        let tops = &mut temp[..w];
+        // Each column's topmost filled row (as f32, exact below 2^24) in `second`, found row by
+        // row; then per surface the value there (in `temp`) up the column above it.
         let rows_seen = &mut second[..w];
-        tops.fill(0.0);
         rows_seen.fill(-1.0);
-        for r in 0..h {
-            for ((t, seen), &v) in tops.iter_mut().zip(rows_seen[..w].iter_mut()).zip(&image[r * w..(r + 1) * w]) {
+        for (r, row) in surfaces[0].image.chunks_exact(w).enumerate() {
+            for (seen, &v) in rows_seen.iter_mut().zip(row) {
                 if *seen < 0.0 && v > 0.0 {
                     *seen = r as f32;
-                    *t = v;
                 }
             }
         }
-        for r in 0..h {
-            for ((o, &t), &seen) in image[r * w..(r + 1) * w].iter_mut().zip(tops.iter()).zip(rows_seen[..w].iter()) {
-                if (r as f32) < seen {
-                    *o = t;
+        let tops = &mut temp[..w];
+        for surface in surfaces.iter_mut() {
+            let image = &mut *surface.image;
+            for (c, (t, &seen)) in tops.iter_mut().zip(rows_seen.iter()).enumerate() {
+                *t = if seen < 0.0 { 0.0 } else { image[seen as usize * w + c] };
+            }
+            for r in 0..h {
+                for ((o, &t), &seen) in image[r * w..(r + 1) * w].iter_mut().zip(tops.iter()).zip(rows_seen.iter()) {
+                    if (r as f32) < seen {
+                        *o = t;
+                    }
                 }
             }
         }
     }
-    fill_empty(image, second, h, w, MAX_RADIUS, lines);
-    // Still empty: the nearest filled pixel of the column (the upper on a tie), else of the row.
-    if image.iter().any(|&v| v <= 0.0) {
-        // Two sweeps of whole rows: from the bottom, each empty pixel takes the nearest filled
-        // value below it and keeps its distance (in `second`; f32, exact below 2^24); from the
-        // top, the nearest above replaces it where it is as near or nearer. `temp` holds the
-        // first sweep's input, `lines` the per-column state (value, row) of a sweep.
-        temp.copy_from_slice(image);
-        let (column_value, rest) = lines.split_at_mut(w);
-        let column_row = &mut rest[..w];
-        column_row.fill(-1.0);
-        column_value.fill(0.0);
+    fill_all(surfaces, second, MAX_RADIUS, holes, fill_lines);
+    let holed = &mut temp[..w];
+    let left_empty = holed_columns(surfaces[0].image, w, holed);
+    for surface in surfaces.iter_mut() {
+        let (reference, sign) = frame(surface.nearer);
+        let image = &mut *surface.image;
+        if left_empty {
+            // (`holed` is marked again for each surface: the same marks.)
+            fill_left_empty(image, h, w, holed, second);
+        }
+        for v in image.iter_mut() {
+            *v = (reference + sign * f64::from(*v)) as f32;
+        }
+    }
+}
+
+/// The pixels still empty after the fills (`holed`, per column: 1 where it holds one, as
+/// [`holed_columns`] found): the nearest filled pixel of the column (the upper on a tie), else of
+/// the row (the left on a tie), the sources being the pixels filled before this step. Walks
+/// only the columns with a hole (usually a few: the image's lower corners) and, for the second
+/// rule, only the columns with no filled pixel at all (marked 2 in `holed` on the way);
+/// `distance` (h values) holds a column's distance to the nearest filled pixel below each of its
+/// empty pixels (f32, exact below 2^24), and -1 at a filled one.
+fn fill_left_empty(image: &mut [f32], h: usize, w: usize, holed: &mut [f32], distance: &mut [f32]) {
+    const ALL_EMPTY: f32 = 2.0;
+    let distance = &mut distance[..h];
+    let mut any_all_empty = false;
+    for c in 0..w {
+        if holed[c] <= 0.0 {
+            continue;
+        }
+        // From the bottom: each empty pixel takes the nearest filled value below; then from the
+        // top, the nearest above where it is as near or nearer.
+        let mut below: Option<(usize, f32)> = None;
         for r in (0..h).rev() {
-            let source = &temp[r * w..(r + 1) * w];
-            let target = &mut image[r * w..(r + 1) * w];
-            let distance = &mut second[r * w..(r + 1) * w];
+            let slot = &mut image[r * w + c];
+            if *slot > 0.0 {
+                below = Some((r, *slot));
+                distance[r] = -1.0;
+            } else if let Some((row, value)) = below {
+                *slot = value;
+                distance[r] = (row - r) as f32;
+            } else {
+                distance[r] = f32::INFINITY;
+            }
+        }
+        if below.is_none() {
+            holed[c] = ALL_EMPTY;
+            any_all_empty = true;
+            continue;
+        }
+        let mut above: Option<(usize, f32)> = None;
+        for r in 0..h {
+            let slot = &mut image[r * w + c];
+            if distance[r] < 0.0 {
+                above = Some((r, *slot));
+            } else if let Some((row, value)) = above {
+                if (r - row) as f32 <= distance[r] {
+                    *slot = value;
+                }
+            }
+        }
+    }
+    if !any_all_empty {
+        return;
+    }
+    // A column with no filled pixel stays empty through the above; its pixels take those of
+    // the nearest column that had one (all filled now), the left on a tie.
+    for c in 0..w {
+        if holed[c] != ALL_EMPTY {
+            continue;
+        }
+        let has_source = |k: usize| holed[k] != ALL_EMPTY;
+        let source = (1..w).find_map(|d| {
+            if c >= d && has_source(c - d) {
+                Some(c - d)
+            } else if c + d < w && has_source(c + d) {
+                Some(c + d)
+            } else {
+                None
+            }
+        });
+        if let Some(source) = source {
+            for r in 0..h {
+                image[r * w + c] = image[r * w + source];
+            }
+        }
+    }
+}
+
+/// Per column of `image` (h x w): 1 where it holds an empty pixel (<= 0), else 0, into `holed`;
+/// whether any column does.
+fn holed_columns(image: &[f32], w: usize, holed: &mut [f32]) -> bool {
+    let holed = &mut holed[..w];
+    holed.fill(0.0);
+    for row in image.chunks_exact(w) {
+        for (flag, &v) in holed.iter_mut().zip(row) {
+            if v <= 0.0 {
+                *flag = 1.0;
+            }
+        }
+    }
+    holed.iter().any(|&flag| flag > 0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The still-empty fill as whole-image sweeps (what ran before [`fill_left_empty`]): from the
+    /// bottom and from the top over every column, then the nearest filled pixel of the row.
+    fn fill_left_empty_by_sweeps(image: &mut [f32], h: usize, w: usize) {
+        let temp = image.to_vec();
+        let mut distance = vec![0f32; h * w];
+        let (mut column_value, mut column_row) = (vec![0f32; w], vec![-1f32; w]);
+        for r in (0..h).rev() {
             for c in 0..w {
-                if source[c] > 0.0 {
-                    column_value[c] = source[c];
+                if temp[r * w + c] > 0.0 {
+                    column_value[c] = temp[r * w + c];
                     column_row[c] = r as f32;
                 } else if column_row[c] >= 0.0 {
-                    target[c] = column_value[c];
-                    distance[c] = column_row[c] - r as f32;
+                    image[r * w + c] = column_value[c];
+                    distance[r * w + c] = column_row[c] - r as f32;
                 } else {
-                    distance[c] = f32::INFINITY;
+                    distance[r * w + c] = f32::INFINITY;
                 }
             }
         }
         column_row.fill(-1.0);
         for r in 0..h {
-            let source = &temp[r * w..(r + 1) * w];
-            let target = &mut image[r * w..(r + 1) * w];
-            let distance = &second[r * w..(r + 1) * w];
             for c in 0..w {
-                if source[c] > 0.0 {
-                    column_value[c] = source[c];
+                if temp[r * w + c] > 0.0 {
+                    column_value[c] = temp[r * w + c];
                     column_row[c] = r as f32;
-                } else if column_row[c] >= 0.0 && r as f32 - column_row[c] <= distance[c] {
-                    target[c] = column_value[c];
+                } else if column_row[c] >= 0.0 && r as f32 - column_row[c] <= distance[r * w + c] {
+                    image[r * w + c] = column_value[c];
                 }
             }
         }
-        temp.copy_from_slice(image);
+        let temp = image.to_vec();
         for r in 0..h {
             for c in 0..w {
                 if temp[r * w + c] > 0.0 {
@@ -486,14 +657,33 @@ fn fill_surface(h: usize, w: usize, indices: &[u32], values: &[f64], extrapolate
             }
         }
     }
-    for v in image.iter_mut() {
-        *v = (reference + sign * f64::from(*v)) as f32;
-    }
-}
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+    #[test]
+    fn the_column_walks_fill_what_the_whole_image_sweeps_filled() {
+        let mut seed = 11u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 33) as usize
+        };
+        for case in 0..200 {
+            let (h, w) = (1 + next() % 9, 1 + next() % 13);
+            // Some columns wholly empty, the rest filled at random (ties included).
+            let empty_columns: Vec<bool> = (0..w).map(|_| next() % 3 == 0).collect();
+            let mut image: Vec<f32> = (0..h * w)
+                .map(|i| if empty_columns[i % w] || next() % 2 == 0 { 0.0 } else { 1.0 + (next() % 50) as f32 })
+                .collect();
+            if image.iter().all(|&v| v <= 0.0) {
+                image[next() % (h * w)] = 3.0;
+            }
+            let mut expected = image.clone();
+            fill_left_empty_by_sweeps(&mut expected, h, w);
+            let (mut holed, mut distance) = (vec![0f32; w], vec![0f32; h]);
+            if holed_columns(&image, w, &mut holed) {
+                fill_left_empty(&mut image, h, w, &mut holed, &mut distance);
+            }
+            assert_eq!(image, expected, "case {case}: {h} x {w}");
+        }
+    }
 
     #[test]
     fn the_gaussian_weights_are_the_normalised_exponentials() {

@@ -68,6 +68,7 @@ from ..limits import MAX_SOLVER_ITERATIONS
 from ..acquisition import Acquisition
 from ..engine import ENGINES, native_function, resolve_engine
 from ..options import OptionsRecord, option
+from .interpolate import returned_samples
 from .multigrid import block_sums, harmonic_fill, repeated_blocks
 from .reconstructor import Reconstructor
 from .result import ReconstructionInfo
@@ -279,25 +280,6 @@ def has_sparse_regions(shape: tuple[int, int], indices: np.ndarray) -> bool:
     return sparse_tile_share(shape, indices) > 0.0
 
 
-def _returned_samples(acquisition: Acquisition) -> tuple[np.ndarray, np.ndarray]:
-    """Indices and values with an echo, checked in O(samples): no sorting, no hashing."""
-    if not isinstance(acquisition, Acquisition):
-        raise TypeError(f"acquisition must be a sparsescan Acquisition; got {type(acquisition).__name__}")
-    keep = np.isfinite(acquisition.values)
-    indices, values = acquisition.indices[keep], acquisition.values[keep]
-    if indices.size == 0:
-        raise ValueError("acquisition has no returned sample (every value is NaN or there are none): "
-                         "nothing to reconstruct from")
-    if indices.min() < 0 or indices.max() >= acquisition.size:
-        raise ValueError(f"acquisition indices must lie in [0, {acquisition.size}); got range "
-                         f"[{indices.min()}, {indices.max()}]")
-    seen = np.zeros(acquisition.size, dtype=bool)
-    seen[indices] = True
-    if np.count_nonzero(seen) != indices.size:
-        raise ValueError("acquisition indices must not repeat a pixel")
-    return indices, values
-
-
 @dataclass(frozen=True)
 class BiharmonicOptions(OptionsRecord):
     """The options of :func:`biharmonic` (``"biharmonic"``): its signature's defaults are these."""
@@ -348,7 +330,7 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = Bih
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable or None; got {type(callback).__name__}")
     start = time.perf_counter()
-    indices, values = _returned_samples(acquisition)
+    indices, values = returned_samples(acquisition)
     # Every measured position counts, no-returns included: a region the sensor saw but got no
     # echo from has no truth to score either, so it is not a hole to fill well.
     harmonic = holes == "auto" and has_sparse_regions(acquisition.shape, acquisition.indices)

@@ -87,20 +87,24 @@ def clear_pattern_cache() -> None:
 
 
 def returned_samples(acquisition: Acquisition) -> tuple[np.ndarray, np.ndarray]:
-    """Flat indices and values of the samples that came back with an echo."""
+    """Flat indices and values of the samples that came back with an echo, checked in
+    O(samples) with a pixel bitmap: no sorting, no hashing (``np.unique`` cost 1.3-3.5 ms on a
+    KITTI scan's 17,000 returns, a sixth of the real-time ``morphological``'s frame)."""
     if not isinstance(acquisition, Acquisition):
         raise TypeError(f"acquisition must be a sparsescan Acquisition; got {type(acquisition).__name__}")
     keep = np.isfinite(acquisition.values)
-    indices = acquisition.indices[keep]
-    if indices.size and (indices.min() < 0 or indices.max() >= acquisition.size):
-        raise ValueError(f"acquisition indices must lie in [0, {acquisition.size}); got range "
-                         f"[{indices.min()}, {indices.max()}]")
+    indices, values = acquisition.indices[keep], acquisition.values[keep]
     if indices.size == 0:
         raise ValueError("acquisition has no returned sample (every value is NaN or there are none): "
                          "nothing to reconstruct from")
-    if np.unique(indices).size != indices.size:
+    if indices.min() < 0 or indices.max() >= acquisition.size:
+        raise ValueError(f"acquisition indices must lie in [0, {acquisition.size}); got range "
+                         f"[{indices.min()}, {indices.max()}]")
+    seen = np.zeros(acquisition.size, dtype=bool)
+    seen[indices] = True
+    if np.count_nonzero(seen) != indices.size:
         raise ValueError("acquisition indices must not repeat a pixel")
-    return indices, acquisition.values[keep]
+    return indices, values
 
 
 def sample_pattern(acquisition: Acquisition) -> SamplePattern:
