@@ -273,6 +273,17 @@ def test_large_holes_are_detected_and_filled_harmonically():
                                                                                  "biharmonic")
     with pytest.raises(ValueError, match="holes"):
         biharmonic(acquisition(shape, half, values), holes="always")
+    # The hole fill stops at the residual asked for: a looser one, in fewer steps, not as near.
+    for engine in ("numpy", resolve_engine(None)):
+        tight = biharmonic(acquisition(shape, half, values), engine=engine)
+        loose = biharmonic(acquisition(shape, half, values), engine=engine, hole_tolerance=1e-2)
+        assert loose[1].options["residual"] <= 1e-2 < tight[1].options["hole_tolerance"] * 1e4
+        assert tight[1].options["residual"] <= 1e-5
+        assert loose[1].options["multigrid_steps"] < tight[1].options["multigrid_steps"]
+        assert 0 < np.abs(loose[0] - tight[0]).max() < 0.1
+    for bad in (0.0, 1.0, -1e-3):
+        with pytest.raises(ValueError, match="hole_tolerance"):
+            biharmonic(acquisition(shape, half, values), hole_tolerance=bad)
 
 
 def test_a_sparse_region_without_an_empty_tile_is_detected():

@@ -226,8 +226,8 @@ def biharmonic_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndar
 
 
 def _harmonic_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarray, iterations: int,
-                   engine: str) -> tuple[np.ndarray, dict, str]:
-    """The harmonic interpolant, to ``HOLE_TOLERANCE``, by the multigrid-preconditioned CG, which
+                   engine: str, tolerance: float = HOLE_TOLERANCE) -> tuple[np.ndarray, dict, str]:
+    """The harmonic interpolant, to ``tolerance``, by the multigrid-preconditioned CG, which
     converges at a rate that no hole's width slows. Returns the map, diagnostics and the engine
     that ran.
 
@@ -240,7 +240,7 @@ def _harmonic_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarr
     numpy reference keeps the cascade's start: there a CG step (~25 ms) costs more than the cascade.
     The native diagnostics have no ``levels``: no cascade ran."""
     if engine == "native" and _native_harmonic is not None:
-        dense, steps, relative = _native_harmonic(indices, values, shape, tolerance=HOLE_TOLERANCE,
+        dense, steps, relative = _native_harmonic(indices, values, shape, tolerance=tolerance,
                                                   max_iterations=HOLE_MAX_STEPS)
         return dense, {"residual": relative, "multigrid_steps": steps}, "native"
     first, cascade = biharmonic_fill(shape, indices, values, iterations=iterations, order=1)
@@ -249,7 +249,7 @@ def _harmonic_fill(shape: tuple[int, int], indices: np.ndarray, values: np.ndarr
     known = np.zeros(shape[0] * shape[1])
     known[indices] = values
     dense, steps, relative = harmonic_fill(known.reshape(shape), constrained.reshape(shape),
-                                           tolerance=HOLE_TOLERANCE, max_iterations=HOLE_MAX_STEPS,
+                                           tolerance=tolerance, max_iterations=HOLE_MAX_STEPS,
                                            start=first)
     # The samples are exact measurements: bit for bit.
     dense.ravel()[indices] = values
@@ -296,11 +296,14 @@ class BiharmonicOptions(OptionsRecord):
     holes: str = option("auto", check="choice", choices=HOLE_FILLS,
                         help="auto: a pattern with large empty regions (edge-hugging, the oracle's) "
                              "is filled harmonically; off: always biharmonic.")
+    hole_tolerance: float = option(HOLE_TOLERANCE, check="fraction",
+                                   help="Relative residual at which the harmonic hole fill stops.")
 
 
 def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = BiharmonicOptions.iterations,
                edge: float | None = BiharmonicOptions.edge, engine: str | None = BiharmonicOptions.engine,
-               holes: str = BiharmonicOptions.holes) -> tuple[np.ndarray, ReconstructionInfo]:
+               holes: str = BiharmonicOptions.holes,
+               hole_tolerance: float = BiharmonicOptions.hole_tolerance) -> tuple[np.ndarray, ReconstructionInfo]:
     """The smoothest surface through the samples (discrete biharmonic), by a coarse-to-fine CG.
 
     Parameters
@@ -321,12 +324,18 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = Bih
         extension has it, else in numpy (from the cascade's first-order fill with
         ``iterations`` steps per level); the info's ``engine`` says which ran. A second-order
         energy carries the slopes at the edges deep into such holes. "off": always biharmonic.
+    hole_tolerance: the relative residual, in (0, 1), at which that harmonic fill stops
+        (``HOLE_TOLERANCE`` by default; a start for an iterative method needs less, see
+        :mod:`.l1_tv2`).
     """
     iterations = check_positive_int(iterations, name="iterations", maximum=MAX_SOLVER_ITERATIONS)
     if edge is not None:
         edge = check_positive_real(edge, name="edge")
     engine = resolve_engine(engine)
     check_choice(holes, name="holes", choices=HOLE_FILLS)
+    hole_tolerance = check_positive_real(hole_tolerance, name="hole_tolerance")
+    if hole_tolerance >= 1.0:
+        raise ValueError(f"hole_tolerance must be in (0, 1); got {hole_tolerance!r}")
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable or None; got {type(callback).__name__}")
     start = time.perf_counter()
@@ -336,7 +345,8 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = Bih
     harmonic = holes == "auto" and has_sparse_regions(acquisition.shape, acquisition.indices)
     ran = engine
     if harmonic:
-        dense, diagnostics, ran = _harmonic_fill(acquisition.shape, indices, values, iterations, engine)
+        dense, diagnostics, ran = _harmonic_fill(acquisition.shape, indices, values, iterations, engine,
+                                                 hole_tolerance)
     elif engine == "native":
         assert _native_fill is not None  # resolve_engine gives "native" only when the kernel is built
         dense, levels, residual = _native_fill(indices, values, acquisition.shape, iterations=iterations, edge=edge)
@@ -349,7 +359,7 @@ def biharmonic(acquisition: Acquisition, *, callback=None, iterations: int = Bih
     info = ReconstructionInfo(
         method="biharmonic", iterations=iterations, objective=None, wall_s=wall, converged=True,
         options={"iterations": iterations, "edge": edge, "engine": ran,
-                 "holes": holes, "fill": "harmonic" if harmonic else "biharmonic",
+                 "holes": holes, "hole_tolerance": hole_tolerance, "fill": "harmonic" if harmonic else "biharmonic",
                  "samples_used": int(indices.size), **diagnostics},
     )
     return dense, info

@@ -28,7 +28,8 @@ non-smooth problem is solved by the primal-dual hybrid gradient method of Chambo
   1.45-1.48 and 2.41-2.61 ms in numpy, and 1.13 and 1.55 ms in the four-pass kernel before it
   (``python benchmarks/bench_completion.py --iteration``, one core, the two builds alternated).
 
-It starts from the real-time biharmonic fill of the samples (:mod:`.biharmonic`, about 10 ms
+It starts from the real-time biharmonic fill of the samples (:mod:`.biharmonic`, its harmonic
+hole fill, where the pattern takes one, stopped at :data:`START_HOLE_TOLERANCE`; about 10 ms
 at 463x370) and a zero dual. The reference starts from linear interpolation; a Delaunay
 triangulation of 10^4 samples costs 0.3-0.5 s, more than the iterations after it, and the
 smoother start ends no worse (knn, Art and Moebius at xi = 0.1 / 0.2: PSNR +0.03 to +0.36 dB,
@@ -81,6 +82,14 @@ TV2_NORM_SQUARED = 32.0
 #: against "l1-tv2 tol=2e-5").
 DEFAULT_TOL = 5e-5
 DEFAULT_MAX_ITERATIONS = 2000
+#: The residual at which the start's harmonic hole fill stops (where the pattern takes one, a
+#: camera plane's): 1e-3 rather than biharmonic's own 1e-5 takes 8 multigrid steps instead of 13
+#: (a third of the start's time) and leaves the iterations and the result where they were: on
+#: drive 0009's frames 8-9 and the object frame, medians of 126 / 144 iterations ("L1" /
+#: "L1-diag") and 236 / 261 on the object frame against 236 / 260, RMSE within 1 mm (``python
+#: benchmarks/bench_completion.py --frames 8,9 --methods l1-tv2,l1-tv2-diag --repeats 1``, run
+#: before and after).
+START_HOLE_TOLERANCE = 1e-3
 #: The dual step (the primal one is 1 / (32 sigma)). Chosen by measurement on Middlebury (Art at
 #: 10 % and 20 %, random, k-NN and grid patterns; Moebius k-NN 10 %) among 5, 10, 20 and 30: the
 #: one whose PSNR settles soonest over both variants.
@@ -330,7 +339,7 @@ def l1_tv2(acquisition: Acquisition, *, variant: str = "L1", epsilon: float = L1
     if initial is None:
         scaled = Acquisition(shape=acquisition.shape, indices=pattern.indices, values=pattern.values / peak,
                              stages=(), sampler=acquisition.sampler, ratio_target=acquisition.ratio_target)
-        initial = biharmonic(scaled)[0] * peak
+        initial = biharmonic(scaled, hole_tolerance=START_HOLE_TOLERANCE)[0] * peak
     else:
         initial = np.asarray(initial, dtype=np.float64)
         if initial.shape != acquisition.shape:
