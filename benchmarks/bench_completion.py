@@ -25,7 +25,7 @@
    their ratio.
 
 One core (thread counts pinned before numpy loads). ``--quick``: frames 8-10, one repeat,
-l1-tv2 capped at 100 iterations. Ratios to the baseline are printed in the same table.
+l1-tv2 and l1-tv2-diag capped at 100 iterations. Ratios to the baseline are printed in the same table.
 """
 
 from __future__ import annotations
@@ -59,7 +59,8 @@ BASELINE = "morphological"
 #: A method is NAME[:OPTION=VALUE[+...]][/raw]; /raw turns the real-scan steps off (no visibility
 #: step, the method's own extrapolation above the top).
 METHODS = ("morphological", "morphological:blur=gaussian", "morphological:blur=gaussian+surfaces=near-far",
-           "biharmonic", "linear", "nearest", "l1-tv2", "morphological/raw", "biharmonic/raw", "linear/raw", "l1-tv2/raw")
+           "biharmonic", "linear", "cubic", "nearest", "l1-tv2", "l1-tv2-diag", "morphological/raw", "biharmonic/raw",
+           "linear/raw", "l1-tv2/raw", "l1-tv2-diag/raw")
 DRIVE = Path("kitti/raw/2011_09_26/2011_09_26_drive_0009_sync")
 FRAMES = tuple(range(5, 15))
 QUICK_FRAMES = (8, 9, 10)
@@ -82,7 +83,7 @@ def parse_method(spec, l1_iterations):
     name, _, text = spec.partition(":")
     options = {key: _option_value(value) for key, value in
                (item.split("=", 1) for item in filter(None, text.split("+")))}
-    if name == "l1-tv2" and l1_iterations:
+    if name in ("l1-tv2", "l1-tv2-diag") and l1_iterations:
         options["max_iterations"] = l1_iterations
     steps = {"visibility": False, "above_top": "method"} if raw else {}
     return name, options, steps
@@ -248,7 +249,8 @@ def main(argv=None) -> int:
     parser.add_argument("--frames", default=None, help="Drive frames, comma-separated (default 5-14).")
     parser.add_argument("--methods", default=None, help=f"Comma-separated (default {','.join(METHODS)}).")
     parser.add_argument("--repeats", type=int, default=None, help="Runs per frame and method (default 3; quick 1).")
-    parser.add_argument("--l1-iterations", type=int, default=None, help="l1-tv2's cap (default its own; quick 100).")
+    parser.add_argument("--l1-iterations", type=int, default=None,
+                        help="l1-tv2's and l1-tv2-diag's cap (default their own; quick 100).")
     parser.add_argument("--json", default=None, help="Also write the tables as JSON to this file.")
     parser.add_argument("--iteration", action="store_true", help="Time one L1-TV2 iteration alone (module notes, 4).")
     args = parser.parse_args(argv)
