@@ -10,7 +10,10 @@
    method completes the input (``sparsescan.completion.complete_depth``), the result is
    written and read back as a KITTI depth PNG, and scored as the devkit scores it
    (``metrics.devkit_score``; mean per image): RMSE, MAE (mm), iRMSE, iMAE (1/km), delta1,
-   the time per frame (median over frames of the median of ``--repeats`` runs) and the
+   the time per frame (the reconstructor's wall time: median over frames of the median of
+   ``--repeats`` runs), the CPU time of the whole completion (``cpu ms``, the same medians of
+   ``time.process_time`` around the call: the scan's preparation and finish as well, so at least
+   the reconstructor's; on this shared machine it is the figure the load leaves alone) and the
    reconstructor's iterations (median over frames).
 2. **The same table in regions** (ground-truth pixels of each image, pooled over the frames):
    ``top`` (above each column's topmost input return), ``far`` (truth beyond 40 m), ``edges``
@@ -113,6 +116,7 @@ def drive_frames(data_dir, frames):
 def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
     per_image = {method: [] for method in methods}
     times = {method: [] for method in methods}
+    cpu_times = {method: [] for method in methods}
     iterations = {method: [] for method in methods}
     errors = {method: {region: [] for region in REGIONS} for method in methods}
     inverse = {method: {region: [] for region in REGIONS} for method in methods}
@@ -126,13 +130,16 @@ def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
             for region in REGIONS:
                 counts[region] += int(masks[region].sum())
             for method in methods:
-                walls = []
+                walls, cpus = [], []
                 for _ in range(repeats):
                     clear_pattern_cache()
                     name, options, steps = parse_method(method, l1_iterations)
+                    began = time.process_time()
                     dense, info = complete_depth(sparse, reconstructor=name, **options, **steps)
+                    cpus.append(time.process_time() - began)
                     walls.append(info.wall_s)
                 times[method].append(float(np.median(walls)))
+                cpu_times[method].append(float(np.median(cpus)))
                 iterations[method].append(info.iterations)
                 path = write_depth_png(Path(folder) / f"method{methods.index(method)}-{frame}.png",
                                        np.clip(dense, 0.0, None))
@@ -151,6 +158,7 @@ def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
         summary = mean_per_image(per_image[method])
         row = {"method": method, **{key: summary[key] for key in KEYS},
                "time_ms": 1000.0 * float(np.median(times[method])),
+               "cpu_ms": 1000.0 * float(np.median(cpu_times[method])),
                "iterations": float(np.median(iterations[method])), "regions": {}}
         # The regions overlap (a far pixel may be at an edge): shares are of the whole image's error.
         squared_total = squared[method]
@@ -171,14 +179,17 @@ def object_rows(data_dir, methods, repeats, l1_iterations):
     scene = load_scene("kitti/000000/camera", data_dir=data_dir)
     rows = []
     for method in methods:
-        walls = []
+        walls, cpus = [], []
         for _ in range(repeats):
             clear_pattern_cache()
             name, options, steps = parse_method(method, l1_iterations)
+            began = time.process_time()
             record = complete_heldout(scene, reconstructor=name, heldout_share=0.2, rng=0, **options, **steps)
+            cpus.append(time.process_time() - began)
             walls.append(record["reconstruct_s"])
         rows.append({"method": method, **{key: record[key] for key in KEYS},
-                     "time_ms": 1000.0 * float(np.median(walls)), "iterations": record["iterations"]})
+                     "time_ms": 1000.0 * float(np.median(walls)), "cpu_ms": 1000.0 * float(np.median(cpus)),
+                     "iterations": record["iterations"]})
     return rows
 
 
@@ -188,12 +199,13 @@ def _ratio(value, base):
 
 def print_table(title, rows, baseline_row):
     print(f"\n{title}")
-    print("| method | RMSE mm | MAE mm | iRMSE 1/km | iMAE 1/km | delta1 % | time ms | iterations | RMSE / base | "
-          "MAE / base | time / base |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| method | RMSE mm | MAE mm | iRMSE 1/km | iMAE 1/km | delta1 % | time ms | cpu ms | iterations | "
+          "RMSE / base | MAE / base | time / base |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for row in rows:
         print(f"| {row['method']} | {row['rmse_mm']:.0f} | {row['mae_mm']:.0f} | {row['irmse_per_km']:.2f} | "
-              f"{row['imae_per_km']:.2f} | {100 * row['delta1']:.2f} | {row['time_ms']:.1f} | {row['iterations']:g} | "
+              f"{row['imae_per_km']:.2f} | {100 * row['delta1']:.2f} | {row['time_ms']:.1f} | {row['cpu_ms']:.1f} | "
+              f"{row['iterations']:g} | "
               f"{_ratio(row['rmse_mm'], baseline_row['rmse_mm'])} | {_ratio(row['mae_mm'], baseline_row['mae_mm'])} | "
               f"{_ratio(row['time_ms'], baseline_row['time_ms'])} |")
 

@@ -111,8 +111,7 @@ pub fn pdhg_step(
         // The horizontal part's row r: K z from z's row r, K z' from z''s, then the dual step.
         horizontal_row(row(z, r, width), &mut olds[..inner]);
         horizontal_row(line, &mut news[..inner]);
-        dual_row(&olds[..inner], &mut p_horizontal[r * inner..][..inner], &news[..inner], sigma);
-        objective.add(sum_abs(&news[..inner]));
+        objective.add(dual_row(&olds[..inner], &mut p_horizontal[r * inner..][..inner], &news[..inner], sigma));
         if r < 2 {
             continue;
         }
@@ -122,13 +121,11 @@ pub fn pdhg_step(
         let old_rows = [row(z, top, width), row(z, top + 1, width), row(z, r, width)];
         vertical_row(old_rows, olds);
         vertical_row(new_rows, news);
-        dual_row(olds, &mut p_vertical[top * width..][..width], news, sigma);
-        objective.add(sum_abs(news));
+        objective.add(dual_row(olds, &mut p_vertical[top * width..][..width], news, sigma));
         if let Some(p_mixed) = mixed.as_deref_mut() {
             mixed_row(old_rows, &mut olds[..inner]);
             mixed_row(new_rows, &mut news[..inner]);
-            dual_row(&olds[..inner], &mut p_mixed[top * inner..][..inner], &news[..inner], sigma);
-            objective.add(sum_abs(&news[..inner]));
+            objective.add(dual_row(&olds[..inner], &mut p_mixed[top * inner..][..inner], &news[..inner], sigma));
         }
         // z's row r - 2 is spanned by no part's row still to come: z' replaces it.
         z[top * width..][..width].copy_from_slice(new_rows[0]);
@@ -181,12 +178,25 @@ fn mixed_row([top, _, bottom]: [&[f32]; 3], out: &mut [f32]) {
 
 /// The dual step over one row of a part, `olds` the row of K z, `news` of K z', as the reference
 /// computes it: `t = ((-Kz + Kz') + Kz') * sigma; p = clip(p + t, -1, 1)` (for finite numbers
-/// `clamp` is numpy's clip).
+/// `clamp` is numpy's clip); returns the row's |K z'| summed in lanes (as [`lane_sums`]).
 #[inline(never)]
-fn dual_row(olds: &[f32], duals: &mut [f32], news: &[f32], sigma: f32) {
-    for ((p, &old), &new) in duals.iter_mut().zip(olds).zip(news) {
-        *p = (*p + ((-old + new) + new) * sigma).clamp(-1.0, 1.0);
+fn dual_row(olds: &[f32], duals: &mut [f32], news: &[f32], sigma: f32) -> [f32; LANES] {
+    let step = |p: &mut f32, old: f32, new: f32| *p = (*p + ((-old + new) + new) * sigma).clamp(-1.0, 1.0);
+    let mut sums = [0.0f32; LANES];
+    let (mut old_blocks, mut dual_blocks, mut new_blocks) =
+        (olds.chunks_exact(LANES), duals.chunks_exact_mut(LANES), news.chunks_exact(LANES));
+    for ((olds, duals), news) in (&mut old_blocks).zip(&mut dual_blocks).zip(&mut new_blocks) {
+        for lane in 0..LANES {
+            step(&mut duals[lane], olds[lane], news[lane]);
+            sums[lane] += news[lane].abs();
+        }
     }
+    let rest = dual_blocks.into_remainder().iter_mut().zip(old_blocks.remainder()).zip(new_blocks.remainder());
+    for (sum, ((p, &old), &new)) in sums.iter_mut().zip(rest) {
+        step(p, old, new);
+        *sum += new.abs();
+    }
+    sums
 }
 
 /// A row's sum of `term(a, b)` over its values, in `LANES` binary32 lanes (at most W / LANES
@@ -205,11 +215,6 @@ fn lane_sums(a: &[f32], b: &[f32], term: impl Fn(f32, f32) -> f32) -> [f32; LANE
         *sum += term(a, b);
     }
     sums
-}
-
-#[inline(never)]
-fn sum_abs(values: &[f32]) -> [f32; LANES] {
-    lane_sums(values, values, |v, _| v.abs())
 }
 
 #[inline(never)]
