@@ -88,8 +88,8 @@ def clear_pattern_cache() -> None:
 
 def returned_samples(acquisition: Acquisition) -> tuple[np.ndarray, np.ndarray]:
     """Flat indices and values of the samples that came back with an echo, checked in
-    O(samples) with a pixel bitmap: no sorting, no hashing (``np.unique`` cost 1.3-3.5 ms on a
-    KITTI scan's 17,000 returns, a sixth of the real-time ``morphological``'s frame)."""
+    O(samples) with a pixel bitmap: no sorting, no hashing (``np.unique`` was a visible share of
+    the real-time ``morphological``'s frame)."""
     if not isinstance(acquisition, Acquisition):
         raise TypeError(f"acquisition must be a sparsescan Acquisition; got {type(acquisition).__name__}")
     keep = np.isfinite(acquisition.values)

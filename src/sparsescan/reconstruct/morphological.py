@@ -20,8 +20,9 @@ The steps, on the sparse map (empty = 0):
 
 ``blur="gaussian"`` skips the median (the dearest step) and applies the Gaussian once to the
 result instead: on the shared drive's frames 5-14 (semi-dense ground truth, devkit scoring) RMSE
-2627 / MAE 632 mm against the paper's setting's 2731 / 645 mm, in 0.31x its time in numpy and
-0.16x in the kernel (``python benchmarks/bench_completion.py``; the README has the run).
+2627 / MAE 632 mm against the paper's setting's 2731 / 645 mm, in 0.31x its time in numpy (an
+earlier run) and 0.05x in the kernel (``python benchmarks/bench_completion.py --repeats 3``; the
+README has the run).
 ``"none"`` skips both.
 
 ``surfaces="near-far"`` runs steps 1-6 twice, once as above (the nearer surface wins where two
@@ -33,8 +34,9 @@ their mean elsewhere (on a plane the two bracket the surface; at an edge with no
 near, both are extrapolations and the mean halves the larger miss). Its Gaussian (5 x 5) has
 sigma 1.4. On the shared drive's frames 5-14 with ``blur="gaussian"`` (the rule and its
 constants were chosen on these frames): RMSE 2447 / MAE 594 mm against the paper's setting's
-2731 / 645 (0.90x / 0.92x). The kernel runs it whole (``morphological_fill(..., near_far=True)``)
-(``python benchmarks/bench_completion.py``; the README has the run).
+2731 / 645 (0.90x / 0.92x), in 0.12x its time (11.7 ms a frame at load 5.9-7.1). The kernel runs
+it whole (``morphological_fill(..., near_far=True)``), the two fills side by side
+(``python benchmarks/bench_completion.py --repeats 3``; the README has the run).
 """
 
 from __future__ import annotations
