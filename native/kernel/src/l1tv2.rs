@@ -17,7 +17,7 @@
 //! rows of z and z' they span are at hand, K z recomputed from z (the same expression on the same
 //! numbers as the K z' the reference kept from the previous iteration, so the same bits). Only z
 //! and the dual cross memory, once each way, and each row's terms are summed in one loop: at
-//! 1216 x 352, 1.46-1.64x faster than the four passes over eight arrays that ran before
+//! 1216 x 352, 1.45-1.64x faster than the four passes over eight arrays that ran before
 //! (`python benchmarks/bench_completion.py --iteration`). The two reductions the reference records per
 //! iteration (the L1 norm of K z' and the relative change of z, returned here as its two sums of
 //! squares) are summed in another order than there, so they agree to rounding, not bit for bit.
