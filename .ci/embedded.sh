@@ -3,8 +3,8 @@
 # installs Debian's Rust toolchain with the core library's source, lld and QEMU (when missing),
 # builds the kernel crate for each embedded target, builds the bare-metal harness
 # (native/embedded) with the Art frame and the host kernel's patterns, checks that no kernel
-# entry point allocates or reaches a panic outside the committed list, and runs the harness
-# under QEMU, which fails on any pattern that differs from the host's by one bit.
+# entry point allocates or reaches a panic (none may: there is no allow list), and runs the
+# harness under QEMU, which fails on any pattern that differs from the host's by one bit.
 #
 # Needs the project's virtual environment with the host kernel (make test builds it) and
 # SPARSESCAN_DATA. Run as root on a fresh machine (apt-get); about a minute of CPU per target.
@@ -45,7 +45,7 @@ for target in "${TARGETS[@]}"; do
   (cd native/embedded && "${BUILD[@]}" --target "$target")
   elf="native/embedded/target/$target/release/sparsescan-embedded"
   llvm-size -A -d "$elf" | grep -E '^\.(text|rodata|data|bss|frame_blob|caller_buffers|stack) '
-  "$PYTHON" native/embedded/panic_paths.py --objdump llvm-objdump --allow native/embedded/panic_paths.allowed "$elf"
+  "$PYTHON" native/embedded/panic_paths.py --objdump llvm-objdump "$elf"
 done
 
 step "harness under qemu-riscv32 (RV32IMC, Linux user mode)"
@@ -54,12 +54,21 @@ qemu-riscv32 native/embedded/target/riscv32imc-unknown-none-elf/release/sparsesc
   || { grep -E '^(check .* MISMATCH|first difference|result)' "$out"; exit 1; }
 grep -E '^result' "$out"
 
-step "the check can fail: a harness given one expected S2 index with a flipped bit must exit 1"
+step "the checks can fail: a harness with one expected S2 index's bit flipped and a panicking probe"
+# One build for both self-tests: the corrupted blob must make the run exit 1, and the probe
+# entry point (api_panic_probe, an unbounded index) must make the panic-path walk exit 1.
 "$PYTHON" native/embedded/frame_blob.py --data "$SPARSESCAN_DATA" --out native/embedded/target/corrupt.blob --corrupt >/dev/null
-(cd native/embedded && SPARSESCAN_EMBEDDED_BLOB="$PWD/target/corrupt.blob" CARGO_TARGET_DIR=target/corrupt \
-  "${BUILD[@]}" --target riscv32imc-unknown-none-elf)
+(cd native/embedded && SPARSESCAN_EMBEDDED_BLOB="$PWD/target/corrupt.blob" SPARSESCAN_EMBEDDED_PANIC_PROBE=1 \
+  CARGO_TARGET_DIR=target/corrupt "${BUILD[@]}" --target riscv32imc-unknown-none-elf)
+corrupt=native/embedded/target/corrupt/riscv32imc-unknown-none-elf/release/sparsescan-embedded
 status=0
-qemu-riscv32 native/embedded/target/corrupt/riscv32imc-unknown-none-elf/release/sparsescan-embedded >"$out" || status=$?
+"$PYTHON" native/embedded/panic_paths.py --objdump llvm-objdump "$corrupt" >"$out" || status=$?
+if [ "$status" -ne 1 ] || ! grep -q 'PANIC: api_panic_probe -> .*panic_bounds_check' "$out"; then
+  cat "$out"; echo "the panic-path walk did not report the probe's panic (exit $status)"; exit 1
+fi
+grep -E 'api_panic_probe|PANIC' "$out"
+status=0
+qemu-riscv32 "$corrupt" >"$out" || status=$?
 if [ "$status" -ne 1 ] || ! grep -q 'S2 MISMATCH' "$out"; then
   echo "the harness did not refuse a corrupted pattern (exit $status)"; exit 1
 fi

@@ -193,10 +193,14 @@ def test_the_walk_reports_arm_calls_with_their_source_line_and_indirect_calls():
     assert len(indirect) == 1 and "blx r3" in indirect[0]
 
 
-def test_an_allow_list_line_that_is_not_a_pair_is_refused(tmp_path):
-    allowed = tmp_path / "allowed"
-    allowed.write_text("# comment\napi_expand panic_bounds_check\nnot-a-pair\n")
-    with pytest.raises(SystemExit, match="allowed:3: expected 'api_NAME PANIC_FUNCTION'"):
-        panic_paths.read_allowed(str(allowed))
-    allowed.write_text("api_expand panic_bounds_check  # known\n")
-    assert panic_paths.read_allowed(str(allowed)) == {("api_expand", "panic_bounds_check")}
+@pytest.mark.parametrize(("disassembly", "status", "expected"), [
+    (RISCV_DISASSEMBLY, 1, "PANIC: api_refine_knn -> panic_bounds_check (called at /k/src/pipeline.rs:60)"),
+    (ARM_DISASSEMBLY, 1, "indirect call (target unknown): sparsescan_kernel::expand::expand_checked: blx r3"),
+    (RISCV_DISASSEMBLY.split("00010040 <core::panicking")[0].replace(
+        "   10010: 00 00 00 00 \tj\t0x10040 <core::panicking::panic_bounds_check>\n", ""), 0, "api_refine_knn: no panic reachable"),
+])
+def test_any_panic_path_or_indirect_call_fails_the_check_and_none_passes(monkeypatch, capsys, disassembly, status, expected):
+    # No allow list: one path from one entry point is enough to fail.
+    monkeypatch.setattr(panic_paths, "disassemble", lambda objdump, elf: disassembly)
+    assert panic_paths.main(["harness.elf"]) == status
+    assert expected in capsys.readouterr().out

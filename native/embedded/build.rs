@@ -1,4 +1,5 @@
-//! Picks the target's linker script and names the frame blob the harness embeds.
+//! Picks the target's linker script, names the frame blob the harness embeds, and adds the
+//! panic-path check's probe when `SPARSESCAN_EMBEDDED_PANIC_PROBE` is set.
 
 use std::env;
 use std::path::PathBuf;
@@ -25,4 +26,10 @@ fn main() {
     println!("cargo:rustc-env=SPARSESCAN_EMBEDDED_BLOB={}", blob.display());
     println!("cargo:rerun-if-changed={}", blob.display());
     println!("cargo:rerun-if-env-changed=SPARSESCAN_EMBEDDED_BLOB");
+    // The panic-path check's test of itself: an entry point that keeps a panic (src/main.rs).
+    println!("cargo:rustc-check-cfg=cfg(panic_probe)");
+    println!("cargo:rerun-if-env-changed=SPARSESCAN_EMBEDDED_PANIC_PROBE");
+    if env::var_os("SPARSESCAN_EMBEDDED_PANIC_PROBE").is_some() {
+        println!("cargo:rustc-cfg=panic_probe");
+    }
 }

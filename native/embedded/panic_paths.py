@@ -8,17 +8,17 @@ kernel entry point the harness calls). A path to ``core::panicking::*`` (or core
 helpers) is printed with the source line of the call that leaves kernel code; an indirect call
 in a reachable function is reported too, since its target is unknown. Allocation: the linked
 program has no allocator, so ``__rust_alloc`` (or any ``alloc::`` symbol) must be absent.
+Also printed: the bytes of code reachable from the entry points (the kernel's code, without the
+harness's).
 
-    python native/embedded/panic_paths.py --objdump llvm-objdump [--allow FILE] ELF
+    python native/embedded/panic_paths.py --objdump llvm-objdump ELF
 
-``--allow FILE`` lists the (entry point, panic function) pairs known to remain, one
-``api_NAME PANIC_FUNCTION`` per line (``#`` comments): those are reported but do not fail, so
-that a change adding a panic path fails while the known ones are removed; a listed pair that no
-longer occurs on any target is reported as such, to be deleted from the list. Also printed: the
-bytes of code reachable from the entry points (the kernel's code, without the harness's).
+There is no list of allowed paths: since the exact tau solver's quickselect replaced core's sort
+(docs/kernel.md §9), no entry point reaches a panic on riscv32imc or thumbv7em, and any path a
+change brings back fails the check.
 
-Exit status: 0 when nothing allocates and every panic path is allowed, 1 otherwise, 2 when the
-disassembly cannot be read.
+Exit status: 0 when nothing allocates and no entry point reaches a panic or an indirect call,
+1 otherwise, 2 when the disassembly cannot be read.
 """
 
 from __future__ import annotations
@@ -134,21 +134,6 @@ def reachable(functions: dict[str, Function], entries: list[str]) -> set[str]:
     return seen
 
 
-def read_allowed(path: str | None) -> set[tuple[str, str]]:
-    if path is None:
-        return set()
-    allowed = set()
-    with open(path, encoding="utf-8") as handle:
-        for number, row in enumerate(handle, 1):
-            row = row.split("#", 1)[0].strip()
-            if row:
-                entry, _, panic = row.partition(" ")
-                if not entry.startswith("api_") or not panic.strip():
-                    raise SystemExit(f"{path}:{number}: expected 'api_NAME PANIC_FUNCTION', got {row!r}")
-                allowed.add((entry, panic.strip()))
-    return allowed
-
-
 def _bisect(addresses: list[int], target: int) -> int:
     low, high = 0, len(addresses)
     while low < high:
@@ -191,9 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("elf", help="the linked harness")
     parser.add_argument("--objdump", default="llvm-objdump", help="an llvm-objdump that knows the target")
-    parser.add_argument("--allow", help="file of allowed 'api_NAME PANIC_FUNCTION' pairs")
     args = parser.parse_args(argv)
-    allowed = read_allowed(args.allow)
     try:
         functions = call_graph(disassemble(args.objdump, args.elf))
     except (OSError, subprocess.CalledProcessError) as error:
@@ -210,22 +193,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.elf}: {len(functions)} functions; allocation symbols: {', '.join(allocating) or 'none'}; "
           f"{code} bytes of code in the entry points and the {len(kernel) - len(entries)} functions they reach")
     failed = bool(allocating)
-    seen: set[tuple[str, str]] = set()
     for entry in entries:
         paths, indirect = panic_paths(functions, entry)
         short = entry.rsplit("::", 1)[-1]
         print(f"  {short}: {'no panic reachable' if not paths else f'{len(paths)} panic path(s)'}")
         for path in paths:
-            panic = path[-1].split(" (called at", 1)[0].rsplit("::", 1)[-1]
-            seen.add((short, panic))
-            known = (short, panic) in allowed
-            failed |= not known
-            print(f"    {'allowed' if known else 'NEW'}: " + " -> ".join(step.rsplit("::", 1)[-1] for step in path))
+            print("    PANIC: " + " -> ".join(step.rsplit("::", 1)[-1] for step in path))
         for call in indirect:
-            print(f"    NEW indirect call (target unknown): {call}")
-        failed |= bool(indirect)
-    for entry, panic in sorted(allowed - seen):
-        print(f"  allowed but not found in this program: {entry} {panic}")
+            print(f"    indirect call (target unknown): {call}")
+        failed |= bool(paths) or bool(indirect)
     return 1 if failed else 0
 
 

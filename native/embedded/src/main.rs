@@ -312,6 +312,16 @@ fn run_case(out: &mut Out, buffers: &mut Buffers, frame: &Frame<'_>, case: &Case
     }
 }
 
+/// The panic-path check's test of itself (`.ci/embedded.sh` builds it, with
+/// `SPARSESCAN_EMBEDDED_PANIC_PROBE` set, into the corrupted-blob harness only): an entry point
+/// whose index the optimiser cannot bound, so that it keeps a path to `panic_bounds_check`,
+/// which `panic_paths.py` must report.
+#[cfg(panic_probe)]
+#[inline(never)]
+fn api_panic_probe(values: &[u32], at: usize) -> u32 {
+    values[at]
+}
+
 fn run(out: &mut Out) -> Result<(), Failure> {
     // SAFETY: the only reference to BUFFERS, taken once, on the one thread.
     let buffers = unsafe { &mut *core::ptr::addr_of_mut!(BUFFERS) };
@@ -324,6 +334,8 @@ fn run(out: &mut Out) -> Result<(), Failure> {
     out.text(b"frame ").int(frame.height as u64).text(b" ").int(frame.width as u64).line();
     // An empty interval: what the marks themselves cost, to subtract.
     measure(out, b"marks", b"empty", || ());
+    #[cfg(panic_probe)]
+    out.text(b"probe ").int(api_panic_probe(&buffers.rows, core::hint::black_box(0)) as u64).line();
     let mut failed = false;
     while let Some(case) = cases.next_case().map_err(Failure::Blob)? {
         let mut name = out::Name::new();

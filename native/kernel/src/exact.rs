@@ -10,8 +10,10 @@
 //! r is found without sorting: the elements above `theta = T_r / (K - r)` are exactly the ranks
 //! below r (Michelot's fixed point), an estimate of theta from every eleventh value brackets it,
 //! the values are split into those above the bracket (counted), inside it (kept) and below it
-//! (summed), and only the few inside are sorted. When the bracket misses (the checks at its
-//! ends are exact), every value is sorted instead; both give the same r.
+//! (summed), and the answer among the few inside is found by a quickselect on a threshold test
+//! ([`ranked`]). When the bracket misses (the checks at its ends are exact), the same
+//! quickselect runs on every value; both give the same r. No step sorts more than a few values
+//! (`order.rs`'s insertion sort), and none has a path to a panic (docs/kernel.md §9).
 
 use crate::tau::Tau;
 use crate::{Error, Result};
@@ -68,7 +70,7 @@ pub(crate) fn solve_exact(a: &[f64], count: usize, largest: f64, keys: &mut [u64
     let keys = keys.get_mut(..a.len()).ok_or(Error::BufferTooShort)?;
     let (rank, tail) = match bracketed(a, count, scale, keys) {
         Some(found) => found,
-        None => sorted(a, count, scale, keys),
+        None => unbracketed(a, count, scale, keys),
     };
     if tail == 0 {
         // Every positive gradient left is below 2^-63 of the largest: none can be weighed.
@@ -78,32 +80,103 @@ pub(crate) fn solve_exact(a: &[f64], count: usize, largest: f64, keys: &mut [u64
     Ok(Tau { tau: (count - rank) as f64 / (tail as f64 * unscale), iterations: 0, multiplier: 0 })
 }
 
-/// The reference: every q sorted descending, then the scan for the smallest rank that holds.
-fn sorted(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> (usize, u128) {
-    let mut tail = 0u128;
-    for (key, &v) in keys.iter_mut().zip(a) {
-        *key = to_fixed(v * scale);
-        tail += *key as u128;
+/// Without a bracket: every q_j is the window of [`ranked`].
+fn unbracketed(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> (usize, u128) {
+    let total = quantize_and_sum(a, scale, keys);
+    ranked(keys, total, count, 0, 0)
+}
+
+/// The answer for a `window` of the q_j (any order, reordered here) that lies between the
+/// `above` largest q_j and those below it, which sum to `below_sum`; `window_sum` is its own sum.
+/// The answer must rank in [above, above + window.len()].
+///
+/// It is found by its threshold rather than by sorting. For any t, `c(t) = #{q_j > t}` and
+/// `T(t) = sum{q_j <= t}`: `holds(K, c(t), t, T(t))` is true up to a t0 and false above it
+/// (`phi(t) = T(t) - (K - c(t)) t` is continuous and piecewise linear, of slope -(K - c(t))
+/// <= 0 where c(t) < K, and equals f at the first rank of each value), and the answer is
+/// `r = c(t0)`, `T_r = T(t0)`. A quickselect on that test: a pivot from the window decides
+/// whether t0 lies at or above it (the values above it stay) or below it (those below stay),
+/// so every round drops at least the pivot's own value, in two branch-free passes. A window of
+/// at most `order.rs`'s insertion-sort length, or one left after twice its bit length in
+/// rounds (a pathological pivot sequence), is sorted by `order::sort_descending` and scanned.
+/// No step has a path to a panic, and no buffer beyond the window is needed.
+fn ranked(window: &mut [u64], window_sum: u128, count: usize, above: usize, below_sum: u128) -> (usize, u128) {
+    let (mut window, mut window_sum, mut above, mut below_sum) = (window, window_sum, above, below_sum);
+    let mut rounds = 2 * (usize::BITS - window.len().leading_zeros());
+    while window.len() > crate::order::INSERTION_MAX && rounds > 0 {
+        rounds -= 1;
+        let Some(pivot) = crate::order::median_of_three(window) else {
+            break;
+        };
+        let over = over_pivot(window, pivot);
+        let at_and_below = window_sum - over.greater_sum;
+        if holds(count, above + over.greater, pivot, below_sum + at_and_below) {
+            // t0 >= pivot: what is at or below the pivot lies at or below t0.
+            below_sum += at_and_below;
+            window_sum = over.greater_sum;
+            window = retain(window, |q| q > pivot);
+        } else {
+            // t0 < pivot: the pivot's value and those above it all rank before the answer.
+            above += over.greater + over.equal;
+            window_sum = at_and_below - over.equal as u128 * pivot as u128;
+            window = retain(window, |q| q < pivot);
+        }
     }
-    // Core's sort (here and for the band), not order.rs's heapsort, which made refine_knn 1.85x
-    // slower at 1024 x 2048, xi = 0.2 (docs/kernel.md §9). It keeps the exact solver's one
-    // panic path, panic_on_ord_violation, which u64's total order cannot take.
-    keys.sort_unstable_by(|x, y| y.cmp(x));
-    // f(K - 1) >= 0 always (T_(K-1) >= s_(K-1)), so the scan ends by K - 1.
-    for (r, &s) in keys.iter().enumerate().take(count) {
-        if holds(count, r, s, tail) {
-            return (r, tail);
+    crate::order::sort_descending(window);
+    let mut tail = below_sum + window_sum;
+    for (i, &s) in window.iter().enumerate() {
+        if holds(count, above + i, s, tail) {
+            return (above + i, tail);
         }
         tail -= s as u128;
     }
-    unreachable_rank(count, tail)
+    (above + window.len(), below_sum)
 }
 
-/// f(K - 1) >= 0 for every input, so the scans return before their end; were it otherwise, the
-/// answer K - 1 with its tail is the one the definition would give at the limit.
-#[cold]
-fn unreachable_rank(count: usize, tail: u128) -> (usize, u128) {
-    (count - 1, tail)
+/// How a window falls against its pivot.
+struct OverPivot {
+    /// How many values exceed the pivot.
+    greater: usize,
+    /// Their exact sum.
+    greater_sum: u128,
+    /// How many equal it.
+    equal: usize,
+}
+
+/// One branch-free pass: the count and exact sum of the values above `pivot` (in limbs of 32
+/// bits: fewer than 2^32 values, so neither limb's sum overflows) and the count equal to it.
+fn over_pivot(window: &[u64], pivot: u64) -> OverPivot {
+    const LOW_BITS: u32 = 32;
+    const LOW_MASK: u64 = (1 << LOW_BITS) - 1;
+    let (mut greater, mut equal, mut high, mut low) = (0usize, 0usize, 0u64, 0u64);
+    for &q in window {
+        let is_greater = q > pivot;
+        let weighed = if is_greater { q } else { 0 };
+        greater += is_greater as usize;
+        equal += (q == pivot) as usize;
+        high += weighed >> LOW_BITS;
+        low += weighed & LOW_MASK;
+    }
+    OverPivot { greater, greater_sum: ((high as u128) << LOW_BITS) + low as u128, equal }
+}
+
+/// Moves the values that `keep` accepts to the front of `window`, in their order, and returns
+/// that front: every value is written to the next free slot, which only an accepted one keeps,
+/// so there is no branch on the data.
+fn retain(window: &mut [u64], keep: impl Fn(u64) -> bool) -> &mut [u64] {
+    let mut kept = 0;
+    for i in 0..window.len() {
+        let Some(&q) = window.get(i) else {
+            break;
+        };
+        // kept <= i: only values already read are overwritten (`get_mut`, not an index, so that
+        // no panic path is compiled in).
+        if let Some(slot) = window.get_mut(kept) {
+            *slot = q;
+        }
+        kept += keep(q) as usize;
+    }
+    window.get_mut(..kept).unwrap_or_default()
 }
 
 /// The selection: `None` when the bracket from the estimate does not hold the answer.
@@ -131,15 +204,7 @@ fn bracketed(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> Option<(u
     if !holds(count, above + band.len(), largest_below, below_sum) {
         return None;
     }
-    band.sort_unstable_by(|x, y| y.cmp(x));
-    let mut tail = below_sum + band_sum;
-    for (i, &s) in band.iter().enumerate() {
-        if holds(count, above + i, s, tail) {
-            return Some((above + i, tail));
-        }
-        tail -= s as u128;
-    }
-    Some((above + band.len(), below_sum))
+    Some(ranked(band, band_sum, count, above, below_sum))
 }
 
 /// How the values fell against a bracket [low, high].
@@ -319,9 +384,50 @@ mod tests {
                     let scale = power_of_two(SCALE_BITS - scale_exponent(largest));
                     let (mut fallback_keys, mut selection_keys) = (vec![0u64; n], vec![0u64; n]);
                     if let Some(found) = bracketed(&a, count, scale, &mut selection_keys) {
-                        assert_eq!(found, sorted(&a, count, scale, &mut fallback_keys), "n={n} kind={kind} K={count}");
+                        assert_eq!(found, unbracketed(&a, count, scale, &mut fallback_keys), "n={n} kind={kind} K={count}");
                     }
                 }
+            }
+        }
+    }
+
+    /// The smallest rank that holds on the sorted integers, and its tail.
+    fn rank_by_sorting(q: &[u64], count: usize) -> (usize, u128) {
+        let mut s = q.to_vec();
+        s.sort_unstable_by(|x, y| y.cmp(x));
+        let mut tail: u128 = s.iter().map(|&v| v as u128).sum();
+        for (r, &v) in s.iter().enumerate().take(count) {
+            if (count - r) as u128 * v as u128 <= tail {
+                return (r, tail);
+            }
+            tail -= v as u128;
+        }
+        unreachable!("f(K - 1) >= 0")
+    }
+
+    #[test]
+    fn the_threshold_quickselect_gives_the_sorted_rank_and_tail() {
+        // Windows past the insertion sort's length, with few distinct values (runs of ties that
+        // straddle the answer) and with values near 2^63 (the limbs of the exact sums).
+        let mut state = 7u64;
+        for case in 0..400usize {
+            let n = 25 + case % 300;
+            let distinct = [2u64, 3, 9, 1000, u64::MAX][case % 5];
+            let q: Vec<u64> = (0..n)
+                .map(|_| {
+                    state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    let v = (state >> 33) % distinct.min(1 << 31);
+                    if case % 7 == 0 { (1u64 << 63) - 1 - v } else { v * (1 << 20) }
+                })
+                .collect();
+            let positives = q.iter().filter(|&&v| v > 0).count();
+            for count in [1, 2, n / 3, n / 2, positives.saturating_sub(1)] {
+                if count == 0 || count >= positives {
+                    continue;
+                }
+                let mut window = q.clone();
+                let total = q.iter().map(|&v| v as u128).sum();
+                assert_eq!(ranked(&mut window, total, count, 0, 0), rank_by_sorting(&q, count), "case {case} K={count}");
             }
         }
     }

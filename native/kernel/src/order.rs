@@ -6,8 +6,10 @@
 
 /// Sorts descending in place: an insertion sort up to [`INSERTION_MAX`] keys, a heapsort above,
 /// with no path to a panic. Equal keys are indistinguishable, so any correct sort gives the same
-/// slice. On a whole large frame it is slower than core's (1.85x the exact solver's
-/// `refine_knn` at 1024 x 2048, docs/kernel.md §9), so exact.rs keeps core's sort.
+/// slice. On a whole large frame the heapsort is slower than core's sort (1.85x the exact
+/// solver's `refine_knn` at 1024 x 2048, docs/kernel.md §9), so the exact solver sorts only
+/// what its quickselect leaves (at most [`INSERTION_MAX`] keys, but for a pathological run of
+/// pivots).
 pub fn sort_descending(keys: &mut [u64]) {
     let n = keys.len();
     if n <= INSERTION_MAX {
@@ -29,8 +31,9 @@ pub fn sort_descending(keys: &mut [u64]) {
     }
 }
 
-/// Up to this length an insertion sort, which beats the heap on the exact solver's small bands.
-const INSERTION_MAX: usize = 24;
+/// Up to this length an insertion sort, which beats the heap on short slices (the exact
+/// solver's quickselect ends with one).
+pub(crate) const INSERTION_MAX: usize = 24;
 
 fn insertion_sort_descending(keys: &mut [u64]) {
     for i in 1..keys.len() {
@@ -95,11 +98,7 @@ pub fn nth_largest(keys: &mut [u64], nth: usize) -> Option<u64> {
             return window.get(nth).copied();
         }
         budget -= 1;
-        let len = window.len();
-        let (Some(&first), Some(&middle), Some(&last)) = (window.first(), window.get(len / 2), window.last()) else {
-            return None;
-        };
-        let pivot = median_of_three(first, middle, last);
+        let pivot = median_of_three(window)?;
         let (greater, equal) = partition_descending(window, pivot);
         if nth < greater {
             window = window.get_mut(..greater)?;
@@ -112,8 +111,12 @@ pub fn nth_largest(keys: &mut [u64], nth: usize) -> Option<u64> {
     }
 }
 
-fn median_of_three(a: u64, b: u64, c: u64) -> u64 {
-    a.max(b).min(a.min(b).max(c))
+/// The median of the first, middle and last keys: a pivot for a selection (`None` when empty).
+pub(crate) fn median_of_three(keys: &[u64]) -> Option<u64> {
+    let (Some(&a), Some(&b), Some(&c)) = (keys.first(), keys.get(keys.len() / 2), keys.last()) else {
+        return None;
+    };
+    Some(a.max(b).min(a.min(b).max(c)))
 }
 
 /// Reorders `values` into those above `pivot`, those equal to it, and those below (a Dutch
