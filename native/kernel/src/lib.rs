@@ -1,7 +1,7 @@
 //! The k-NN expanding sampling kernel of Nguyen, Kim and Lee (IEEE TCSVT 2020), as it would run on
 //! a LiDAR controller: `no_std`, no allocation, every buffer supplied by the caller, linear time
-//! except for the exact tau solver's fallback (a sort, where its selection's bracket misses:
-//! [`exact`]) and the deterministic draw (a selection).
+//! except for the selections of the exact tau solver ([`exact`]) and of the deterministic draw
+//! (quickselects: linear in expectation, a heapsort bounding the worst case by M log M).
 //!
 //! The arithmetic follows `docs/kernel.md` operation for operation, so that the numpy reference
 //! (`engine="numpy"`) and this crate give bit-identical patterns for the same seed.
