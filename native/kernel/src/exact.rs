@@ -100,8 +100,7 @@ fn unbracketed(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> (usize,
 /// at most `order.rs`'s insertion-sort length, or one left after twice its bit length in
 /// rounds (a pathological pivot sequence), is sorted by `order::sort_descending` and scanned.
 /// No step has a path to a panic, and no buffer beyond the window is needed.
-fn ranked(window: &mut [u64], window_sum: u128, count: usize, above: usize, below_sum: u128) -> (usize, u128) {
-    let (mut window, mut window_sum, mut above, mut below_sum) = (window, window_sum, above, below_sum);
+fn ranked(mut window: &mut [u64], mut window_sum: u128, count: usize, mut above: usize, mut below_sum: u128) -> (usize, u128) {
     let mut rounds = 2 * (usize::BITS - window.len().leading_zeros());
     while window.len() > crate::order::INSERTION_MAX && rounds > 0 {
         rounds -= 1;
