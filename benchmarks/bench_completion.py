@@ -1,7 +1,7 @@
 """Depth completion on the KITTI protocol: every camera-plane method beside Ku et al.'s baseline.
 
     python benchmarks/bench_completion.py [--quick] [--data-dir DIR] [--frames 5,6,...] [--methods a,b]
-                                          [--repeats N] [--l1-iterations N] [--json OUT]
+                                          [--repeats N] [--l1-iterations N] [--json OUT] [--iteration]
 
 1. **The shared raw drive** (kitti/raw 2011_09_26_drive_0009, frames 5-14: those with five sweeps
    on each side): the sparse input is the frame's own sweep projected into image_02, the
@@ -10,7 +10,11 @@
    method completes the input (``sparsescan.completion.complete_depth``), the result is
    written and read back as a KITTI depth PNG, and scored as the devkit scores it
    (``metrics.devkit_score``; mean per image): RMSE, MAE (mm), iRMSE, iMAE (1/km), delta1,
-   and the time per frame (median over frames of the median of ``--repeats`` runs).
+   the time per frame (the reconstructor's wall time: median over frames of the median of
+   ``--repeats`` runs), the CPU time of the whole completion (``cpu ms``, the same medians of
+   ``time.process_time`` around the call: the scan's preparation and finish as well, so at least
+   the reconstructor's; on this shared machine it is the figure the load leaves alone) and the
+   reconstructor's iterations (median over frames).
 2. **The same table in regions** (ground-truth pixels of each image, pooled over the frames):
    ``top`` (above each column's topmost input return), ``far`` (truth beyond 40 m), ``edges``
    (the truth spans more than max(1 m, 10 %) in the pixel's 5 x 5 neighbourhood), ``rest``;
@@ -18,8 +22,13 @@
 3. **The shared object frame** (kitti/000000/camera, 1224 x 370): 20 % of the returns held
    out (seed 0), scored on them (``completion.complete_heldout``).
 
+4. **One L1-TV2 iteration** (``--iteration``, alone): the primal-dual step of ``l1-tv2`` and
+   ``l1-tv2-diag`` at 1216 x 352 on frame 8's scan (from its biharmonic start), in the Rust
+   kernel and in numpy, the median over ``--repeats`` x 50 steps after 20 warm-up steps, with
+   their ratio.
+
 One core (thread counts pinned before numpy loads). ``--quick``: frames 8-10, one repeat,
-l1-tv2 capped at 100 iterations. Ratios to the baseline are printed in the same table.
+l1-tv2 and l1-tv2-diag capped at 100 iterations. Ratios to the baseline are printed in the same table.
 """
 
 from __future__ import annotations
@@ -53,7 +62,8 @@ BASELINE = "morphological"
 #: A method is NAME[:OPTION=VALUE[+...]][/raw]; /raw turns the real-scan steps off (no visibility
 #: step, the method's own extrapolation above the top).
 METHODS = ("morphological", "morphological:blur=gaussian", "morphological:blur=gaussian+surfaces=near-far",
-           "biharmonic", "linear", "nearest", "l1-tv2", "morphological/raw", "biharmonic/raw", "linear/raw", "l1-tv2/raw")
+           "biharmonic", "linear", "cubic", "nearest", "l1-tv2", "l1-tv2-diag", "morphological/raw", "biharmonic/raw",
+           "linear/raw", "l1-tv2/raw", "l1-tv2-diag/raw")
 DRIVE = Path("kitti/raw/2011_09_26/2011_09_26_drive_0009_sync")
 FRAMES = tuple(range(5, 15))
 QUICK_FRAMES = (8, 9, 10)
@@ -76,7 +86,7 @@ def parse_method(spec, l1_iterations):
     name, _, text = spec.partition(":")
     options = {key: _option_value(value) for key, value in
                (item.split("=", 1) for item in filter(None, text.split("+")))}
-    if name == "l1-tv2" and l1_iterations:
+    if name in ("l1-tv2", "l1-tv2-diag") and l1_iterations:
         options["max_iterations"] = l1_iterations
     steps = {"visibility": False, "above_top": "method"} if raw else {}
     return name, options, steps
@@ -106,6 +116,8 @@ def drive_frames(data_dir, frames):
 def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
     per_image = {method: [] for method in methods}
     times = {method: [] for method in methods}
+    cpu_times = {method: [] for method in methods}
+    iterations = {method: [] for method in methods}
     errors = {method: {region: [] for region in REGIONS} for method in methods}
     inverse = {method: {region: [] for region in REGIONS} for method in methods}
     squared = {method: 0.0 for method in methods}
@@ -118,13 +130,17 @@ def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
             for region in REGIONS:
                 counts[region] += int(masks[region].sum())
             for method in methods:
-                walls = []
+                walls, cpus = [], []
                 for _ in range(repeats):
                     clear_pattern_cache()
                     name, options, steps = parse_method(method, l1_iterations)
+                    began = time.process_time()
                     dense, info = complete_depth(sparse, reconstructor=name, **options, **steps)
+                    cpus.append(time.process_time() - began)
                     walls.append(info.wall_s)
                 times[method].append(float(np.median(walls)))
+                cpu_times[method].append(float(np.median(cpus)))
+                iterations[method].append(info.iterations)
                 path = write_depth_png(Path(folder) / f"method{methods.index(method)}-{frame}.png",
                                        np.clip(dense, 0.0, None))
                 written = read_depth_png_m(path)
@@ -141,7 +157,9 @@ def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
     for method in methods:
         summary = mean_per_image(per_image[method])
         row = {"method": method, **{key: summary[key] for key in KEYS},
-               "time_ms": 1000.0 * float(np.median(times[method])), "regions": {}}
+               "time_ms": 1000.0 * float(np.median(times[method])),
+               "cpu_ms": 1000.0 * float(np.median(cpu_times[method])),
+               "iterations": float(np.median(iterations[method])), "regions": {}}
         # The regions overlap (a far pixel may be at an edge): shares are of the whole image's error.
         squared_total = squared[method]
         for region in REGIONS:
@@ -161,14 +179,17 @@ def object_rows(data_dir, methods, repeats, l1_iterations):
     scene = load_scene("kitti/000000/camera", data_dir=data_dir)
     rows = []
     for method in methods:
-        walls = []
+        walls, cpus = [], []
         for _ in range(repeats):
             clear_pattern_cache()
             name, options, steps = parse_method(method, l1_iterations)
+            began = time.process_time()
             record = complete_heldout(scene, reconstructor=name, heldout_share=0.2, rng=0, **options, **steps)
+            cpus.append(time.process_time() - began)
             walls.append(record["reconstruct_s"])
         rows.append({"method": method, **{key: record[key] for key in KEYS},
-                     "time_ms": 1000.0 * float(np.median(walls))})
+                     "time_ms": 1000.0 * float(np.median(walls)), "cpu_ms": 1000.0 * float(np.median(cpus)),
+                     "iterations": record["iterations"]})
     return rows
 
 
@@ -178,11 +199,13 @@ def _ratio(value, base):
 
 def print_table(title, rows, baseline_row):
     print(f"\n{title}")
-    print("| method | RMSE mm | MAE mm | iRMSE 1/km | iMAE 1/km | delta1 % | time ms | RMSE / base | MAE / base | time / base |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| method | RMSE mm | MAE mm | iRMSE 1/km | iMAE 1/km | delta1 % | time ms | cpu ms | iterations | "
+          "RMSE / base | MAE / base | time / base |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for row in rows:
         print(f"| {row['method']} | {row['rmse_mm']:.0f} | {row['mae_mm']:.0f} | {row['irmse_per_km']:.2f} | "
-              f"{row['imae_per_km']:.2f} | {100 * row['delta1']:.2f} | {row['time_ms']:.1f} | "
+              f"{row['imae_per_km']:.2f} | {100 * row['delta1']:.2f} | {row['time_ms']:.1f} | {row['cpu_ms']:.1f} | "
+              f"{row['iterations']:g} | "
               f"{_ratio(row['rmse_mm'], baseline_row['rmse_mm'])} | {_ratio(row['mae_mm'], baseline_row['mae_mm'])} | "
               f"{_ratio(row['time_ms'], baseline_row['time_ms'])} |")
 
@@ -202,6 +225,35 @@ def print_regions(rows, shares):
         print(f"| {row['method']} | " + " | ".join(cells) + " |")
 
 
+def iteration_rows(data_dir, repeats):
+    """Milliseconds per L1-TV2 iteration (median), kernel and numpy, per variant (module notes, 4)."""
+    from sparsescan.completion import prepare_scan, sparse_depth_scene
+    from sparsescan.reconstruct.biharmonic import biharmonic
+    from sparsescan.reconstruct.l1_tv2 import L1TV2Solver
+    from sparsescan.reconstruct.interpolate import sample_pattern
+
+    _, sparse, _ = next(drive_frames(data_dir, (8,)))
+    acquisition = prepare_scan(sparse_depth_scene(sparse)).acquisition
+    pattern = sample_pattern(acquisition)
+    start = biharmonic(acquisition)[0]
+    rows = []
+    for variant in ("L1", "L1-diag"):
+        row = {"variant": variant}
+        for engine in ("native", "numpy"):
+            solver = L1TV2Solver(acquisition.shape, pattern.indices, pattern.values, variant=variant,
+                                 initial=start, engine=engine)
+            for _ in range(20):
+                solver.step()
+            steps = []
+            for _ in range(repeats * 50):
+                began = time.perf_counter()
+                solver.step()
+                steps.append(time.perf_counter() - began)
+            row[engine] = 1000.0 * float(np.median(steps))
+        rows.append(row)
+    return acquisition.shape, rows
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
@@ -209,10 +261,20 @@ def main(argv=None) -> int:
     parser.add_argument("--frames", default=None, help="Drive frames, comma-separated (default 5-14).")
     parser.add_argument("--methods", default=None, help=f"Comma-separated (default {','.join(METHODS)}).")
     parser.add_argument("--repeats", type=int, default=None, help="Runs per frame and method (default 3; quick 1).")
-    parser.add_argument("--l1-iterations", type=int, default=None, help="l1-tv2's cap (default its own; quick 100).")
+    parser.add_argument("--l1-iterations", type=int, default=None,
+                        help="l1-tv2's and l1-tv2-diag's cap (default their own; quick 100).")
     parser.add_argument("--json", default=None, help="Also write the tables as JSON to this file.")
+    parser.add_argument("--iteration", action="store_true", help="Time one L1-TV2 iteration alone (module notes, 4).")
     args = parser.parse_args(argv)
     data_dir = resolve_data_dir(args.data_dir)
+    if args.iteration:
+        shape, rows = iteration_rows(data_dir, args.repeats or 3)
+        print(f"\nOne L1-TV2 iteration at {shape[1]} x {shape[0]} (frame 8's scan), median ms, one core")
+        print("| variant | kernel ms | numpy ms | numpy / kernel |")
+        print("| --- | --- | --- | --- |")
+        for row in rows:
+            print(f"| {row['variant']} | {row['native']:.3f} | {row['numpy']:.3f} | {row['numpy'] / row['native']:.2f}x |")
+        return 0
     frames = tuple(int(v) for v in args.frames.split(",")) if args.frames else (QUICK_FRAMES if args.quick else FRAMES)
     methods = tuple(args.methods.split(",")) if args.methods else METHODS
     if BASELINE not in methods:

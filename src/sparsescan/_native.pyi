@@ -73,7 +73,8 @@ def refine_knn(
     seed: int | None = None,
     solver: str = "exact",
     iterations: int = 64,
-) -> tuple[NDArray[np.bool_], NDArray[np.int64], float, int]: ...
+    into: tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.int64], NDArray[np.float64]] | None = None,
+) -> tuple[NDArray[np.bool_], NDArray[np.int64] | int, float, int]: ...
 def stream_refine(
     x1: ArrayLike,
     rows: ArrayLike,
@@ -114,8 +115,6 @@ def morphological_fill(
 ) -> NDArray[np.float64]: ...
 def l1_tv2_step(
     z: NDArray[np.float32],
-    ktp: NDArray[np.float32],
-    kz: list[NDArray[np.float32]],
     dual: list[NDArray[np.float32]],
     indices: NDArray[np.uint32],
     low: NDArray[np.float32],

@@ -119,7 +119,12 @@ class ScanInput:
 #: the caller does not say. l1-tv2: its stopping test at tol = 2e-4 rather than its 5e-5 (tuned on
 #: Middlebury's 10-20 % patterns) stops after 119-134 iterations instead of 648-731 on drive
 #: 0009's frames 8 and 10 (272 / 227 ms instead of 936 / 896 ms, one core) at RMSE -1 %, MAE
-#: +0.5 %; bench_completion.py gives the figures on every frame.
+#: +0.5 %; bench_completion.py gives the figures on every frame. l1-tv2-diag likewise: on frames
+#: 8 and 9 (devkit scoring) a median of 144 iterations instead of 806 at RMSE 2566 / MAE 624 mm
+#: against 2622 / 624, and 2622 / 622 after 20,000 iterations (``python
+#: benchmarks/bench_completion.py --frames 8,9 --methods
+#: l1-tv2-diag,l1-tv2-diag:tol=5e-5,l1-tv2-diag:tol=1e-7+max_iterations=20000 --repeats 1``): what the
+#: later iterations still lower in the objective does not bring the map nearer the truth.
 #: admm-wt / admm-wtct: started from the biharmonic fill (``warm_start``), the data split's
 #: penalty mu 300x and the others 10x the toolbox's (the same problem; from a start through the
 #: samples a stiff r = x keeps the iterate on them instead of [13]'s drift away and back), and
@@ -128,6 +133,7 @@ class ScanInput:
 #: above the objective of a long run (the admm module's docstring, "On a camera plane").
 CAMERA_PLANE_DEFAULTS: dict[str, dict[str, Any]] = {
     "l1-tv2": {"tol": 2e-4},
+    "l1-tv2-diag": {"tol": 2e-4},
     "admm-wt": {"warm_start": "biharmonic", "mu": 3.0, "gamma": 1.0, "rho1": 1e-2, "max_iterations": 12},
     "admm-wtct": {"warm_start": "biharmonic", "mu": 3.0, "gamma": 1.0, "rho1": 1e-2, "rho2": 1e-2,
                   "max_iterations": 4},

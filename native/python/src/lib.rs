@@ -25,8 +25,9 @@ mod harmonic;
 mod l1tv2;
 mod morphological;
 
-/// (S_eta bitmap, S2 flat indices, tau, tau iterations), as `refine_knn` returns them to Python.
-type Refined<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>, f64, u32);
+/// (S_eta bitmap, S2 flat indices or the length measured, tau, tau iterations), as `refine_knn`
+/// returns them to Python.
+type Refined<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyAny>, f64, u32);
 /// (S_eta bitmap, S2 flat indices, tau of the last row), as `stream_refine` returns them.
 type Streamed<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>, f64);
 
@@ -123,15 +124,30 @@ fn flat<'a, T: numpy::Element + Copy>(array: &'a numpy::PyReadonlyArrayDyn<'_, T
 }
 
 fn unpack_bits<'py>(py: Python<'py>, bits: &[u8], count: usize) -> Bound<'py, PyArray1<bool>> {
-    // A byte at a time (bit j of byte j / 8, least significant first): a bit-by-bit lookup
-    // took a few microseconds of a frame.
+    // A byte at a time, as eight bools from a table (bit j of byte j / 8, least significant
+    // first): a bit-by-bit loop took 3-4 us of a 17,082-bit frame.
     let mut selected: Vec<bool> = Vec::with_capacity(count.div_ceil(8) * 8);
     for &byte in &bits[..count.div_ceil(8)] {
-        selected.extend((0..8).map(|bit| (byte >> bit) & 1 == 1));
+        selected.extend_from_slice(&UNPACKED[byte as usize]);
     }
     selected.truncate(count);
     selected.into_pyarray(py)
 }
+
+/// Each byte's eight bits as bools, least significant first.
+static UNPACKED: [[bool; 8]; 256] = {
+    let mut table = [[false; 8]; 256];
+    let mut byte = 0;
+    while byte < 256 {
+        let mut bit = 0;
+        while bit < 8 {
+            table[byte][bit] = (byte >> bit) & 1 == 1;
+            bit += 1;
+        }
+        byte += 1;
+    }
+    table
+};
 
 fn widen<'py>(py: Python<'py>, indices: &[u32]) -> Bound<'py, PyArray1<i64>> {
     indices.iter().map(|&i| i as i64).collect::<Vec<_>>().into_pyarray(py)
@@ -297,8 +313,17 @@ fn expand_representatives<'py>(
 
 /// The fused refinement stage on the pilot image `x1` (nh, nw): returns
 /// (selected bool (nh*nw,), s2 int64, tau, iterations used).
+///
+/// With `into = (depth, measured, record_indices, record_values)`, the simulated sensor's arrays,
+/// S2 is measured in the same call instead of returned: checked against `measured` and written,
+/// with the depth at each, into `record_indices` and `record_values` from their first entry (the
+/// sensor passes the free part of its record: a view apart from the pilot values that `x1`
+/// views), as [`sensor_measure`] does, with no array of positions in between; the second item is
+/// then n, the length of S2 measured, or `-needed - 1` when nothing was measured, because the
+/// record has no room for the `needed` positions or a check failed (`measured` then is as it was;
+/// the caller computes S2 without `into` and its own checks say why).
 #[pyfunction]
-#[pyo3(signature = (x1, rows, cols, height, width, *, count, neighbourhood = "square", draw = "random", seed = None, solver = "exact", iterations = 64))]
+#[pyo3(signature = (x1, rows, cols, height, width, *, count, neighbourhood = "square", draw = "random", seed = None, solver = "exact", iterations = 64, into = None))]
 #[allow(clippy::too_many_arguments)]
 fn refine_knn<'py>(
     py: Python<'py>,
@@ -313,6 +338,7 @@ fn refine_knn<'py>(
     seed: Option<Bound<'py, PyAny>>,
     solver: &str,
     iterations: i64,
+    into: Option<SensorArrays<'py>>,
 ) -> PyResult<Refined<'py>> {
     let (height, width) = image_size((height, width))?;
     let rows = positions("rows", &rows)?;
@@ -335,6 +361,11 @@ fn refine_knn<'py>(
         solver: parse_solver(solver)?,
         iterations: parse_iterations(iterations)?,
     };
+    // The sensor's arrays are borrowed before the kernel runs, so that a bad one is refused first.
+    let mut record = match &into {
+        Some((depth, measured, record_indices, record_values)) => Some(SensorRecord::borrow(depth, measured, record_indices, record_values)?),
+        None => None,
+    };
     let values = flat(&x1);
     SCRATCH.with(|cell| {
         let mut scratch = cell.borrow_mut();
@@ -346,9 +377,24 @@ fn refine_knn<'py>(
         grow(s2, m * options.neighbourhood.k());
         let refined = kernel_refine(&values, &grid, &options, Workspace { gradient, keys }, bits, s2)
             .map_err(|e| kernel_error("refine_knn", e))?;
-        Ok((unpack_bits(py, bits, m), widen(py, &s2[..refined.s2_len]), refined.tau.tau, refined.tau.iterations))
+        let s2 = &s2[..refined.s2_len];
+        let second = match record.as_mut() {
+            None => widen(py, s2).into_any(),
+            Some(record) => {
+                // S2 holds image indices (below 2^32), which the record's checks take as they come.
+                let recorded = matches!(record.measure(s2.iter().map(|&i| i as i64), s2.len(), 0)?, Measurement::Recorded);
+                let n = if recorded { s2.len() as i64 } else { -(s2.len() as i64) - 1 };
+                n.into_pyobject(py)?.into_any()
+            }
+        };
+        Ok((unpack_bits(py, bits, m), second, refined.tau.tau, refined.tau.iterations))
     })
 }
+
+/// The simulated sensor's arrays a refinement measures S2 into: the depth map, the map of
+/// measured pixels and the free part of the record (indices, values).
+type SensorArrays<'py> =
+    (numpy::PyReadonlyArray1<'py, f64>, Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>);
 
 /// Working memory kept between calls, so that a frame pays no allocation or zeroing: the kernel
 /// overwrites (or clears) whatever it reads.
@@ -652,68 +698,111 @@ fn sensor_measure<'py>(
     record_values: &Bound<'py, PyArray1<f64>>,
     start: usize,
 ) -> PyResult<bool> {
-    use numpy::PyArrayMethods;
-    let contiguous = |name: &str| PyValueError::new_err(format!("{name} must be a contiguous 1-D array"));
     let indices = indices.as_slice().map_err(|_| contiguous("indices"))?;
-    let depth = depth.as_slice().map_err(|_| contiguous("depth"))?;
-    let mut measured = measured.try_readwrite().map_err(|_| PyValueError::new_err("measured must be writeable"))?;
-    let marks = measured.as_slice_mut().map_err(|_| contiguous("measured"))?;
-    let mut record_indices = record_indices
-        .try_readwrite()
-        .map_err(|_| PyValueError::new_err("record_indices must be writeable and not alias the other arrays"))?;
-    let mut record_values = record_values
-        .try_readwrite()
-        .map_err(|_| PyValueError::new_err("record_values must be writeable and not alias the other arrays"))?;
-    let record_indices = record_indices.as_slice_mut().map_err(|_| contiguous("record_indices"))?;
-    let record_values = record_values.as_slice_mut().map_err(|_| contiguous("record_values"))?;
-    if marks.len() != depth.len() {
-        return Err(PyValueError::new_err(format!(
-            "measured must have len(depth) = {} entries; got {}",
-            depth.len(),
-            marks.len()
-        )));
-    }
-    let room = record_indices.len().min(record_values.len()).saturating_sub(start);
-    if record_indices.len() != record_values.len() || room < indices.len() {
-        return Err(PyValueError::new_err(format!(
+    let mut record = SensorRecord::borrow(&depth, measured, record_indices, record_values)?;
+    match record.measure(indices.iter().copied(), indices.len(), start)? {
+        Measurement::Recorded => Ok(true),
+        Measurement::Refused => Ok(false),
+        Measurement::NoRoom { indices: indices_len, values: values_len } => Err(PyValueError::new_err(format!(
             "record_indices and record_values must have one length, with room for len(indices) = {} \
-             entries from start = {start}; got lengths {} and {}",
-            indices.len(),
-            record_indices.len(),
-            record_values.len()
-        )));
+             entries from start = {start}; got lengths {indices_len} and {values_len}",
+            indices.len()
+        ))),
     }
-    let end = start + indices.len();
-    let (out_indices, out_values) = (&mut record_indices[start..end], &mut record_values[start..end]);
-    // One pass: on this machine each pass over the indices costs about as much as the work in it.
-    let mut accepted = 0;
-    for ((&index, out_index), out_value) in indices.iter().zip(out_indices.iter_mut()).zip(out_values.iter_mut()) {
-        // A negative index has no usize; one past the end has no entry: both refused here.
-        let Ok(position) = usize::try_from(index) else { break };
-        let (Some(mark), Some(&value)) = (marks.get_mut(position), depth.get(position)) else { break };
-        if *mark {
-            break;
+}
+
+/// How a [`SensorRecord::measure`] went.
+enum Measurement {
+    /// Every index passed and is recorded.
+    Recorded,
+    /// An index is out of range or measured before: nothing is marked.
+    Refused,
+    /// The record (of these lengths) has no room from the start: nothing is read or written.
+    NoRoom { indices: usize, values: usize },
+}
+
+fn contiguous(name: &str) -> PyErr {
+    PyValueError::new_err(format!("{name} must be a contiguous 1-D array"))
+}
+
+/// The simulated sensor's state, borrowed from its arrays for one measurement: the depth map,
+/// the map of measured pixels and the record of indices and values.
+struct SensorRecord<'py, 'a> {
+    depth: &'a [f64],
+    marks: numpy::PyReadwriteArray1<'py, bool>,
+    record_indices: numpy::PyReadwriteArray1<'py, i64>,
+    record_values: numpy::PyReadwriteArray1<'py, f64>,
+}
+
+impl<'py, 'a> SensorRecord<'py, 'a> {
+    fn borrow(
+        depth: &'a numpy::PyReadonlyArray1<'py, f64>,
+        measured: &Bound<'py, PyArray1<bool>>,
+        record_indices: &Bound<'py, PyArray1<i64>>,
+        record_values: &Bound<'py, PyArray1<f64>>,
+    ) -> PyResult<Self> {
+        use numpy::PyArrayMethods;
+        let depth = depth.as_slice().map_err(|_| contiguous("depth"))?;
+        let marks = measured.try_readwrite().map_err(|_| PyValueError::new_err("measured must be writeable"))?;
+        let record_indices = record_indices
+            .try_readwrite()
+            .map_err(|_| PyValueError::new_err("record_indices must be writeable and not alias the other arrays"))?;
+        let record_values = record_values
+            .try_readwrite()
+            .map_err(|_| PyValueError::new_err("record_values must be writeable and not alias the other arrays"))?;
+        Ok(SensorRecord { depth, marks, record_indices, record_values })
+    }
+
+    /// The check-and-set of `sensor_measure` over the `len` indices of `indices`.
+    fn measure(&mut self, indices: impl Iterator<Item = i64> + Clone, len: usize, start: usize) -> PyResult<Measurement> {
+        let depth = self.depth;
+        let marks = self.marks.as_slice_mut().map_err(|_| contiguous("measured"))?;
+        let record_indices = self.record_indices.as_slice_mut().map_err(|_| contiguous("record_indices"))?;
+        let record_values = self.record_values.as_slice_mut().map_err(|_| contiguous("record_values"))?;
+        if marks.len() != depth.len() {
+            return Err(PyValueError::new_err(format!(
+                "measured must have len(depth) = {} entries; got {}",
+                depth.len(),
+                marks.len()
+            )));
         }
-        *mark = true;
-        *out_index = index;
-        *out_value = value;
-        accepted += 1;
-    }
-    if accepted < indices.len() {
-        // Only entries that were unmarked were set, so clearing them restores the map.
-        for &index in &indices[..accepted] {
-            marks[index as usize] = false;
+        if record_indices.len() != record_values.len() || record_indices.len().saturating_sub(start) < len {
+            return Ok(Measurement::NoRoom { indices: record_indices.len(), values: record_values.len() });
         }
-        return Ok(false);
+        let end = start + len;
+        let (out_indices, out_values) = (&mut record_indices[start..end], &mut record_values[start..end]);
+        // One pass: on this machine each pass over the indices costs about as much as the work in it.
+        let mut accepted = 0;
+        for ((index, out_index), out_value) in indices.clone().zip(out_indices.iter_mut()).zip(out_values.iter_mut()) {
+            // A negative index has no usize; one past the end has no entry: both refused here.
+            let Ok(position) = usize::try_from(index) else { break };
+            let (Some(mark), Some(&value)) = (marks.get_mut(position), depth.get(position)) else { break };
+            if *mark {
+                break;
+            }
+            *mark = true;
+            *out_index = index;
+            *out_value = value;
+            accepted += 1;
+        }
+        if accepted < len {
+            // Only entries that were unmarked were set, so clearing them restores the map.
+            for index in indices.take(accepted) {
+                if let Some(mark) = marks.get_mut(index as usize) {
+                    *mark = false;
+                }
+            }
+            return Ok(Measurement::Refused);
+        }
+        Ok(Measurement::Recorded)
     }
-    Ok(true)
 }
 
 /// The Rust kernel of docs/kernel.md (see native/README.md).
 /// The version of this module's Python interface: what `sparsescan.engine.ABI_VERSION` expects.
 /// Raise both together whenever a function's arguments, results or presence change, so that a
 /// build left over from an older source fails at import instead of misbehaving in a frame.
-const ABI_VERSION: u32 = 2;
+const ABI_VERSION: u32 = 4;
 
 #[pymodule]
 fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
