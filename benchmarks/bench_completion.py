@@ -62,7 +62,8 @@ BASELINE = "morphological"
 #: A method is NAME[:OPTION=VALUE[+...]][/raw]; /raw turns the real-scan steps off (no visibility
 #: step, the method's own extrapolation above the top).
 METHODS = ("morphological", "morphological:blur=gaussian", "morphological:blur=gaussian+surfaces=near-far",
-           "biharmonic", "linear", "cubic", "nearest", "l1-tv2", "l1-tv2-diag", "morphological/raw", "biharmonic/raw",
+           "biharmonic", "linear", "cubic", "nearest", "l1-tv2", "l1-tv2-diag", "admm-wt", "admm-wtct", "morphological/raw",
+           "biharmonic/raw",
            "linear/raw", "l1-tv2/raw", "l1-tv2-diag/raw")
 DRIVE = Path("kitti/raw/2011_09_26/2011_09_26_drive_0009_sync")
 FRAMES = tuple(range(5, 15))
