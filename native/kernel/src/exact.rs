@@ -187,8 +187,7 @@ fn bracketed(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> Option<(u
         return None;
     }
     let band = keys.get_mut(..split.band)?;
-    let band_sum: u128 = band.iter().map(|&q| q as u128).sum();
-    let below_sum = split.below_sum;
+    let (band_sum, below_sum) = (split.band_sum, split.below_sum);
     // The answer is at a rank in [above, above + band]: f(above - 1) < 0 and f(above + band)
     // >= 0. The values next to the band are known only to lie beyond its ends: q > floor(high
     // scale) above it, q < floor(low scale) below it. (K - r - 1) s - T_(r+1) grows with s, so
@@ -212,37 +211,39 @@ struct Split {
     above: usize,
     /// How many in the band: their q_j are at the front of keys.
     band: usize,
+    /// The exact sum of the q_j in the band.
+    band_sum: u128,
     /// The exact sum of the q_j below the band.
     below_sum: u128,
 }
 
-/// Quantises `a` into `keys` and splits the q_j against the bracket [low, high] (in q units):
-/// those inside are moved to the front of keys, those above counted, those below summed.
+/// Quantises `a` and splits the q_j against the bracket [low, high] (in q units) in the same
+/// pass: those inside are written to the front of keys, those above counted, those below summed.
+/// Only the band is stored, so the pass writes about a tenth of the words a pass quantising
+/// every value into keys would, and nothing reads the q_j a second time.
 fn split(a: &[f64], scale: f64, low: f64, high: f64, keys: &mut [u64]) -> Split {
     let end = |x: f64| to_fixed((x * scale).min(FIXED_CAP));
     let (low, high) = (end(low), end(high));
-    let total = quantize_and_sum(a, scale, keys);
     // Few values reach the bracket (about a fifth: the band and those above it), so a branch
     // that is mostly not taken costs less than a branch-free pass carrying every sum.
-    let (mut above, mut above_sum, mut band, mut band_sum) = (0usize, 0u128, 0usize, 0u128);
-    for i in 0..keys.len() {
-        let q = keys[i];
-        if q >= low {
-            if q > high {
-                above += 1;
-                above_sum += q as u128;
-            } else {
-                // band <= i: only values already read are overwritten (`get_mut`, not an index,
-                // so that no panic path is compiled in).
-                if let Some(slot) = keys.get_mut(band) {
-                    *slot = q;
-                }
-                band += 1;
-                band_sum += q as u128;
+    let (mut above, mut band, mut band_sum, mut below_sum) = (0usize, 0usize, 0u128, 0u128);
+    for &v in a {
+        let q = to_fixed(v * scale);
+        if q < low {
+            below_sum += q as u128;
+        } else if q > high {
+            above += 1;
+        } else {
+            // band <= the values read so far <= keys.len() (`get_mut`, not an index, so that
+            // no panic path is compiled in).
+            if let Some(slot) = keys.get_mut(band) {
+                *slot = q;
             }
+            band += 1;
+            band_sum += q as u128;
         }
     }
-    Split { above, band, below_sum: total - above_sum - band_sum }
+    Split { above, band, band_sum, below_sum }
 }
 
 /// q_j into `keys` and their exact sum, in limbs of 32 bits over eight lanes (each lane's limb
