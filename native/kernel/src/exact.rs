@@ -286,7 +286,9 @@ fn estimate_theta(a: &[f64], count: usize, scratch: &mut [u64]) -> Option<f64> {
     for (slot, &v) in sample.iter_mut().zip(a.iter().step_by(ESTIMATE_STRIDE)) {
         *slot = v.to_bits();
     }
-    let total: f64 = sample.iter().map(|&bits| f64::from_bits(bits)).sum();
+    // Every value exceeds -1 (they are checked non-negative), so this is the sample's sum, over
+    // the pass's four lanes: one running sum would wait on each addition in turn.
+    let (_, total) = over_threshold(sample, -1.0);
     let (mut theta, mut saturated) = (total / target, 0usize);
     // Each round saturates at least one more value or ends; a few rounds suffice in practice,
     // and the cap keeps a pathological sample from costing more than the sort.
