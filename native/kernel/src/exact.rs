@@ -219,8 +219,8 @@ struct Split {
 
 /// Quantises `a` and splits the q_j against the bracket [low, high] (in q units) in the same
 /// pass: those inside are written to the front of keys, those above counted, those below summed.
-/// Only the band is stored, so the pass writes about a tenth of the words a pass quantising
-/// every value into keys would, and nothing reads the q_j a second time.
+/// Only the band's q_j are stored (a pass quantising every value into keys, then one reading
+/// them back, cost the tau stage 6 us more on Art's pilot), and nothing reads a q_j twice.
 fn split(a: &[f64], scale: f64, low: f64, high: f64, keys: &mut [u64]) -> Split {
     let end = |x: f64| to_fixed((x * scale).min(FIXED_CAP));
     let (low, high) = (end(low), end(high));
