@@ -435,6 +435,29 @@ mod tests {
     }
 
     #[test]
+    fn the_split_counts_stores_and_sums_as_the_definition_does() {
+        // The one pass against the q_j formed apart: the count above the bracket, the band's
+        // values in their order with their sum, and the sum below, on brackets of every width.
+        for kind in 0..4 {
+            let a = values(3001, 5 + kind as u64, kind);
+            let largest = a.iter().copied().fold(0.0, f64::max);
+            let scale = power_of_two(SCALE_BITS - scale_exponent(largest));
+            let q: Vec<u64> = a.iter().map(|&v| (v * scale).floor() as u64).collect();
+            for (low, high) in [(0.0, largest), (0.1 * largest, 0.2 * largest), (0.5 * largest, 0.5 * largest), (2.0 * largest, 3.0 * largest)] {
+                let mut keys = vec![u64::MAX; a.len()];
+                let got = split(&a, scale, low, high, &mut keys);
+                let end = |x: f64| to_fixed((x * scale).min(FIXED_CAP));
+                let (lo, hi) = (end(low), end(high));
+                let band: Vec<u64> = q.iter().copied().filter(|&v| v >= lo && v <= hi).collect();
+                assert_eq!(got.above, q.iter().filter(|&&v| v > hi).count(), "kind {kind} [{low}, {high}]");
+                assert_eq!(&keys[..got.band], &band[..], "kind {kind} [{low}, {high}]");
+                assert_eq!(got.band_sum, band.iter().map(|&v| v as u128).sum::<u128>());
+                assert_eq!(got.below_sum, q.iter().filter(|&&v| v < lo).map(|&v| v as u128).sum::<u128>());
+            }
+        }
+    }
+
+    #[test]
     fn the_bracket_holds_the_answer_on_a_depth_like_gradient() {
         // A quarter flat, the rest spread over four decades, K = M / 4 (xi = 0.2, alpha = 0.5).
         let a = values(17082, 9, 1);
