@@ -187,8 +187,7 @@ fn bracketed(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> Option<(u
         return None;
     }
     let band = keys.get_mut(..split.band)?;
-    let band_sum: u128 = band.iter().map(|&q| q as u128).sum();
-    let below_sum = split.below_sum;
+    let (band_sum, below_sum) = (split.band_sum, split.below_sum);
     // The answer is at a rank in [above, above + band]: f(above - 1) < 0 and f(above + band)
     // >= 0. The values next to the band are known only to lie beyond its ends: q > floor(high
     // scale) above it, q < floor(low scale) below it. (K - r - 1) s - T_(r+1) grows with s, so
@@ -212,37 +211,39 @@ struct Split {
     above: usize,
     /// How many in the band: their q_j are at the front of keys.
     band: usize,
+    /// The exact sum of the q_j in the band.
+    band_sum: u128,
     /// The exact sum of the q_j below the band.
     below_sum: u128,
 }
 
-/// Quantises `a` into `keys` and splits the q_j against the bracket [low, high] (in q units):
-/// those inside are moved to the front of keys, those above counted, those below summed.
+/// Quantises `a` and splits the q_j against the bracket [low, high] (in q units) in the same
+/// pass: those inside are written to the front of keys, those above counted, those below summed.
+/// Only the band's q_j are stored (a pass quantising every value into keys, then one reading
+/// them back, cost the tau stage 6 us more on Art's pilot), and nothing reads a q_j twice.
 fn split(a: &[f64], scale: f64, low: f64, high: f64, keys: &mut [u64]) -> Split {
     let end = |x: f64| to_fixed((x * scale).min(FIXED_CAP));
     let (low, high) = (end(low), end(high));
-    let total = quantize_and_sum(a, scale, keys);
     // Few values reach the bracket (about a fifth: the band and those above it), so a branch
     // that is mostly not taken costs less than a branch-free pass carrying every sum.
-    let (mut above, mut above_sum, mut band, mut band_sum) = (0usize, 0u128, 0usize, 0u128);
-    for i in 0..keys.len() {
-        let q = keys[i];
-        if q >= low {
-            if q > high {
-                above += 1;
-                above_sum += q as u128;
-            } else {
-                // band <= i: only values already read are overwritten (`get_mut`, not an index,
-                // so that no panic path is compiled in).
-                if let Some(slot) = keys.get_mut(band) {
-                    *slot = q;
-                }
-                band += 1;
-                band_sum += q as u128;
+    let (mut above, mut band, mut band_sum, mut below_sum) = (0usize, 0usize, 0u128, 0u128);
+    for &v in a {
+        let q = to_fixed(v * scale);
+        if q < low {
+            below_sum += q as u128;
+        } else if q > high {
+            above += 1;
+        } else {
+            // band <= the values read so far <= keys.len() (`get_mut`, not an index, so that
+            // no panic path is compiled in).
+            if let Some(slot) = keys.get_mut(band) {
+                *slot = q;
             }
+            band += 1;
+            band_sum += q as u128;
         }
     }
-    Split { above, band, below_sum: total - above_sum - band_sum }
+    Split { above, band, band_sum, below_sum }
 }
 
 /// q_j into `keys` and their exact sum, in limbs of 32 bits over eight lanes (each lane's limb
@@ -285,7 +286,9 @@ fn estimate_theta(a: &[f64], count: usize, scratch: &mut [u64]) -> Option<f64> {
     for (slot, &v) in sample.iter_mut().zip(a.iter().step_by(ESTIMATE_STRIDE)) {
         *slot = v.to_bits();
     }
-    let total: f64 = sample.iter().map(|&bits| f64::from_bits(bits)).sum();
+    // Every value exceeds -1 (they are checked non-negative), so this is the sample's sum, over
+    // the pass's four lanes: one running sum would wait on each addition in turn.
+    let (_, total) = over_threshold(sample, -1.0);
     let (mut theta, mut saturated) = (total / target, 0usize);
     // Each round saturates at least one more value or ends; a few rounds suffice in practice,
     // and the cap keeps a pathological sample from costing more than the sort.
@@ -427,6 +430,29 @@ mod tests {
                 let mut window = q.clone();
                 let total = q.iter().map(|&v| v as u128).sum();
                 assert_eq!(ranked(&mut window, total, count, 0, 0), rank_by_sorting(&q, count), "case {case} K={count}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_split_counts_stores_and_sums_as_the_definition_does() {
+        // The one pass against the q_j formed apart: the count above the bracket, the band's
+        // values in their order with their sum, and the sum below, on brackets of every width.
+        for kind in 0..4 {
+            let a = values(3001, 5 + kind as u64, kind);
+            let largest = a.iter().copied().fold(0.0, f64::max);
+            let scale = power_of_two(SCALE_BITS - scale_exponent(largest));
+            let q: Vec<u64> = a.iter().map(|&v| (v * scale).floor() as u64).collect();
+            for (low, high) in [(0.0, largest), (0.1 * largest, 0.2 * largest), (0.5 * largest, 0.5 * largest), (2.0 * largest, 3.0 * largest)] {
+                let mut keys = vec![u64::MAX; a.len()];
+                let got = split(&a, scale, low, high, &mut keys);
+                let end = |x: f64| to_fixed((x * scale).min(FIXED_CAP));
+                let (lo, hi) = (end(low), end(high));
+                let band: Vec<u64> = q.iter().copied().filter(|&v| v >= lo && v <= hi).collect();
+                assert_eq!(got.above, q.iter().filter(|&&v| v > hi).count(), "kind {kind} [{low}, {high}]");
+                assert_eq!(&keys[..got.band], &band[..], "kind {kind} [{low}, {high}]");
+                assert_eq!(got.band_sum, band.iter().map(|&v| v as u128).sum::<u128>());
+                assert_eq!(got.below_sum, q.iter().filter(|&&v| v < lo).map(|&v| v as u128).sum::<u128>());
             }
         }
     }
