@@ -11,7 +11,9 @@
    written and read back as a KITTI depth PNG, and scored as the devkit scores it
    (``metrics.devkit_score``; mean per image): RMSE, MAE (mm), iRMSE, iMAE (1/km), delta1,
    the time per frame (the reconstructor's wall time: median over frames of the median of
-   ``--repeats`` runs), the CPU time of the whole completion (``cpu ms``, the same medians of
+   ``--repeats`` runs), the wall time of the whole call (``whole ms``, the same medians of
+   ``time.perf_counter`` around ``complete_depth``: what a user's call takes, the scan's
+   preparation (its visibility step) and finish included), the CPU time of the whole completion (``cpu ms``, the same medians of
    ``time.process_time`` around the call: the scan's preparation and finish as well, so at least
    the reconstructor's; on this shared machine it is the figure the load leaves alone) and the
    reconstructor's iterations (median over frames).
@@ -20,7 +22,8 @@
    (the truth spans more than max(1 m, 10 %) in the pixel's 5 x 5 neighbourhood), ``rest``;
    with each region's share of the pixels and of each method's squared error.
 3. **The shared object frame** (kitti/000000/camera, 1224 x 370): 20 % of the returns held
-   out (seed 0), scored on them (``completion.complete_heldout``).
+   out (seed 0), scored on them (``completion.complete_heldout``; ``whole ms`` is that whole call,
+   the held-out draw and the scoring included).
 
 4. **One L1-TV2 iteration** (``--iteration``, alone): the primal-dual step of ``l1-tv2`` and
    ``l1-tv2-diag`` at 1216 x 352 on frame 8's scan (from its biharmonic start), in the Rust
@@ -118,6 +121,7 @@ def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
     per_image = {method: [] for method in methods}
     times = {method: [] for method in methods}
     cpu_times = {method: [] for method in methods}
+    whole_times = {method: [] for method in methods}
     iterations = {method: [] for method in methods}
     errors = {method: {region: [] for region in REGIONS} for method in methods}
     inverse = {method: {region: [] for region in REGIONS} for method in methods}
@@ -131,15 +135,17 @@ def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
             for region in REGIONS:
                 counts[region] += int(masks[region].sum())
             for method in methods:
-                walls, cpus = [], []
+                walls, cpus, wholes = [], [], []
                 for _ in range(repeats):
                     clear_pattern_cache()
                     name, options, steps = parse_method(method, l1_iterations)
-                    began = time.process_time()
+                    began, began_wall = time.process_time(), time.perf_counter()
                     dense, info = complete_depth(sparse, reconstructor=name, **options, **steps)
+                    wholes.append(time.perf_counter() - began_wall)
                     cpus.append(time.process_time() - began)
                     walls.append(info.wall_s)
                 times[method].append(float(np.median(walls)))
+                whole_times[method].append(float(np.median(wholes)))
                 cpu_times[method].append(float(np.median(cpus)))
                 iterations[method].append(info.iterations)
                 path = write_depth_png(Path(folder) / f"method{methods.index(method)}-{frame}.png",
@@ -159,6 +165,7 @@ def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
         summary = mean_per_image(per_image[method])
         row = {"method": method, **{key: summary[key] for key in KEYS},
                "time_ms": 1000.0 * float(np.median(times[method])),
+               "whole_ms": 1000.0 * float(np.median(whole_times[method])),
                "cpu_ms": 1000.0 * float(np.median(cpu_times[method])),
                "iterations": float(np.median(iterations[method])), "regions": {}}
         # The regions overlap (a far pixel may be at an edge): shares are of the whole image's error.
@@ -180,16 +187,18 @@ def object_rows(data_dir, methods, repeats, l1_iterations):
     scene = load_scene("kitti/000000/camera", data_dir=data_dir)
     rows = []
     for method in methods:
-        walls, cpus = [], []
+        walls, cpus, wholes = [], [], []
         for _ in range(repeats):
             clear_pattern_cache()
             name, options, steps = parse_method(method, l1_iterations)
-            began = time.process_time()
+            began, began_wall = time.process_time(), time.perf_counter()
             record = complete_heldout(scene, reconstructor=name, heldout_share=0.2, rng=0, **options, **steps)
+            wholes.append(time.perf_counter() - began_wall)
             cpus.append(time.process_time() - began)
             walls.append(record["reconstruct_s"])
         rows.append({"method": method, **{key: record[key] for key in KEYS},
-                     "time_ms": 1000.0 * float(np.median(walls)), "cpu_ms": 1000.0 * float(np.median(cpus)),
+                     "time_ms": 1000.0 * float(np.median(walls)), "whole_ms": 1000.0 * float(np.median(wholes)),
+                     "cpu_ms": 1000.0 * float(np.median(cpus)),
                      "iterations": record["iterations"]})
     return rows
 
@@ -200,12 +209,13 @@ def _ratio(value, base):
 
 def print_table(title, rows, baseline_row):
     print(f"\n{title}")
-    print("| method | RMSE mm | MAE mm | iRMSE 1/km | iMAE 1/km | delta1 % | time ms | cpu ms | iterations | "
+    print("| method | RMSE mm | MAE mm | iRMSE 1/km | iMAE 1/km | delta1 % | time ms | whole ms | cpu ms | iterations | "
           "RMSE / base | MAE / base | time / base |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for row in rows:
         print(f"| {row['method']} | {row['rmse_mm']:.0f} | {row['mae_mm']:.0f} | {row['irmse_per_km']:.2f} | "
-              f"{row['imae_per_km']:.2f} | {100 * row['delta1']:.2f} | {row['time_ms']:.1f} | {row['cpu_ms']:.1f} | "
+              f"{row['imae_per_km']:.2f} | {100 * row['delta1']:.2f} | {row['time_ms']:.1f} | {row['whole_ms']:.1f} | "
+              f"{row['cpu_ms']:.1f} | "
               f"{row['iterations']:g} | "
               f"{_ratio(row['rmse_mm'], baseline_row['rmse_mm'])} | {_ratio(row['mae_mm'], baseline_row['mae_mm'])} | "
               f"{_ratio(row['time_ms'], baseline_row['time_ms'])} |")

@@ -28,6 +28,7 @@ __all__ = [
     "morphological_fill",
     "l1_tv2_step",
     "sensor_measure",
+    "hidden_returns",
     "ABI_VERSION",
     "SHAPES",
     "SOLVERS",
@@ -157,3 +158,5 @@ class Streamer:
     def expected(self) -> float | None: ...
     @property
     def selected(self) -> NDArray[np.bool_] | None: ...
+
+def hidden_returns(depth: ArrayLike, *, reach: int, tolerance: float, tolerance_m: float) -> NDArray[np.bool_]: ...

@@ -76,10 +76,8 @@ def split_heldout(scene: Scene, *, heldout_share: float, rng: RngLike = None) ->
     heldout = heldout.reshape(scene.shape)
     visible = returned & ~heldout
     # Only known pixels feed the input; the unknown policy of the source does not apply here.
-    input_scene = Scene(depth=np.where(visible, scene.depth, np.nan), valid=visible, name=f"{scene.name}#input",
-                        unit=scene.unit, unit_scale=scene.unit_scale, unit_offset=scene.unit_offset,
-                        color=scene.color, geometry=scene.geometry,
-                        metadata=dict(scene.metadata, original_valid=visible, heldout_share=heldout_share))
+    input_scene = scene.restricted_to(visible, name=f"{scene.name}#input",
+                                      metadata=dict(scene.metadata, original_valid=visible, heldout_share=heldout_share))
     return input_scene, heldout
 
 
@@ -168,23 +166,24 @@ def prepare_scan(scene: Scene, *, visibility: bool | None = None, params: dict[s
 
     if visibility is None:
         visibility = scene.metadata.get("format") == "camera-plane"
-    hidden = np.zeros(scene.shape, dtype=bool)
+    hidden_count = 0
     if visibility:
-        hidden = hidden_returns(np.where(scene.valid, scene.to_original(scene.depth), np.nan))
-    if hidden.any():
-        if hidden.sum() == scene.valid.sum():
+        # Under unknown="mask" the depth is NaN off the valid pixels already (Scene's invariant).
+        original = scene.to_original(scene.depth)
+        hidden = hidden_returns(original if scene.unknown_policy == "mask" else np.where(scene.valid, original, np.nan))
+        hidden_count = int(np.count_nonzero(hidden))
+    if hidden_count:
+        if hidden_count == np.count_nonzero(scene.valid):
             raise ValueError("the visibility step hides every return; complete with visibility=False")
         visible = scene.valid & ~hidden
-        scene = Scene(depth=np.where(visible, scene.depth, np.nan), valid=visible, name=scene.name, unit=scene.unit,
-                      unit_scale=scene.unit_scale, unit_offset=scene.unit_offset, color=scene.color,
-                      geometry=scene.geometry, metadata=dict(scene.metadata, original_valid=visible))
+        scene = scene.restricted_to(visible, metadata=dict(scene.metadata, original_valid=visible))
     lidar = SimulatedLidar(scene)
     indices = np.flatnonzero(scene.valid.ravel())
     lidar.measure(indices, stage="scan")
     acquisition = Acquisition.measured_by(lidar, sampler="scan", ratio_target=indices.size / scene.size,
                                           pattern_kind="full", pattern_code=scene.valid.ravel().copy(),
                                           params=dict(params or {}, visibility=bool(visibility)))
-    return ScanInput(scene=scene, acquisition=acquisition, hidden_returns=int(hidden.sum()))
+    return ScanInput(scene=scene, acquisition=acquisition, hidden_returns=hidden_count)
 
 
 def finish_scan(depth: NDArray[np.float64], scan: ScanInput, *, above_top: str | None = None) -> NDArray[np.float64]:
@@ -257,7 +256,7 @@ def sparse_depth_scene(sparse_m: ArrayLike, *, color: ArrayLike | None = None, g
     if np.isinf(depth).any():
         raise ValueError("sparse_m must hold finite metres or NaN (no return); it holds inf")
     with np.errstate(invalid="ignore"):
-        known = np.isfinite(depth) & (depth > 0)
+        known = depth > 0   # NaN compares False; inf is refused above
     if not known.any():
         raise ValueError("sparse_m has no return (no finite depth > 0): nothing to complete")
     if color is not None:
@@ -270,7 +269,7 @@ def sparse_depth_scene(sparse_m: ArrayLike, *, color: ArrayLike | None = None, g
     valid.setflags(write=False)
     return Scene(depth=np.where(known, depth / scale, np.nan), valid=known, name=name, unit="m", unit_scale=scale,
                  color=color, geometry=geometry, metadata={"format": "camera-plane", "original_valid": valid,
-                                        "fill_share": float(known.mean())})
+                                        "fill_share": np.count_nonzero(known) / known.size})
 
 
 def complete_depth(sparse_m: ArrayLike, *, reconstructor: str, color: ArrayLike | None = None,

@@ -10,6 +10,7 @@ number can say how unknown pixels were treated.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -184,6 +185,48 @@ class Scene:
             unit_offset=self.unit_offset, color=self.color, unknown_policy=policy, metadata=metadata,
             geometry=self.geometry, pose=self.pose, timestamp=self.timestamp,
         )
+
+    def restricted_to(self, known: ArrayLike, *, metadata: dict[str, Any], name: str | None = None) -> "Scene":
+        """This scene with only the pixels of ``known`` known (the others NaN, ``unknown_policy``
+        "mask"), everything else kept: the fast way to drop returns (the visibility step, a
+        held-out share). The kept values are not checked again (each was when this scene was
+        made), so this costs one pass over the image instead of the constructor's checks.
+
+        Parameters
+        ----------
+        known : array_like of bool
+            (H, W): a subset of :attr:`valid` with at least one pixel.
+        metadata : dict
+            The new scene's metadata (this scene's is not carried over implicitly).
+        name : str, optional
+            The new scene's name; default this one's.
+
+        Returns
+        -------
+        Scene
+            A new scene.
+
+        Raises
+        ------
+        ValueError
+            When ``known`` has another shape, no pixel, or a pixel outside :attr:`valid`.
+        """
+        known = np.asarray(known, dtype=bool)
+        if known.shape != self.shape:
+            raise ValueError(f"known must have the scene's shape {self.shape}; got {known.shape}")
+        if not known.any():
+            raise ValueError("known must keep at least one pixel: the scene would have no valid pixel")
+        if np.count_nonzero(known & ~self.valid):
+            raise ValueError("known must be a subset of the scene's valid pixels")
+        depth = np.where(known, self.depth, np.nan)
+        depth.setflags(write=False)
+        known = known.copy()
+        known.setflags(write=False)
+        restricted = copy.copy(self)
+        for attribute, value in (("depth", depth), ("valid", known), ("unknown_policy", "mask"), ("metadata", dict(metadata)),
+                            ("name", self.name if name is None else name)):
+            object.__setattr__(restricted, attribute, value)
+        return restricted
 
 
 def check_pose(pose: ArrayLike, *, name: str = "pose") -> NDArray[np.float64]:

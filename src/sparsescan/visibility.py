@@ -10,16 +10,24 @@ foreground edge has nearer returns on one side only and is kept; a sandwiched on
 Two sides rather than the whole neighbourhood is what keeps the background at every depth edge
 (a plain window test removes it within ``reach`` pixels of each edge).
 
-Numpy on the whole image: four one-sided minimum filters (``scipy.ndimage``), O(pixels).
+Two engines, the same mask bit for bit: numpy on the whole image (four one-sided minimum filters,
+``scipy.ndimage``, O(pixels): the reference), and the Rust kernel
+(``native/kernel/src/visibility.rs``), which walks the returns only and stops at the first nearer
+return on each side ("the minimum is below the limit" is "some return is below it"). On the
+shared drive's frame 8 (1216 x 352, 4.5 % returns) the kernel takes 0.40 ms against numpy's
+9.4 ms (``benchmarks/bench_completion.py``'s whole-call figures, README "Depth completion").
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
 from ._validate import check_positive_real
+from .engine import native_function, resolve_engine
 
 #: Pixels each side searched for a nearer surface.
 DEFAULT_REACH = 4
@@ -29,6 +37,8 @@ DEFAULT_TOLERANCE = 0.05
 DEFAULT_TOLERANCE_M = 0.5
 #: The largest reach accepted.
 MAX_REACH = 64
+
+_native_hidden: Callable[..., NDArray[np.bool_]] | None = native_function("hidden_returns")
 
 
 def _one_sided_minimum(depth: NDArray[np.float64], reach: int, axis: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -48,7 +58,7 @@ def _one_sided_minimum(depth: NDArray[np.float64], reach: int, axis: int) -> tup
 
 
 def hidden_returns(depth: ArrayLike, *, reach: int = DEFAULT_REACH, tolerance: float = DEFAULT_TOLERANCE,
-                   tolerance_m: float = DEFAULT_TOLERANCE_M) -> NDArray[np.bool_]:
+                   tolerance_m: float = DEFAULT_TOLERANCE_M, engine: str | None = None) -> NDArray[np.bool_]:
     """The returns of a sparse depth map hidden behind a nearer surface (module notes).
 
     Parameters
@@ -61,6 +71,8 @@ def hidden_returns(depth: ArrayLike, *, reach: int = DEFAULT_REACH, tolerance: f
         Relative margin, in [0, 1).
     tolerance_m : float
         The margin's floor in the depth's unit, > 0.
+    engine : {"native", "numpy"} or None
+        The Rust kernel or the numpy reference (the same mask); None: native when built.
 
     Returns
     -------
@@ -71,6 +83,8 @@ def hidden_returns(depth: ArrayLike, *, reach: int = DEFAULT_REACH, tolerance: f
     ------
     ValueError
         When ``depth`` is not 2-D or an option is out of range.
+    RuntimeError
+        ``engine="native"`` without a built kernel.
     """
     values = np.asarray(depth, dtype=np.float64)
     if values.ndim != 2 or values.size == 0:
@@ -80,6 +94,10 @@ def hidden_returns(depth: ArrayLike, *, reach: int = DEFAULT_REACH, tolerance: f
     if not isinstance(tolerance, (int, float)) or not 0 <= tolerance < 1:
         raise ValueError(f"tolerance must be a number in [0, 1); got {tolerance!r}")
     tolerance_m = check_positive_real(tolerance_m, name="tolerance_m")
+    if resolve_engine(engine) == "native" and _native_hidden is not None:
+        # A strided view (a crop) would be gathered element by element in the binding: copy it here.
+        return _native_hidden(np.ascontiguousarray(values), reach=int(reach), tolerance=float(tolerance),
+                              tolerance_m=tolerance_m)
     with np.errstate(invalid="ignore"):
         known = np.isfinite(values) & (values > 0)
     surface = np.where(known, values, np.inf)

@@ -20,7 +20,8 @@
 //! Beside the sampling kernel, the reconstructors' cores: [`biharmonic`] (the real-time
 //! cascade), [`multigrid`] (the harmonic hole fill), [`l1tv2`] (one L1-TV2 primal-dual
 //! iteration, bit for bit the numpy reference's) and [`morphological`] (Ku et al.'s depth
-//! completion with one Gaussian blur).
+//! completion with one Gaussian blur), with [`visibility`], the camera plane's test for returns hidden
+//! behind a nearer surface.
 //!
 //! Limits: an image (and a pilot grid, and a gradient) holds at most [`MAX_PIXELS`] values, so
 //! that every flat index fits in `u32` and every product of sizes the kernel forms fits in
@@ -43,6 +44,7 @@ pub mod multigrid;
 pub mod order;
 pub mod pipeline;
 pub mod streaming;
+pub mod visibility;
 pub mod tau;
 
 pub use draw::Draw;

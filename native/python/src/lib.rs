@@ -24,6 +24,7 @@ use sparsescan_kernel::{bitmap, draw, gradient, grid, tau, Draw, Error, Neighbou
 mod harmonic;
 mod l1tv2;
 mod morphological;
+mod visibility;
 
 /// (S_eta bitmap, S2 flat indices or the length measured, tau, tau iterations), as `refine_knn`
 /// returns them to Python.
@@ -31,7 +32,7 @@ type Refined<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyAny>, f64, u32);
 /// (S_eta bitmap, S2 flat indices, tau of the last row), as `stream_refine` returns them.
 type Streamed<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>, f64);
 
-fn kernel_error(context: &str, error: Error) -> PyErr {
+pub(crate) fn kernel_error(context: &str, error: Error) -> PyErr {
     PyValueError::new_err(format!("{context}: {}", error.message()))
 }
 
@@ -114,7 +115,7 @@ fn positions(name: &str, values: &PyArrayLike1<'_, i64, AllowTypeChange>) -> PyR
 
 /// The values in row-major (raster) order: borrowed when the array is C-contiguous, copied in
 /// logical order otherwise (a Fortran-ordered array is contiguous too, but column by column).
-fn flat<'a, T: numpy::Element + Copy>(array: &'a numpy::PyReadonlyArrayDyn<'_, T>) -> Cow<'a, [T]> {
+pub(crate) fn flat<'a, T: numpy::Element + Copy>(array: &'a numpy::PyReadonlyArrayDyn<'_, T>) -> Cow<'a, [T]> {
     if array.is_c_contiguous() {
         if let Ok(slice) = array.as_slice() {
             return Cow::Borrowed(slice);
@@ -599,7 +600,7 @@ impl Streamer {
     }
 }
 
-fn zeroed<T: Default + Clone>(name: &str, len: usize) -> PyResult<Vec<T>> {
+pub(crate) fn zeroed<T: Default + Clone>(name: &str, len: usize) -> PyResult<Vec<T>> {
     let mut buffer = Vec::new();
     buffer
         .try_reserve_exact(len)
@@ -802,7 +803,7 @@ impl<'py, 'a> SensorRecord<'py, 'a> {
 /// The version of this module's Python interface: what `sparsescan.engine.ABI_VERSION` expects.
 /// Raise both together whenever a function's arguments, results or presence change, so that a
 /// build left over from an older source fails at import instead of misbehaving in a frame.
-const ABI_VERSION: u32 = 4;
+const ABI_VERSION: u32 = 5;
 
 #[pymodule]
 fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -820,6 +821,7 @@ fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(harmonic::harmonic_fill, module)?)?;
     module.add_function(wrap_pyfunction!(l1tv2::l1_tv2_step, module)?)?;
     module.add_function(wrap_pyfunction!(sensor_measure, module)?)?;
+    module.add_function(wrap_pyfunction!(visibility::hidden_returns, module)?)?;
     module.add("ABI_VERSION", ABI_VERSION)?;
     module.add("SHAPES", ("square", "diamond", "8nn"))?;
     module.add("SOLVERS", ("exact", "bisection", "fixed"))?;
