@@ -212,15 +212,18 @@ def finish_scan(depth: NDArray[np.float64], scan: ScanInput, *, above_top: str |
     values = scan.acquisition.values[np.isfinite(scan.acquisition.values)]
     finished = np.clip(np.asarray(depth, dtype=np.float64), values.min(), values.max())
     if above_top == "extend":
-        known = scene.valid
         height, width = scene.shape
-        top = np.where(known.any(axis=0), np.argmax(known, axis=0), height)
+        # Each column's topmost return, from the returns' indices (O(returns), not a pass over
+        # the image); height where a column has none.
+        returns = scan.acquisition.indices[np.isfinite(scan.acquisition.values)]
+        top = np.full(width, height, dtype=np.int64)
+        np.minimum.at(top, returns % width, returns // width)
         # The highest return within TOP_REACH columns: a column whose own topmost return is far
         # (the background seen under a canopy) takes the extension from its neighbours' higher one.
         top = ndimage.minimum_filter1d(top, size=2 * TOP_REACH + 1, mode="nearest")
         top = np.where(top < height, top, 0)   # a column with no return within reach: nothing above
         above = np.arange(height)[:, None] < top[None, :]
-        finished = np.where(above, finished[top, np.arange(width)][None, :], finished)
+        np.copyto(finished, finished[top, np.arange(width)][None, :], where=above)
     return finished
 
 
