@@ -2,6 +2,7 @@
 
     python benchmarks/bench_completion.py [--quick] [--data-dir DIR] [--frames 5,6,...] [--methods a,b]
                                           [--repeats N] [--l1-iterations N] [--json OUT] [--iteration]
+                                          [--visibility]
 
 1. **The shared raw drive** (kitti/raw 2011_09_26_drive_0009, frames 5-14: those with five sweeps
    on each side): the sparse input is the frame's own sweep projected into image_02, the
@@ -29,6 +30,10 @@
    ``l1-tv2-diag`` at 1216 x 352 on frame 8's scan (from its biharmonic start), in the Rust
    kernel and in numpy, the median over ``--repeats`` x 50 steps after 20 warm-up steps, with
    their ratio.
+
+5. **The visibility step alone** (``--visibility``, alone): ``visibility.hidden_returns`` on each
+   drive frame's sparse input, in the Rust kernel and in numpy, the median over ``--repeats`` x
+   10 calls, their ratio, and whether the two masks are the same.
 
 One core (thread counts pinned before numpy loads). ``--quick``: frames 8-10, one repeat,
 l1-tv2 and l1-tv2-diag capped at 100 iterations. Ratios to the baseline are printed in the same table.
@@ -265,6 +270,27 @@ def iteration_rows(data_dir, repeats):
     return acquisition.shape, rows
 
 
+def visibility_rows(data_dir, frames, repeats):
+    """Per frame: milliseconds of the visibility step (median), kernel and numpy (module notes, 5)."""
+    from sparsescan.visibility import hidden_returns
+
+    rows = []
+    for frame, sparse, _ in drive_frames(data_dir, frames):
+        row = {"frame": frame, "returns": int(np.count_nonzero(sparse > 0))}
+        masks = {}
+        for engine in ("native", "numpy"):
+            calls = []
+            for _ in range(repeats * 10):
+                began = time.perf_counter()
+                masks[engine] = hidden_returns(sparse, engine=engine)
+                calls.append(time.perf_counter() - began)
+            row[engine] = 1000.0 * float(np.median(calls))
+        row["hidden"] = int(masks["native"].sum())
+        row["same"] = bool(np.array_equal(masks["native"], masks["numpy"]))
+        rows.append(row)
+    return rows
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
@@ -276,6 +302,7 @@ def main(argv=None) -> int:
                         help="l1-tv2's and l1-tv2-diag's cap (default their own; quick 100).")
     parser.add_argument("--json", default=None, help="Also write the tables as JSON to this file.")
     parser.add_argument("--iteration", action="store_true", help="Time one L1-TV2 iteration alone (module notes, 4).")
+    parser.add_argument("--visibility", action="store_true", help="Time the visibility step alone (module notes, 5).")
     args = parser.parse_args(argv)
     data_dir = resolve_data_dir(args.data_dir)
     if args.iteration:
@@ -287,6 +314,15 @@ def main(argv=None) -> int:
             print(f"| {row['variant']} | {row['native']:.3f} | {row['numpy']:.3f} | {row['numpy'] / row['native']:.2f}x |")
         return 0
     frames = tuple(int(v) for v in args.frames.split(",")) if args.frames else (QUICK_FRAMES if args.quick else FRAMES)
+    if args.visibility:
+        rows = visibility_rows(data_dir, frames, args.repeats or 3)
+        print("\nThe visibility step (visibility.hidden_returns) on each frame's sparse input, 1216 x 352, median ms, one core")
+        print("| frame | returns | hidden | kernel ms | numpy ms | numpy / kernel | same mask |")
+        print("| --- | --- | --- | --- | --- | --- | --- |")
+        for row in rows:
+            print(f"| {row['frame']} | {row['returns']} | {row['hidden']} | {row['native']:.3f} | {row['numpy']:.3f} | "
+                  f"{row['numpy'] / row['native']:.1f}x | {'yes' if row['same'] else 'NO'} |")
+        return 0
     methods = tuple(args.methods.split(",")) if args.methods else METHODS
     if BASELINE not in methods:
         methods = (BASELINE, *methods)

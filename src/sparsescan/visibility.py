@@ -13,9 +13,11 @@ Two sides rather than the whole neighbourhood is what keeps the background at ev
 Two engines, the same mask bit for bit: numpy on the whole image (four one-sided minimum filters,
 ``scipy.ndimage``, O(pixels): the reference), and the Rust kernel
 (``native/kernel/src/visibility.rs``), which walks the returns only and stops at the first nearer
-return on each side ("the minimum is below the limit" is "some return is below it"). On the
-shared drive's frame 8 (1216 x 352, 4.5 % returns) the kernel takes 0.40 ms against numpy's
-9.4 ms (``benchmarks/bench_completion.py``'s whole-call figures, README "Depth completion").
+return on each side ("the minimum is below the limit" is "some return is below it"), skipping
+16 pixels at a time where none is above zero. On the shared drive's frames 5-14 (1216 x 352,
+about 4 % returns) the kernel takes 0.68-0.74 ms a frame against numpy's 8.6-8.9 ms (12.2-12.8x),
+the same mask on every frame (``python benchmarks/bench_completion.py --visibility --repeats 3``,
+load 0.9).
 """
 
 from __future__ import annotations

@@ -51,25 +51,36 @@ pub fn hidden_returns(
         let Some(line) = depth.get(first..first + width) else { return Err(Error::SizeMismatch) };
         let Some(marks) = hidden.get_mut(first..first + width) else { return Err(Error::BufferTooShort) };
         marks.fill(false);
-        for (col, &value) in line.iter().enumerate() {
-            if !is_return(value) {
+        // Most pixels are no return: skip a block of them with one vector comparison (NaN > 0 is
+        // false), and test the pixels of a block only where one compares above zero.
+        for (block, values) in line.chunks(BLOCK).enumerate() {
+            if !values.iter().fold(false, |any, &value| any | (value > 0.0)) {
                 continue;
             }
-            let limit = value - tolerance_m.max(tolerance * value);
-            let nearer = |other: &f64| is_return(*other) && *other < limit;
-            let side = |range: core::ops::Range<usize>| line.get(range).is_some_and(|side| side.iter().any(nearer));
-            // Down the column: row r of it is depth[r * width + col].
-            let column = |rows: core::ops::Range<usize>| rows.into_iter().any(|r| depth.get(r * width + col).is_some_and(nearer));
-            let hidden_here = (side(col.saturating_sub(reach)..col) && side(col + 1..(col + 1 + reach).min(width)))
-                || (column(row.saturating_sub(reach)..row) && column(row + 1..(row + 1 + reach).min(height)));
-            if let (true, Some(mark)) = (hidden_here, marks.get_mut(col)) {
-                *mark = true;
-                count += 1;
+            for (offset, &value) in values.iter().enumerate() {
+                let col = block * BLOCK + offset;
+                if !is_return(value) {
+                    continue;
+                }
+                let limit = value - tolerance_m.max(tolerance * value);
+                let nearer = |other: &f64| is_return(*other) && *other < limit;
+                let side = |range: core::ops::Range<usize>| line.get(range).is_some_and(|side| side.iter().any(nearer));
+                // Down the column: row r of it is depth[r * width + col].
+                let column = |rows: core::ops::Range<usize>| rows.into_iter().any(|r| depth.get(r * width + col).is_some_and(nearer));
+                let hidden_here = (side(col.saturating_sub(reach)..col) && side(col + 1..(col + 1 + reach).min(width)))
+                    || (column(row.saturating_sub(reach)..row) && column(row + 1..(row + 1 + reach).min(height)));
+                if let (true, Some(mark)) = (hidden_here, marks.get_mut(col)) {
+                    *mark = true;
+                    count += 1;
+                }
             }
         }
     }
     Ok(count)
 }
+
+/// Pixels skipped at once where none is above zero.
+const BLOCK: usize = 16;
 
 /// Whether a depth is a return: finite and > 0.
 #[inline(always)]
