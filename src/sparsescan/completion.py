@@ -270,7 +270,8 @@ def sparse_depth_scene(sparse_m: ArrayLike, *, color: ArrayLike | None = None, g
     scale = float(depth[known].max())
     valid = known.copy()
     valid.setflags(write=False)
-    return Scene(depth=np.where(known, depth / scale, np.nan), valid=known, name=name, unit="m", unit_scale=scale,
+    normalised = np.divide(depth, scale, out=np.full(depth.shape, np.nan), where=known)
+    return Scene(depth=normalised, valid=known, name=name, unit="m", unit_scale=scale,
                  color=color, geometry=geometry, metadata={"format": "camera-plane", "original_valid": valid,
                                         "fill_share": np.count_nonzero(known) / known.size})
 
