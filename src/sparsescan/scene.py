@@ -218,7 +218,9 @@ class Scene:
             raise ValueError("known must keep at least one pixel: the scene would have no valid pixel")
         if np.count_nonzero(known & ~self.valid):
             raise ValueError("known must be a subset of the scene's valid pixels")
-        depth = np.where(known, self.depth, np.nan)
+        # Off valid the depth is NaN already (or valid is everywhere): only the dropped pixels change.
+        depth = self.depth.copy()
+        np.copyto(depth, np.nan, where=self.valid & ~known)
         depth.setflags(write=False)
         known = known.copy()
         known.setflags(write=False)
