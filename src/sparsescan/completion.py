@@ -222,8 +222,10 @@ def finish_scan(depth: NDArray[np.float64], scan: ScanInput, *, above_top: str |
         # (the background seen under a canopy) takes the extension from its neighbours' higher one.
         top = ndimage.minimum_filter1d(top, size=2 * TOP_REACH + 1, mode="nearest")
         top = np.where(top < height, top, 0)   # a column with no return within reach: nothing above
-        above = np.arange(height)[:, None] < top[None, :]
-        np.copyto(finished, finished[top, np.arange(width)][None, :], where=above)
+        # Only the rows above the lowest topmost return hold a pixel to extend.
+        rows = int(top.max())
+        above = np.arange(rows)[:, None] < top[None, :]
+        np.copyto(finished[:rows], finished[top, np.arange(width)][None, :], where=above)
     return finished
 
 
@@ -256,6 +258,8 @@ def sparse_depth_scene(sparse_m: ArrayLike, *, color: ArrayLike | None = None, g
     depth = np.asarray(sparse_m, dtype=np.float64)
     if depth.ndim != 2 or depth.size == 0:
         raise ValueError(f"sparse_m must be a non-empty 2-D depth map (H, W); got shape {depth.shape}")
+    # Contiguous: a crop's strided view made every pass below slower than the copy costs.
+    depth = np.ascontiguousarray(depth)
     if np.isinf(depth).any():
         raise ValueError("sparse_m must hold finite metres or NaN (no return); it holds inf")
     with np.errstate(invalid="ignore"):
@@ -270,8 +274,8 @@ def sparse_depth_scene(sparse_m: ArrayLike, *, color: ArrayLike | None = None, g
     scale = float(depth[known].max())
     valid = known.copy()
     valid.setflags(write=False)
-    normalised = np.divide(depth, scale, out=np.full(depth.shape, np.nan), where=known)
-    return Scene(depth=normalised, valid=known, name=name, unit="m", unit_scale=scale,
+    # Scene sets every pixel off ``valid`` to NaN itself: no masking here.
+    return Scene(depth=depth / scale, valid=known, name=name, unit="m", unit_scale=scale,
                  color=color, geometry=geometry, metadata={"format": "camera-plane", "original_valid": valid,
                                         "fill_share": np.count_nonzero(known) / known.size})
 
