@@ -32,7 +32,7 @@ type Refined<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyAny>, f64, u32);
 /// (S_eta bitmap, S2 flat indices, tau of the last row), as `stream_refine` returns them.
 type Streamed<'py> = (Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<i64>>, f64);
 
-pub(crate) fn kernel_error(context: &str, error: Error) -> PyErr {
+fn kernel_error(context: &str, error: Error) -> PyErr {
     PyValueError::new_err(format!("{context}: {}", error.message()))
 }
 
@@ -115,7 +115,7 @@ fn positions(name: &str, values: &PyArrayLike1<'_, i64, AllowTypeChange>) -> PyR
 
 /// The values in row-major (raster) order: borrowed when the array is C-contiguous, copied in
 /// logical order otherwise (a Fortran-ordered array is contiguous too, but column by column).
-pub(crate) fn flat<'a, T: numpy::Element + Copy>(array: &'a numpy::PyReadonlyArrayDyn<'_, T>) -> Cow<'a, [T]> {
+fn flat<'a, T: numpy::Element + Copy>(array: &'a numpy::PyReadonlyArrayDyn<'_, T>) -> Cow<'a, [T]> {
     if array.is_c_contiguous() {
         if let Ok(slice) = array.as_slice() {
             return Cow::Borrowed(slice);
@@ -600,7 +600,7 @@ impl Streamer {
     }
 }
 
-pub(crate) fn zeroed<T: Default + Clone>(name: &str, len: usize) -> PyResult<Vec<T>> {
+fn zeroed<T: Default + Clone>(name: &str, len: usize) -> PyResult<Vec<T>> {
     let mut buffer = Vec::new();
     buffer
         .try_reserve_exact(len)
