@@ -24,6 +24,7 @@ use sparsescan_kernel::{bitmap, draw, gradient, grid, tau, Draw, Error, Neighbou
 mod harmonic;
 mod l1tv2;
 mod morphological;
+mod visibility;
 
 /// (S_eta bitmap, S2 flat indices or the length measured, tau, tau iterations), as `refine_knn`
 /// returns them to Python.
@@ -802,7 +803,7 @@ impl<'py, 'a> SensorRecord<'py, 'a> {
 /// The version of this module's Python interface: what `sparsescan.engine.ABI_VERSION` expects.
 /// Raise both together whenever a function's arguments, results or presence change, so that a
 /// build left over from an older source fails at import instead of misbehaving in a frame.
-const ABI_VERSION: u32 = 4;
+const ABI_VERSION: u32 = 5;
 
 #[pymodule]
 fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -820,6 +821,7 @@ fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(harmonic::harmonic_fill, module)?)?;
     module.add_function(wrap_pyfunction!(l1tv2::l1_tv2_step, module)?)?;
     module.add_function(wrap_pyfunction!(sensor_measure, module)?)?;
+    module.add_function(wrap_pyfunction!(visibility::hidden_returns, module)?)?;
     module.add("ABI_VERSION", ABI_VERSION)?;
     module.add("SHAPES", ("square", "diamond", "8nn"))?;
     module.add("SOLVERS", ("exact", "bisection", "fixed"))?;
