@@ -315,6 +315,11 @@ def test_any_memory_layout_or_dtype_gives_the_reference_pattern():
                                                 count=50, neighbourhood="square", seed=3)
         assert np.array_equal(selected, expected[0]) and np.array_equal(s2, expected[1])
     assert np.array_equal(_native.gradient_magnitude(np.asfortranarray(x1)), gradient.gradient_magnitude(x1))
+    # The binding copies a strided view row by row: a crop, a column step, reversed rows and columns.
+    wide = np.random.default_rng(1).uniform(size=(12, 40))
+    for view in (wide[2:10, 5:33], wide[:, ::3], wide[::-1, ::-2], np.asfortranarray(wide)[1:, :-1]):
+        assert not view.flags.c_contiguous
+        assert np.array_equal(_native.gradient_magnitude(view), gradient.gradient_magnitude(np.ascontiguousarray(view)))
 
 
 def _pilot_sensor(depth, ratio, reserve):

@@ -121,7 +121,22 @@ fn flat<'a, T: numpy::Element + Copy>(array: &'a numpy::PyReadonlyArrayDyn<'_, T
             return Cow::Borrowed(slice);
         }
     }
-    Cow::Owned(array.as_array().iter().copied().collect())
+    // Row by row: ndarray's element iterator recomputes the strides' offset at every element,
+    // 11.5 ms for a 1216 x 352 crop against 1.3 ms contiguous; a crop's rows are contiguous.
+    let view = array.as_array();
+    let mut values = Vec::with_capacity(view.len());
+    match view.ndim().checked_sub(1) {
+        Some(last) => {
+            for lane in view.lanes(numpy::ndarray::Axis(last)) {
+                match lane.as_slice() {
+                    Some(row) => values.extend_from_slice(row),
+                    None => values.extend(lane.iter().copied()),
+                }
+            }
+        }
+        None => values.extend(view.iter().copied()),
+    }
+    Cow::Owned(values)
 }
 
 fn unpack_bits<'py>(py: Python<'py>, bits: &[u8], count: usize) -> Bound<'py, PyArray1<bool>> {
