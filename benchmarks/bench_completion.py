@@ -122,6 +122,22 @@ def drive_frames(data_dir, frames):
         yield frame, kitti_crop(semi.sparse_m), kitti_crop(semi.truth_m)
 
 
+def timed_runs(complete, reconstruct_s, method, repeats, l1_iterations):
+    """``complete(name, options, steps)`` run ``repeats`` times for ``method``: the last result and the
+    medians, in seconds, of the reconstructor's wall time (``reconstruct_s(result)``), of the whole
+    call's wall time and of its CPU time."""
+    walls, wholes, cpus = [], [], []
+    for _ in range(repeats):
+        clear_pattern_cache()
+        name, options, steps = parse_method(method, l1_iterations)
+        began, began_wall = time.process_time(), time.perf_counter()
+        result = complete(name, options, steps)
+        wholes.append(time.perf_counter() - began_wall)
+        cpus.append(time.process_time() - began)
+        walls.append(reconstruct_s(result))
+    return result, float(np.median(walls)), float(np.median(wholes)), float(np.median(cpus))
+
+
 def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
     per_image = {method: [] for method in methods}
     times = {method: [] for method in methods}
@@ -140,18 +156,12 @@ def drive_rows(data_dir, frames, methods, repeats, l1_iterations):
             for region in REGIONS:
                 counts[region] += int(masks[region].sum())
             for method in methods:
-                walls, cpus, wholes = [], [], []
-                for _ in range(repeats):
-                    clear_pattern_cache()
-                    name, options, steps = parse_method(method, l1_iterations)
-                    began, began_wall = time.process_time(), time.perf_counter()
-                    dense, info = complete_depth(sparse, reconstructor=name, **options, **steps)
-                    wholes.append(time.perf_counter() - began_wall)
-                    cpus.append(time.process_time() - began)
-                    walls.append(info.wall_s)
-                times[method].append(float(np.median(walls)))
-                whole_times[method].append(float(np.median(wholes)))
-                cpu_times[method].append(float(np.median(cpus)))
+                (dense, info), wall, whole, cpu = timed_runs(
+                    lambda name, options, steps: complete_depth(sparse, reconstructor=name, **options, **steps),
+                    lambda result: result[1].wall_s, method, repeats, l1_iterations)
+                times[method].append(wall)
+                whole_times[method].append(whole)
+                cpu_times[method].append(cpu)
                 iterations[method].append(info.iterations)
                 path = write_depth_png(Path(folder) / f"method{methods.index(method)}-{frame}.png",
                                        np.clip(dense, 0.0, None))
@@ -192,18 +202,12 @@ def object_rows(data_dir, methods, repeats, l1_iterations):
     scene = load_scene("kitti/000000/camera", data_dir=data_dir)
     rows = []
     for method in methods:
-        walls, cpus, wholes = [], [], []
-        for _ in range(repeats):
-            clear_pattern_cache()
-            name, options, steps = parse_method(method, l1_iterations)
-            began, began_wall = time.process_time(), time.perf_counter()
-            record = complete_heldout(scene, reconstructor=name, heldout_share=0.2, rng=0, **options, **steps)
-            wholes.append(time.perf_counter() - began_wall)
-            cpus.append(time.process_time() - began)
-            walls.append(record["reconstruct_s"])
+        record, wall, whole, cpu = timed_runs(
+            lambda name, options, steps: complete_heldout(scene, reconstructor=name, heldout_share=0.2, rng=0,
+                                                          **options, **steps),
+            lambda result: result["reconstruct_s"], method, repeats, l1_iterations)
         rows.append({"method": method, **{key: record[key] for key in KEYS},
-                     "time_ms": 1000.0 * float(np.median(walls)), "whole_ms": 1000.0 * float(np.median(wholes)),
-                     "cpu_ms": 1000.0 * float(np.median(cpus)),
+                     "time_ms": 1000.0 * wall, "whole_ms": 1000.0 * whole, "cpu_ms": 1000.0 * cpu,
                      "iterations": record["iterations"]})
     return rows
 
