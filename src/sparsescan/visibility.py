@@ -97,9 +97,7 @@ def hidden_returns(depth: ArrayLike, *, reach: int = DEFAULT_REACH, tolerance: f
         raise ValueError(f"tolerance must be a number in [0, 1); got {tolerance!r}")
     tolerance_m = check_positive_real(tolerance_m, name="tolerance_m")
     if resolve_engine(engine) == "native" and _native_hidden is not None:
-        # A strided view (a crop) would be gathered element by element in the binding: copy it here.
-        return _native_hidden(np.ascontiguousarray(values), reach=int(reach), tolerance=float(tolerance),
-                              tolerance_m=tolerance_m)
+        return _native_hidden(values, reach=int(reach), tolerance=float(tolerance), tolerance_m=tolerance_m)
     with np.errstate(invalid="ignore"):
         known = np.isfinite(values) & (values > 0)
     surface = np.where(known, values, np.inf)
