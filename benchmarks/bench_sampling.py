@@ -138,27 +138,44 @@ def main(argv=None) -> int:
             _native.sensor_measure(s2, flat, measured, record_indices, record_values, pilot.size)
 
         variants["knn: the sensor's kernel pass"] = kernel_pass
+    sets: list[str] = []
     for engine in engines:
+        under = lambda name, function: function  # noqa: E731
         if engine == "native":
             from sparsescan import _native
+
+            sets = _native.instruction_sets()
+
+            def under(name, function):
+                # Every native variant says which instruction set it runs (one call, a fraction
+                # of a microsecond), so that those timed after another set run their own.
+                def call():
+                    _native.use_instruction_set(name)
+                    return function()
+                return call
 
             kernel = lambda: _native.refine_knn(x1, rows, cols, height, width, count=count,  # noqa: E731
                                                 neighbourhood="square", seed=SEED)
         else:
             kernel = lambda: refine_knn(x1, rows, cols, height, width, count=count,  # noqa: E731
                                         neighbourhood="square", seed=SEED)
-        variants[f"{engine}: refine_knn alone"] = kernel
-        variants[f"{engine}: whole sample(knn)"] = (
-            lambda engine=engine: sparsescan.sample(scene, "knn", ratio=xi, rng=SEED, engine=engine))
+        widest = sets[0] if engine == "native" else None
+        whole_call = lambda engine=engine: sparsescan.sample(scene, "knn", ratio=xi, rng=SEED, engine=engine)  # noqa: E731
+        variants[f"{engine}: refine_knn alone"] = under(widest, kernel)
+        variants[f"{engine}: whole sample(knn)"] = under(widest, whole_call)
         record = SAMPLERS["knn"].options_from({"ratio": xi, "engine": engine})
-        variants[f"{engine}: run(record)"] = (
-            lambda record=record: SAMPLERS["knn"].run(SimulatedLidar(scene), record, SEED))
+        variants[f"{engine}: run(record)"] = under(
+            widest, lambda record=record: SAMPLERS["knn"].run(SimulatedLidar(scene), record, SEED))
+        if engine == "native":
+            for name in sets[1:]:
+                variants[f"native [{name}]: refine_knn"] = under(name, kernel)
+                variants[f"native [{name}]: whole sample"] = under(name, whole_call)
     results = interleaved(variants, rounds, inner=10)
 
     print(f"pilot {rows.size}x{cols.size} = {pilot.size} samples, refinement {s2.size} samples")
-    print(f"{'variant':30s} {'median':>10s} {'p10':>10s}")
+    print(f"{'variant':34s} {'median':>10s} {'p10':>10s}")
     for name, (median, p10) in results.items():
-        print(f"{name:30s} {median * 1e6:8.1f} us {p10 * 1e6:8.1f} us")
+        print(f"{name:34s} {median * 1e6:8.1f} us {p10 * 1e6:8.1f} us")
     whole_grid = results["grid: whole sample()"][0]
     grid_sensor = results["grid: sensor alone"][0]
     print(f"grid whole call: {whole_grid * 1e6:.1f} us (target <= 100 us: {'met' if whole_grid <= 100e-6 else 'NOT met'}); "
@@ -169,6 +186,15 @@ def main(argv=None) -> int:
         kernel_pass_s = results["knn: the sensor's kernel pass"][0]
         print(f"knn sensor: {sensor * 1e6:.0f} us, of which the kernel's pass over both stages (mask included) "
               f"{kernel_pass_s * 1e6:.0f} us and Python {(sensor - kernel_pass_s) * 1e6:.0f} us")
+    if sets:
+        kernel_of = {name: results[f"native [{name}]: refine_knn" if name != sets[0] else "native: refine_knn alone"][0]
+                     for name in sets}
+        whole_of = {name: results[f"native [{name}]: whole sample" if name != sets[0] else "native: whole sample(knn)"][0]
+                    for name in sets}
+        print("native refine_knn by instruction set (native/python/src/isa.rs; the native lines above run "
+              f"{sets[0]}): " + "; ".join(
+                  f"{name} {kernel_of[name] * 1e6:.1f} us ({kernel_of[name] / kernel_of['baseline']:.2f}x of baseline), "
+                  f"whole / refine_knn {whole_of[name] / kernel_of[name]:.2f}x" for name in sets))
     for engine in engines:
         whole, whole_p10 = results[f"{engine}: whole sample(knn)"]
         kernel, kernel_p10 = results[f"{engine}: refine_knn alone"]

@@ -29,6 +29,9 @@ __all__ = [
     "l1_tv2_step",
     "sensor_measure",
     "hidden_returns",
+    "instruction_sets",
+    "instruction_set",
+    "use_instruction_set",
     "ABI_VERSION",
     "SHAPES",
     "SOLVERS",
@@ -42,6 +45,14 @@ SOLVERS: Final[tuple[str, str, str]]
 DRAWS: Final[tuple[str, str]]
 
 def grid_positions(length: int, ratio: float) -> NDArray[np.int64]: ...
+def instruction_sets() -> list[str]:
+    """The variants of the refinement this processor runs, the widest first ("x86-64-v4",
+    "x86-64-v3", "baseline"; "baseline" alone off x86-64). All give the same bits."""
+def instruction_set() -> str:
+    """The variant refine_knn and select_representatives run now (the widest, unless chosen)."""
+def use_instruction_set(name: str) -> str:
+    """Run them with ``name`` (one of instruction_sets()) from now on, in every thread; returns
+    the variant used before. For benchmarks and tests that compare the variants."""
 def gradient_magnitude(x: ArrayLike) -> NDArray[np.float64]: ...
 def solve_tau(a: ArrayLike, count: int, *, solver: str = "exact", iterations: int = 64) -> tuple[float, int]: ...
 def select_representatives(

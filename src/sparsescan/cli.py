@@ -119,12 +119,13 @@ def configure_logging(level: int) -> Callable[[], None]:
 
 def _version_message() -> str:
     try:  # sparsescan.engine loads the compiled kernel and refuses a stale build
-        from .engine import native_available
+        from .engine import native_available, native_kernel
     except ImportError as exc:
         raise SystemExit(f"Error: {exc}") from None
     if not native_available():
         return "%(prog)s, version %(version)s (native kernel not built: numpy engine)"
-    return "%(prog)s, version %(version)s"
+    # Which variant the refinement runs (native/python/src/isa.rs): what a timing depends on.
+    return f"%(prog)s, version %(version)s (native kernel, {native_kernel().instruction_set()} refinement)"
 
 
 # The commands are imported when one is run (or its --help asked for), not for `sparsescan --help`

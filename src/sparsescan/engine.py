@@ -21,7 +21,7 @@ from typing import Any
 ENGINES = ("native", "numpy")
 
 #: The interface version this source expects of ``sparsescan._native`` (its ``ABI_VERSION``).
-ABI_VERSION = 5
+ABI_VERSION = 6
 
 #: How to rebuild the compiled kernel from this source.
 REBUILD_COMMAND = "pip install -e . (from the source tree; `make` does it too)"

@@ -25,6 +25,7 @@ pub fn set(bitmap: &mut [u8], j: usize) {
 }
 
 /// Clears the first `bits` bits (whole bytes), after checking the length.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn clear(bitmap: &mut [u8], bits: usize) -> Result<()> {
     let bytes = bitmap_bytes(bits);
     need(bitmap, bytes)?;
@@ -33,6 +34,7 @@ pub fn clear(bitmap: &mut [u8], bits: usize) -> Result<()> {
 }
 
 /// Number of set bits among the first `bits`.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn count_ones(bitmap: &[u8], bits: usize) -> usize {
     let full = bits / 8;
     // Eight bytes a word: without a popcount instruction (the x86-64 baseline has none) a
@@ -49,7 +51,8 @@ pub fn count_ones(bitmap: &[u8], bits: usize) -> usize {
 }
 
 /// Calls `visit(j)` for every set bit j < `bits`, in increasing order.
-#[inline]
+#[cfg_attr(feature = "inline-stages", inline(always))]
+#[cfg_attr(not(feature = "inline-stages"), inline)]
 pub fn for_each_one(bitmap: &[u8], bits: usize, mut visit: impl FnMut(usize)) {
     for (byte_index, &byte) in bitmap.iter().take(bitmap_bytes(bits)).enumerate() {
         let mut rest = byte;

@@ -67,6 +67,7 @@ impl Draw {
 
 /// Chooses about `count` of the M = `a.len()` pixels of the gradient `a` into the bitmap
 /// `selected` (M bits, see [`crate::bitmap`]) and returns the solved tau. `scratch` holds M words.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn select_representatives(
     a: &[f64],
     count: usize,
@@ -103,6 +104,7 @@ pub fn select_representatives(
 
 /// The K largest, ties by lower index: the K-th largest value v by selection, then every a_j > v
 /// and the first (K - #{a_j > v}) pixels equal to v in raster order.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn select_largest(a: &[f64], count: usize, keys: &mut [u64], selected: &mut [u8]) {
     for (key, &v) in keys.iter_mut().zip(a) {
         *key = order_key(v);
@@ -163,6 +165,7 @@ fn draw_bits(a: &[f64], seed: u64, selected: &mut [u8], skip_flat: bool, taken: 
     }
 }
 
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn draw_binary64(a: &[f64], count: usize, tau: &Tau, seed: u64, selected: &mut [u8]) {
     let m = a.len();
     // tau is +inf in the degenerate case, but also when the bisection's upper bound overflowed
@@ -185,6 +188,7 @@ fn draw_binary64(a: &[f64], count: usize, tau: &Tau, seed: u64, selected: &mut [
 
 /// Q32 draw: pixel j is taken iff the top 32 bits of its SplitMix64 output are below
 /// `min(m * q_j, 2^32)`, with `q_j` the Q16 value of `a_j` (recomputed here).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn draw_fixed(a: &[f64], count: usize, tau: &Tau, seed: u64, selected: &mut [u8]) {
     let m = a.len();
     // The fixed-point tau is finite except in the degenerate case; checked like the binary64 one.

@@ -63,6 +63,7 @@ fn holds(count: usize, r: usize, s: u64, tail: u128) -> bool {
 
 /// Solves §4's exact tau for the checked gradient `a` with `0 < count < #{a_j > 0}` and largest
 /// value `largest`; `keys` holds M words of working memory.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(crate) fn solve_exact(a: &[f64], count: usize, largest: f64, keys: &mut [u64]) -> Result<Tau> {
     let exponent = scale_exponent(largest);
     let scale = power_of_two(SCALE_BITS - exponent);
@@ -81,6 +82,7 @@ pub(crate) fn solve_exact(a: &[f64], count: usize, largest: f64, keys: &mut [u64
 }
 
 /// Without a bracket: every q_j is the window of [`ranked`].
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn unbracketed(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> (usize, u128) {
     let total = quantize_and_sum(a, scale, keys);
     ranked(keys, total, count, 0, 0)
@@ -100,6 +102,7 @@ fn unbracketed(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> (usize,
 /// at most `order.rs`'s insertion-sort length, or one left after twice its bit length in
 /// rounds (a pathological pivot sequence), is sorted by `order::sort_descending` and scanned.
 /// No step has a path to a panic, and no buffer beyond the window is needed.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn ranked(mut window: &mut [u64], mut window_sum: u128, count: usize, mut above: usize, mut below_sum: u128) -> (usize, u128) {
     let mut rounds = 2 * (usize::BITS - window.len().leading_zeros());
     while window.len() > crate::order::INSERTION_MAX && rounds > 0 {
@@ -144,6 +147,7 @@ struct OverPivot {
 
 /// One branch-free pass: the count and exact sum of the values above `pivot` (in limbs of 32
 /// bits: fewer than 2^32 values, so neither limb's sum overflows) and the count equal to it.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn over_pivot(window: &[u64], pivot: u64) -> OverPivot {
     const LOW_BITS: u32 = 32;
     const LOW_MASK: u64 = (1 << LOW_BITS) - 1;
@@ -162,6 +166,7 @@ fn over_pivot(window: &[u64], pivot: u64) -> OverPivot {
 /// Moves the values that `keep` accepts to the front of `window`, in their order, and returns
 /// that front: every value is written to the next free slot, which only an accepted one keeps,
 /// so there is no branch on the data.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn retain(window: &mut [u64], keep: impl Fn(u64) -> bool) -> &mut [u64] {
     let mut kept = 0;
     for i in 0..window.len() {
@@ -179,6 +184,7 @@ fn retain(window: &mut [u64], keep: impl Fn(u64) -> bool) -> &mut [u64] {
 }
 
 /// The selection: `None` when the bracket from the estimate does not hold the answer.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn bracketed(a: &[f64], count: usize, scale: f64, keys: &mut [u64]) -> Option<(usize, u128)> {
     let theta = estimate_theta(a, count, keys)?;
     let (low, high) = (theta * (1.0 - BRACKET), theta * (1.0 + BRACKET));
@@ -221,6 +227,7 @@ struct Split {
 /// pass: those inside are written to the front of keys, those above counted, those below summed.
 /// Only the band's q_j are stored (a pass quantising every value into keys, then one reading
 /// them back, cost the tau stage 6 us more on Art's pilot), and nothing reads a q_j twice.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn split(a: &[f64], scale: f64, low: f64, high: f64, keys: &mut [u64]) -> Split {
     let end = |x: f64| to_fixed((x * scale).min(FIXED_CAP));
     let (low, high) = (end(low), end(high));
@@ -248,6 +255,7 @@ fn split(a: &[f64], scale: f64, low: f64, high: f64, keys: &mut [u64]) -> Split 
 
 /// q_j into `keys` and their exact sum, in limbs of 32 bits over eight lanes (each lane's limb
 /// sums stay below 2^32 * 2^29), so that the sums vectorise.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn quantize_and_sum(a: &[f64], scale: f64, keys: &mut [u64]) -> u128 {
     const LOW_BITS: u32 = 32;
     const LOW_MASK: u64 = (1 << LOW_BITS) - 1;
@@ -276,6 +284,7 @@ fn quantize_and_sum(a: &[f64], scale: f64, keys: &mut [u64]) -> u128 {
 /// [`ESTIMATE_STRIDE`]-th value (copied to `scratch`, as bits) with K scaled alike, by
 /// Michelot's iteration: the values above theta saturate, theta is recomputed from the rest,
 /// until no more saturate. `None` when the sample is too small to say.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn estimate_theta(a: &[f64], count: usize, scratch: &mut [u64]) -> Option<f64> {
     let sampled = a.len().div_ceil(ESTIMATE_STRIDE);
     let target = count as f64 * sampled as f64 / a.len() as f64;
@@ -307,6 +316,7 @@ fn estimate_theta(a: &[f64], count: usize, scratch: &mut [u64]) -> Option<f64> {
 }
 
 /// How many of the values (binary64 bits) exceed `theta`, and their sum, over four lanes.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn over_threshold(values: &[u64], theta: f64) -> (usize, f64) {
     let (mut over, mut sum) = ([0u64; 4], [0.0f64; 4]);
     let chunks = values.chunks_exact(4);

@@ -80,6 +80,7 @@ impl<'a> Grid<'a> {
 
     /// How far apart consecutive pilot positions are, which decides the checks the expansion
     /// needs (see [`Spacing`]).
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     pub fn spacing(&self) -> Spacing {
         // Pairs by zip, not `windows(2)` indexed: the optimiser keeps a panic path for `w[1]`.
         let gap = |axis: &[u32]| axis.iter().zip(axis.iter().skip(1)).map(|(a, b)| b - a).min().unwrap_or(u32::MAX);
@@ -134,6 +135,7 @@ pub fn expand_representatives(selected: &[u8], grid: &Grid<'_>, neighbourhood: N
 }
 
 /// [`expand_representatives`] once `selected` and `out` are known to be long enough.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(crate) fn expand_checked(selected: &[u8], grid: &Grid<'_>, neighbourhood: Neighbourhood, out: &mut [u32]) -> usize {
     let m = grid.pilot_count();
     let nw = grid.cols.len();
@@ -145,7 +147,7 @@ pub(crate) fn expand_checked(selected: &[u8], grid: &Grid<'_>, neighbourhood: Ne
         return 0;
     }
     if spacing != Spacing::Sparse {
-        bitmap::for_each_one(selected, m, |j| {
+        bitmap::for_each_one(selected, m, #[cfg_attr(feature = "inline-stages", inline(always))] |j| {
             for_each_neighbour(selected, grid, spacing, offsets, j / nw, j % nw, |index| {
                 // The caller sized `out` by expansion_capacity; `get_mut` has no panic path.
                 if let Some(slot) = out.get_mut(written) {
@@ -172,7 +174,7 @@ pub(crate) fn expand_checked(selected: &[u8], grid: &Grid<'_>, neighbourhood: Ne
         (row >= 1 && row + 1 < height, row * width)
     };
     let (mut inside, mut row_base) = row_inside(0);
-    bitmap::for_each_one(selected, m, |j| {
+    bitmap::for_each_one(selected, m, #[cfg_attr(feature = "inline-stages", inline(always))] |j| {
         if j >= row_start + nw {
             while j >= row_start + nw {
                 row_start += nw;
@@ -206,7 +208,8 @@ pub(crate) fn expand_checked(selected: &[u8], grid: &Grid<'_>, neighbourhood: Ne
 /// that docs/kernel.md §6 emits: inside the image, not a pilot pixel, and not a neighbour of an
 /// earlier selected representative. Reads S_eta only at pilot indices before (r, c). `spacing`
 /// is [`Grid::spacing`], which lets the lookups that cannot succeed be skipped.
-#[inline]
+#[cfg_attr(feature = "inline-stages", inline(always))]
+#[cfg_attr(not(feature = "inline-stages"), inline)]
 pub fn for_each_neighbour(
     selected: &[u8],
     grid: &Grid<'_>,

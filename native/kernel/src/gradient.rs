@@ -8,6 +8,7 @@ use crate::{need, pixel_count, Error, Result};
 /// takes the place of the image's outside: a known pixel beside one takes the one-sided
 /// difference towards its known neighbour (0 with none on that axis), and an unknown pixel has
 /// gradient 0. The square root is single precision ([`magnitude_of`], docs/kernel.md §2 v1.2).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn gradient_magnitude(x: &[f64], height: usize, width: usize, out: &mut [f64]) -> Result<()> {
     let n = pixel_count(height, width)?;
     if x.len() != n {
@@ -115,6 +116,7 @@ fn known_interior_row(up: &[f64], here: &[f64], down: &[f64], out: &mut [f64]) {
 /// left and right neighbours, and the pixels below and above an unknown one. `rows` are the rows
 /// above, here and below, each with whether it holds an unknown sample; those that do are
 /// searched eight samples at a time, so that a stretch without unknowns costs one vector test.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn patch_unknown_neighbours(rows: [(&[f64], bool); 3], out: &mut [f64]) {
     let [(up, _), (here, _), (down, _)] = rows;
     let width = here.len();
@@ -229,6 +231,7 @@ fn row_magnitudes<const UP: bool, const DOWN: bool>(up: &[f64], here: &[f64], do
 
 /// Whether every value is finite (no NaN, no infinity): `v * 0` is NaN exactly for the others.
 /// Branch-free over eight lanes, so that it vectorises.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn finite(x: &[f64]) -> bool {
     let mut poison = [0.0f64; 8];
     let chunks = x.chunks_exact(8);
@@ -244,6 +247,7 @@ fn finite(x: &[f64]) -> bool {
 /// How many values are NaN, or None when one is infinite. Branch-free binary64 arithmetic over
 /// eight lanes, so that it vectorises: with NaN folded to 0, `v * 0` is NaN exactly for an
 /// infinite v; the count is a sum of ones (exact: a row is far shorter than 2^53).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn unknown_count(x: &[f64]) -> Option<usize> {
     let (mut poison, mut nans) = ([0.0f64; 8], [0.0f64; 8]);
     let chunks = x.chunks_exact(8);

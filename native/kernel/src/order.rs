@@ -10,6 +10,7 @@
 /// solver's `refine_knn` at 1024 x 2048, docs/kernel.md §9), so the exact solver sorts only
 /// what its quickselect leaves (at most [`INSERTION_MAX`] keys, but for a pathological run of
 /// pivots).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn sort_descending(keys: &mut [u64]) {
     let n = keys.len();
     if n <= INSERTION_MAX {
@@ -35,6 +36,7 @@ pub fn sort_descending(keys: &mut [u64]) {
 /// solver's quickselect ends with one).
 pub(crate) const INSERTION_MAX: usize = 24;
 
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn insertion_sort_descending(keys: &mut [u64]) {
     for i in 1..keys.len() {
         let Some(&value) = keys.get(i) else {
@@ -57,7 +59,8 @@ fn insertion_sort_descending(keys: &mut [u64]) {
 }
 
 /// Restores the min-heap below `root` (children of i at 2i + 1 and 2i + 2).
-#[inline]
+#[cfg_attr(feature = "inline-stages", inline(always))]
+#[cfg_attr(not(feature = "inline-stages"), inline)]
 fn sift_down_min(heap: &mut [u64], mut root: usize) {
     loop {
         let left = 2 * root + 1;
@@ -86,6 +89,7 @@ fn sift_down_min(heap: &mut [u64], mut root: usize) {
 /// when `nth >= keys.len()`. An introselect: three-way partitions around a median of three,
 /// with the heapsort once the depth budget (twice the bit length) is spent, so O(n log n) at
 /// worst. Equal keys are indistinguishable, so the value is that of any correct selection.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn nth_largest(keys: &mut [u64], nth: usize) -> Option<u64> {
     let (mut window, mut nth) = (keys, nth);
     let mut budget = 2 * (usize::BITS - window.len().leading_zeros());
@@ -112,6 +116,7 @@ pub fn nth_largest(keys: &mut [u64], nth: usize) -> Option<u64> {
 }
 
 /// The median of the first, middle and last keys: a pivot for a selection (`None` when empty).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(crate) fn median_of_three(keys: &[u64]) -> Option<u64> {
     let (Some(&a), Some(&b), Some(&c)) = (keys.first(), keys.get(keys.len() / 2), keys.last()) else {
         return None;
@@ -121,6 +126,7 @@ pub(crate) fn median_of_three(keys: &[u64]) -> Option<u64> {
 
 /// Reorders `values` into those above `pivot`, those equal to it, and those below (a Dutch
 /// national flag pass); returns the lengths of the first two parts.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn partition_descending(values: &mut [u64], pivot: u64) -> (usize, usize) {
     // [0, greater) > pivot, [greater, i) == pivot, [i, upper) not yet seen, [upper, len) < pivot.
     let (mut greater, mut i, mut upper) = (0usize, 0usize, values.len());

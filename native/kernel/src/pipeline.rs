@@ -46,6 +46,7 @@ pub struct Refined {
 /// representatives S_eta into `selected` (M bits), and their k-NN expansion S2 into `s2`
 /// (capacity `count_bound * k` where the bound is M: pass at least `M * k` to never be refused,
 /// or less when a smaller bound is known; the call is refused, unwritten, if S2 would not fit).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn refine_knn(
     x1: &[f64],
     grid: &Grid<'_>,
@@ -90,6 +91,7 @@ pub fn refine_knn(
 /// `selected` receives N bits, `work` holds N elements each.
 // The arguments are those of `ss_oracle_select`, which a C caller passes one by one.
 #[allow(clippy::too_many_arguments)]
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn oracle_select(
     depth: &[f64],
     height: usize,

@@ -73,6 +73,7 @@ pub const GRADIENT_SCALE: f64 = 65536.0;
 /// Checks that a gradient of `m` values is non-empty and at most [`MAX_PIXELS`] long
 /// ([`Error::InvalidSize`]) and that `count` <= m ([`Error::CountOutOfRange`]): the sizes, checked
 /// before any pass over the values.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(crate) fn check_sizes(m: usize, count: usize) -> Result<()> {
     if m == 0 || m > MAX_PIXELS {
         return Err(Error::InvalidSize);
@@ -99,6 +100,7 @@ pub(crate) struct GradientStats {
 }
 
 /// [`check_gradient`], returning the [`GradientStats`] its pass finds on the way.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(crate) fn checked_stats(a: &[f64], count: usize) -> Result<GradientStats> {
     check_sizes(a.len(), count)?;
     all_finite_non_negative(a).ok_or(Error::InvalidGradient)
@@ -108,7 +110,8 @@ pub(crate) fn checked_stats(a: &[f64], count: usize) -> Result<GradientStats> {
 /// Branch-free arithmetic over four lanes, so that the check vectorises: `v * 0` is NaN exactly
 /// for an infinite or NaN v (and a NaN poisons the lane's sum), and the lane minimum catches a
 /// negative v. (Eight lanes of four running values would not fit the vector registers.)
-#[inline]
+#[cfg_attr(feature = "inline-stages", inline(always))]
+#[cfg_attr(not(feature = "inline-stages"), inline)]
 pub(crate) fn all_finite_non_negative(a: &[f64]) -> Option<GradientStats> {
     const LANES: usize = 4;
     let (mut poison, mut low, mut high, mut positives) = ([0.0f64; LANES], [0.0f64; LANES], [0.0f64; LANES], [0u64; LANES]);
@@ -178,6 +181,7 @@ pub fn solve_tau(a: &[f64], count: usize, solver: Solver, iterations: u32, scrat
 }
 
 /// [`solve_tau`] for a gradient already checked by [`checked_stats`], with what it found.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(crate) fn solve_tau_checked(
     a: &[f64],
     count: usize,
@@ -230,6 +234,7 @@ pub(crate) fn solve_tau_checked(
 
 /// min{a_j > 0} (+inf when there is none), over eight lanes: a single running minimum is a
 /// chain of dependent compare-and-selects.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn smallest_positive(a: &[f64]) -> f64 {
     let take = |m: f64, v: f64| if v > 0.0 && v < m { v } else { m };
     let mut lanes = [f64::INFINITY; 8];
@@ -243,6 +248,7 @@ fn smallest_positive(a: &[f64]) -> f64 {
     rest.iter().fold(lanes.iter().fold(f64::INFINITY, |m, &v| take(m, v)), |m, &v| take(m, v))
 }
 
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn solve_bisection(a: &[f64], count: usize, iterations: u32, scratch: &mut [u64]) -> Tau {
     let smallest = smallest_positive(a);
     let target = count as f64;
@@ -318,6 +324,7 @@ fn solve_bisection(a: &[f64], count: usize, iterations: u32, scratch: &mut [u64]
 /// How many of the window's values (binary64 bits of positive values) have fl(mid v) < 1, and
 /// their sum. Branch-free (masks, not selects: the sides interleave unpredictably), over four
 /// lanes (one running sum would be a chain of dependent additions).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn scan_window(window: &[u64], mid: f64) -> (usize, f64) {
     const LANES: usize = 4;
     let (mut below, mut sum) = ([0u64; LANES], [0.0f64; LANES]);
@@ -340,7 +347,8 @@ fn scan_window(window: &[u64], mid: f64) -> (usize, f64) {
 
 /// Keeps, in place and in order, the values of `window` for which `keep` holds (the write index
 /// never passes the read index); returns how many and whether they are all equal.
-#[inline]
+#[cfg_attr(feature = "inline-stages", inline(always))]
+#[cfg_attr(not(feature = "inline-stages"), inline)]
 fn compact_window(window: &mut [u64], keep: impl Fn(u64) -> bool) -> (usize, bool) {
     let (mut w, mut low, mut high) = (0usize, u64::MAX, 0u64);
     for i in 0..window.len() {
@@ -393,7 +401,8 @@ fn bisection_step(expected: f64, target: f64) -> Step {
 /// times that. The step is a monotone function of the sum (`fl(S - K)` is monotone, and the
 /// three outcomes are consecutive ranges of g), so when both ends of [E - bound, E + bound] give
 /// the same step, S gives it too.
-#[inline]
+#[cfg_attr(feature = "inline-stages", inline(always))]
+#[cfg_attr(not(feature = "inline-stages"), inline)]
 fn bounded_step(estimate: f64, n: usize, target: f64) -> Option<Step> {
     let bound = estimate * ((n + 8) as f64 * (1.0 / 1_125_899_906_842_624.0)) // (n + 8) 2^-50
         + n as f64 * f64::MIN_POSITIVE;
@@ -409,6 +418,7 @@ fn bounded_step(estimate: f64, n: usize, target: f64) -> Option<Step> {
 }
 
 /// The fixed-point bisection on an already quantised gradient (docs/kernel.md §4b).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn solve_tau_fixed(quantized: &[u64], count: usize, iterations: u32) -> Result<Tau> {
     let search = FixedSearch::new(quantized, count, iterations)?;
     let search = match search {
@@ -476,6 +486,7 @@ pub fn solve_tau_fixed_shift_add(
 
 /// How many of `window` are below `threshold`, and their sum. Branch-free: the sides interleave
 /// unpredictably.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn scan_fixed(window: &[u64], threshold: u64) -> (usize, u128) {
     let (mut below, mut sum) = (0usize, 0u128);
     for &v in window {
@@ -495,6 +506,7 @@ struct FixedSearch {
 
 impl FixedSearch {
     /// `Ok(Err(tau))` for the trivial cases (K = 0, degenerate), `Ok(Ok(search))` otherwise.
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     fn new(quantized: &[u64], count: usize, iterations: u32) -> Result<core::result::Result<Self, Tau>> {
         check_sizes(quantized.len(), count)?;
         check_iterations(iterations)?;
@@ -508,6 +520,7 @@ impl FixedSearch {
 
     /// The search for `count` among values with `positives` non-zero ones, the smallest of
     /// which is `smallest`; `Err(tau)` for the trivial cases (K = 0, degenerate).
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     fn from_stats(count: usize, iterations: u32, positives: usize, smallest: u64) -> core::result::Result<Self, Tau> {
         if count == 0 {
             return Err(Tau::trivial(0.0));
@@ -522,6 +535,7 @@ impl FixedSearch {
         Ok(FixedSearch { count, iterations, exponent })
     }
 
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     fn fixed(&self, multiplier: u64, iterations: u32) -> Tau {
         Tau { tau: multiplier as f64 / GRADIENT_SCALE, iterations, multiplier }
     }
@@ -536,6 +550,7 @@ impl FixedSearch {
     /// iteration partitions only the values still undecided, so the work shrinks with the
     /// bracket. The integer sums are exact, so every iteration sees the same sum as the direct
     /// form and the search takes the same steps.
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     fn run_partitioned(&self, q: &mut [u64]) -> Tau {
         let target = self.count as u64 * FIXED_ONE;
         let (mut lo, mut hi) = (0u64, 1u64 << self.exponent);
@@ -584,6 +599,7 @@ impl FixedSearch {
         self.fixed(mid, self.iterations)
     }
 
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     fn run(&self, expected: impl Fn(u64) -> u64) -> Tau {
         let target = self.count as u64 * FIXED_ONE;
         let (mut lo, mut hi) = (0u64, 1u64 << self.exponent);

@@ -22,6 +22,7 @@ use sparsescan_kernel::streaming::{
 use sparsescan_kernel::{bitmap, draw, gradient, grid, tau, Draw, Error, Neighbourhood, Solver};
 
 mod harmonic;
+mod isa;
 mod l1tv2;
 mod morphological;
 mod visibility;
@@ -240,7 +241,7 @@ fn select_representatives<'py>(
     let m = values.len();
     let mut scratch = vec![0u64; m];
     let mut bits = vec![0u8; bitmap::bitmap_bytes(m)];
-    let t = draw::select_representatives(&values, count, draw, solver, iterations, &mut scratch, &mut bits)
+    let t = isa::run(#[inline(always)] || draw::select_representatives(&values, count, draw, solver, iterations, &mut scratch, &mut bits))
         .map_err(|e| kernel_error("select_representatives(a)", e))?;
     Ok((unpack_bits(py, &bits, m), t.tau, t.iterations))
 }
@@ -391,7 +392,7 @@ fn refine_knn<'py>(
         grow(keys, m);
         grow(bits, bitmap::bitmap_bytes(m));
         grow(s2, m * options.neighbourhood.k());
-        let refined = kernel_refine(&values, &grid, &options, Workspace { gradient, keys }, bits, s2)
+        let refined = isa::run(#[inline(always)] || kernel_refine(&values, &grid, &options, Workspace { gradient, keys }, bits, s2))
             .map_err(|e| kernel_error("refine_knn", e))?;
         let s2 = &s2[..refined.s2_len];
         let second = match record.as_mut() {
@@ -405,6 +406,35 @@ fn refine_knn<'py>(
         };
         Ok((unpack_bits(py, bits, m), second, refined.tau.tau, refined.tau.iterations))
     })
+}
+
+/// The instruction-set variants of the refinement this processor runs, the widest first
+/// ("x86-64-v4", "x86-64-v3", "baseline"; only "baseline" off x86-64).
+#[pyfunction]
+fn instruction_sets() -> Vec<&'static str> {
+    isa::InstructionSet::ALL.into_iter().filter(|set| set.supported()).map(|set| set.name()).collect()
+}
+
+/// The variant `refine_knn` and `select_representatives` run: the widest this processor runs, unless
+/// `use_instruction_set` chose another.
+#[pyfunction]
+fn instruction_set() -> &'static str {
+    isa::chosen().name()
+}
+
+/// Run the refinement with the variant `name` (one of `instruction_sets()`) from now on, in every
+/// thread, and return the one used before. Every variant gives the same bits; this is for
+/// benchmarks and tests that compare them.
+#[pyfunction]
+fn use_instruction_set(name: &str) -> PyResult<&'static str> {
+    let previous = isa::chosen();
+    match isa::InstructionSet::named(name) {
+        Some(set) if isa::choose(set) => Ok(previous.name()),
+        _ => Err(PyValueError::new_err(format!(
+            "name must be one of the instruction sets this processor runs, {}; got {name:?}",
+            instruction_sets().join(", ")
+        ))),
+    }
 }
 
 /// The simulated sensor's arrays a refinement measures S2 into: the depth map, the map of
@@ -818,7 +848,7 @@ impl<'py, 'a> SensorRecord<'py, 'a> {
 /// The version of this module's Python interface: what `sparsescan.engine.ABI_VERSION` expects.
 /// Raise both together whenever a function's arguments, results or presence change, so that a
 /// build left over from an older source fails at import instead of misbehaving in a frame.
-const ABI_VERSION: u32 = 5;
+const ABI_VERSION: u32 = 6;
 
 #[pymodule]
 fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -830,6 +860,9 @@ fn _native(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_function(wrap_pyfunction!(splitmix64_uniform, module)?)?;
     module.add_function(wrap_pyfunction!(expand_representatives, module)?)?;
     module.add_function(wrap_pyfunction!(refine_knn, module)?)?;
+    module.add_function(wrap_pyfunction!(instruction_sets, module)?)?;
+    module.add_function(wrap_pyfunction!(instruction_set, module)?)?;
+    module.add_function(wrap_pyfunction!(use_instruction_set, module)?)?;
     module.add_function(wrap_pyfunction!(stream_refine, module)?)?;
     module.add_class::<Streamer>()?;
     module.add_function(wrap_pyfunction!(biharmonic_fill, module)?)?;

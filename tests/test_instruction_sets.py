@@ -1,0 +1,113 @@
+"""Every instruction-set variant of the kernel's refinement (native/python/src/isa.rs) gives the
+numpy reference's bits: the wide variants only compile the same code for more lanes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sparsescan import _native
+from sparsescan.sampling.kernel import draw as kernel_draw
+from sparsescan.sampling.kernel import pipeline
+from sparsescan.sampling.kernel.grid import grid_positions
+
+SETS = _native.instruction_sets()
+
+
+@pytest.fixture
+def restore_instruction_set():
+    chosen = _native.instruction_set()
+    yield
+    _native.use_instruction_set(chosen)
+
+
+def test_the_baseline_is_always_there_and_the_widest_runs_by_default():
+    assert SETS[-1] == "baseline"
+    assert set(SETS) <= {"x86-64-v4", "x86-64-v3", "baseline"}
+    # Widest first: v4 implies v3 (its features are a superset).
+    assert SETS == [name for name in ("x86-64-v4", "x86-64-v3", "baseline") if name in SETS]
+    assert "x86-64-v4" not in SETS or "x86-64-v3" in SETS
+
+
+def test_choosing_a_set_returns_the_previous_one(restore_instruction_set):
+    first = _native.instruction_set()
+    assert _native.use_instruction_set("baseline") == first
+    assert _native.instruction_set() == "baseline"
+    assert _native.use_instruction_set(SETS[0]) == "baseline"
+    assert _native.instruction_set() == SETS[0]
+
+
+@pytest.mark.parametrize("name", ["avx2", "", "x86-64-v5", "BASELINE"])
+def test_an_unknown_or_unsupported_set_is_refused_naming_the_choices(name, restore_instruction_set):
+    before = _native.instruction_set()
+    with pytest.raises(ValueError, match="instruction sets this processor runs.*baseline"):
+        _native.use_instruction_set(name)
+    assert _native.instruction_set() == before
+
+
+def _pilot(rng, rows, cols, levels, unknown):
+    x1 = rng.uniform(0, 1, (rows.size, cols.size))
+    if levels:
+        x1 = np.floor(x1 * levels) / levels  # flat patches and ties
+    x1[rng.uniform(size=x1.shape) < unknown] = np.nan
+    return x1
+
+
+@settings(max_examples=30, deadline=None)
+@given(height=st.integers(8, 400), width=st.integers(8, 400), ratio=st.floats(0.05, 0.45),
+       levels=st.sampled_from([0, 2, 9]), unknown=st.sampled_from([0.0, 0.03]), fraction=st.floats(0.0, 1.0),
+       seed=st.integers(0, 2**64 - 1), neighbourhood=st.sampled_from(["square", "diamond", "8nn"]),
+       draw=st.sampled_from(["random", "deterministic"]), solver=st.sampled_from(["exact", "bisection", "fixed"]),
+       data_seed=st.integers(0, 2**32 - 1))
+def test_every_variant_refines_as_the_numpy_reference(height, width, ratio, levels, unknown, fraction, seed,
+                                                      neighbourhood, draw, solver, data_seed):
+    rows, cols = grid_positions(height, ratio), grid_positions(width, ratio)
+    if rows.size < 2 or cols.size < 2:
+        return
+    x1 = _pilot(np.random.default_rng(data_seed), rows, cols, levels, unknown)
+    options = dict(count=int(fraction * x1.size), neighbourhood=neighbourhood, draw=draw, seed=seed, solver=solver,
+                   iterations=64)
+    try:
+        expected = pipeline.refine_knn(x1, rows, cols, height, width, **options)
+    except ValueError:
+        return  # refused by the reference (a gradient the solver cannot weigh): test_native's case
+    chosen = _native.instruction_set()
+    try:
+        for name in SETS:
+            _native.use_instruction_set(name)
+            selected, s2, tau, used = _native.refine_knn(x1, rows, cols, height, width, **options)
+            assert np.array_equal(selected, expected[0]), name
+            assert np.array_equal(s2, expected[1]), name
+            assert (tau, used) == tuple(expected[2:]), name
+    finally:
+        _native.use_instruction_set(chosen)
+
+
+@settings(max_examples=30, deadline=None)
+@given(size=st.integers(1, 20000), spread=st.floats(0.0, 12.0), flat=st.floats(0.0, 0.6),
+       fraction=st.floats(0.0, 1.0), seed=st.integers(0, 2**64 - 1),
+       draw=st.sampled_from(["random", "deterministic"]), solver=st.sampled_from(["exact", "bisection", "fixed"]),
+       data_seed=st.integers(0, 2**32 - 1))
+def test_every_variant_selects_as_the_numpy_reference(size, spread, flat, fraction, seed, draw, solver, data_seed):
+    # Gradients spanning decades (the exact solver's bracket and its fallback, the draw's
+    # saturated and tiny probabilities) and flat shares (the draw's skipped bytes).
+    rng = np.random.default_rng(data_seed)
+    a = 10.0 ** (-spread * rng.uniform(size=size))
+    a[rng.uniform(size=size) < flat] = 0.0
+    count = int(fraction * size)
+    options = dict(draw=draw, seed=seed, solver=solver, iterations=64)
+    try:
+        expected = kernel_draw.select_representatives(a, count, **options)
+    except ValueError:
+        return
+    chosen = _native.instruction_set()
+    try:
+        for name in SETS:
+            _native.use_instruction_set(name)
+            selected, tau, used = _native.select_representatives(a, count, **options)
+            assert np.array_equal(selected, expected[0]), name
+            assert (tau, used) == tuple(expected[1:]), name
+    finally:
+        _native.use_instruction_set(chosen)
