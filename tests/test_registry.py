@@ -231,7 +231,8 @@ def test_option_errors_are_both_value_and_type_errors():
 def test_records_are_checked_on_every_call_and_keep_their_own_kwargs():
     entry = SAMPLERS["knn"]
     first = entry.options_from({"ratio": 0.2, "k": 8})
-    assert entry.options_from({"ratio": 0.2, "k": 8}) == first
+    # The same plain values give the record made the first time (frozen, checked then).
+    assert entry.options_from({"ratio": 0.2, "k": 8}) is first
     kwargs = first.as_kwargs()
     kwargs["ratio"] = 0.9  # the caller's dict is its own
     assert first.as_kwargs()["ratio"] == 0.2
@@ -241,6 +242,23 @@ def test_records_are_checked_on_every_call_and_keep_their_own_kwargs():
     for _ in range(2):
         with pytest.raises(ValueError, match="ratio"):
             entry.options_from({"ratio": 1.5})
+
+
+def test_a_record_is_reused_only_for_the_same_plain_values_of_the_same_types():
+    entry = SAMPLERS["knn"]
+    record = entry.options_from({"ratio": 0.2, "alpha": 0.5})
+    assert entry.options_from({"ratio": 0.2, "alpha": 0.5}) is record
+    # numpy's float equals 0.2 but is not a plain float: checked anew, the same values.
+    other = entry.options_from({"ratio": np.float64(0.2), "alpha": 0.5})
+    assert other is not record and other == record
+    assert entry.options_from({"ratio": 0.2, "k": 4}) is not entry.options_from({"ratio": 0.2, "k": 4.0})
+    # A float by its bits: -0.0 and 0.0 are told apart (both refused for a ratio, on every call).
+    for value in (0.0, -0.0, 0.0):
+        with pytest.raises(ValueError, match="ratio"):
+            entry.options_from({"ratio": value})
+    with pytest.raises(ValueError, match="iterations"):
+        entry.options_from({"ratio": 0.2, "iterations": True})
+    assert entry.options_from({"ratio": 0.2, "iterations": 1}).iterations == 1
 
 
 def test_a_deprecated_option_name_warns_on_every_call_not_only_the_first():

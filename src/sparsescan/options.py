@@ -136,6 +136,28 @@ def check_field(where: str, value: Any, metadata: Mapping[str, Any]) -> Any:
 _REAL_RANGES = {"fraction": " in (0, 1)", "positive": " > 0", "nonnegative": " >= 0"}
 
 
+#: Records made from plain values (:func:`_plain_key`), kept: a record is frozen and its checks
+#: depend on nothing but the values, so a loop that samples or reconstructs with the same
+#: keywords on every frame pays for the checks once (8 us of a k-NN ``sample()`` call on the
+#: Art map; benchmarks/bench_sampling.py). At most this many are kept; then they are dropped.
+_CHECKED_RECORDS: dict[tuple[Any, ...], Any] = {}
+_CHECKED_RECORDS_KEPT = 256
+_PLAIN_TYPES = (bool, int, float, str, type(None))
+
+
+def _plain_key(cls: type, options: Mapping[str, Any]) -> tuple[Any, ...] | None:
+    """What identifies a record of ``cls`` made from ``options``, when every value is a plain
+    bool, int, float, str or None (a float by its bits, so that -0.0 and 0.0 differ); None for
+    anything else (an array, a mapping, an object that could change after it was checked)."""
+    key: list[Any] = [cls]
+    for name, value in options.items():
+        kind = type(value)
+        if kind not in _PLAIN_TYPES:
+            return None
+        key.append((name, kind, value.hex() if kind is float else value))
+    return tuple(key)
+
+
 class OptionsRecord:
     """Base of the options records (each a ``@dataclass(frozen=True)``)."""
 
@@ -210,7 +232,8 @@ class OptionsRecord:
         Returns
         -------
         OptionsRecord
-            The checked record.
+            The checked record; for plain values (bool, int, float, str, None) the same frozen
+            record each time they are the same.
 
         Raises
         ------
@@ -219,8 +242,14 @@ class OptionsRecord:
         ValueError, TypeError
             A value outside what its field allows (naming it).
         """
+        key = _plain_key(cls, options)
+        if key is not None:
+            record = _CHECKED_RECORDS.get(key)
+            if record is not None:
+                return record
         _, names, required = cls._plan()
         if not names.issuperset(options):
+            key = None  # a deprecated name warns on every call
             options = rename_deprecated(options, names)
             unknown = sorted(set(options) - names)
             if unknown:
@@ -229,7 +258,12 @@ class OptionsRecord:
         missing = [name for name in required if name not in options]
         if missing:
             raise OptionError(f"{owner} needs {', '.join(missing)}")
-        return cls(**options)
+        record = cls(**options)
+        if key is not None:
+            if len(_CHECKED_RECORDS) >= _CHECKED_RECORDS_KEPT:
+                _CHECKED_RECORDS.clear()
+            _CHECKED_RECORDS[key] = record
+        return record
 
     @classmethod
     def signature(cls) -> inspect.Signature:
