@@ -61,6 +61,23 @@ def art_scene() -> tuple[Scene, str]:
     return sparsescan.scene_from_array(np.floor(depth * 255) / 255), "synthetic 463x370 (SPARSESCAN_DATA has no Art)"
 
 
+def load_build(path: Path):
+    """The compiled module at ``path`` (another tree's ``native/target/release/lib_native.so``),
+    loaded beside this tree's ``sparsescan._native`` (each build keeps its own statics)."""
+    import importlib.machinery
+    import importlib.util
+
+    if not path.is_file():
+        raise SystemExit(f"--before must name a built lib_native.so; {path} is no file")
+    loader = importlib.machinery.ExtensionFileLoader("_native", str(path))
+    spec = importlib.util.spec_from_file_location("_native", str(path), loader=loader)
+    if spec is None:
+        raise SystemExit(f"--before: {path} is not an extension module")
+    module = importlib.util.module_from_spec(spec)
+    loader.exec_module(module)
+    return module
+
+
 def interleaved(variants: dict, rounds: int, inner: int, seed: int = 0) -> dict[str, tuple[float, float]]:
     """(median, p10) seconds per call of each variant: ``rounds`` rounds, each running every
     variant ``inner`` times in a row, in an order shuffled anew each round, each call timed on its
@@ -89,6 +106,9 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=100, help="rounds of 10 calls per variant (default 100)")
     parser.add_argument("--ratio", type=float, default=0.2, help="the budget xi (default 0.2)")
     parser.add_argument("--quick", action="store_true", help="20 rounds")
+    parser.add_argument("--before", type=Path, default=None,
+                        help="another build of sparsescan._native (its lib_native.so) whose refine_knn is timed beside "
+                             "this one's, e.g. the kernel when issue 22 was filed (docs/kernel.md, 'Host speed')")
     args = parser.parse_args(argv)
     rounds = 20 if args.quick else args.repeats
     if rounds < 1:
@@ -170,6 +190,10 @@ def main(argv=None) -> int:
             for name in sets[1:]:
                 variants[f"native [{name}]: refine_knn"] = under(name, kernel)
                 variants[f"native [{name}]: whole sample"] = under(name, whole_call)
+    if args.before is not None:
+        before = load_build(args.before)
+        variants["before: refine_knn alone"] = lambda: before.refine_knn(x1, rows, cols, height, width, count=count,
+                                                                          neighbourhood="square", seed=SEED)
     results = interleaved(variants, rounds, inner=10)
 
     print(f"pilot {rows.size}x{cols.size} = {pilot.size} samples, refinement {s2.size} samples")
@@ -195,6 +219,10 @@ def main(argv=None) -> int:
               f"{sets[0]}): " + "; ".join(
                   f"{name} {kernel_of[name] * 1e6:.1f} us ({kernel_of[name] / kernel_of['baseline']:.2f}x of baseline), "
                   f"whole / refine_knn {whole_of[name] / kernel_of[name]:.2f}x" for name in sets))
+    if "before: refine_knn alone" in results and "native: refine_knn alone" in results:
+        earlier, now = results["before: refine_knn alone"][0], results["native: refine_knn alone"][0]
+        print(f"refine_knn of {args.before}: {earlier * 1e6:.1f} us, this build's {now * 1e6:.1f} us: "
+              f"{earlier / now:.2f}x faster (target of issue 22: 4x)")
     for engine in engines:
         whole, whole_p10 = results[f"{engine}: whole sample(knn)"]
         kernel, kernel_p10 = results[f"{engine}: refine_knn alone"]

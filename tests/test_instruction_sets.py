@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 
 from sparsescan import _native
 from sparsescan.sampling.kernel import draw as kernel_draw
-from sparsescan.sampling.kernel import pipeline
+from sparsescan.sampling.kernel import gradient, pipeline
+from sparsescan.sampling.kernel import tau as kernel_tau
 from sparsescan.sampling.kernel.grid import grid_positions
 
 SETS = _native.instruction_sets()
@@ -109,5 +110,34 @@ def test_every_variant_selects_as_the_numpy_reference(size, spread, flat, fracti
             selected, tau, used = _native.select_representatives(a, count, **options)
             assert np.array_equal(selected, expected[0]), name
             assert (tau, used) == tuple(expected[1:]), name
+    finally:
+        _native.use_instruction_set(chosen)
+
+
+@settings(max_examples=30, deadline=None)
+@given(height=st.integers(1, 120), width=st.integers(1, 120), unknown=st.sampled_from([0.0, 0.01, 0.3]),
+       scale=st.sampled_from([1.0, 1e-20, 1e19]), fraction=st.floats(0.001, 1.0),
+       solver=st.sampled_from(["exact", "bisection", "fixed"]), data_seed=st.integers(0, 2**32 - 1))
+def test_every_variant_gives_the_reference_gradient_and_tau(height, width, unknown, scale, fraction, solver, data_seed):
+    rng = np.random.default_rng(data_seed)
+    x = np.floor(rng.uniform(0, 1, (height, width)) * 9) / 9 * scale
+    x[rng.uniform(size=x.shape) < unknown] = np.nan
+    expected = gradient.gradient_magnitude(x)
+    a = expected.ravel()
+    count = max(1, int(fraction * np.count_nonzero(a)))
+    try:
+        expected_tau = kernel_tau.solve_tau(a, count, solver=solver)
+    except ValueError:
+        expected_tau = None  # a gradient no solver can weigh: the kernel refuses it too
+    chosen = _native.instruction_set()
+    try:
+        for name in SETS:
+            _native.use_instruction_set(name)
+            assert np.array_equal(_native.gradient_magnitude(x), expected), name
+            if expected_tau is None:
+                with pytest.raises(ValueError):
+                    _native.solve_tau(a, count, solver=solver)
+            else:
+                assert _native.solve_tau(a, count, solver=solver) == expected_tau, name
     finally:
         _native.use_instruction_set(chosen)

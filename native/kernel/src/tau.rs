@@ -171,6 +171,7 @@ pub(crate) fn order_key(a: f64) -> u64 {
 
 /// Solves for tau. `scratch` must hold M = `a.len()` words of working memory (its contents on
 /// return are unspecified).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn solve_tau(a: &[f64], count: usize, solver: Solver, iterations: u32, scratch: &mut [u64]) -> Result<Tau> {
     // Every size before the pass over the values.
     check_sizes(a.len(), count)?;

@@ -195,7 +195,8 @@ fn gradient_magnitude<'py>(py: Python<'py>, x: PyArrayLikeDyn<'py, f64, AllowTyp
     }
     let values = flat(&x);
     let mut out = vec![0.0f64; height * width];
-    gradient::gradient_magnitude(&values, height, width, &mut out).map_err(|e| kernel_error("gradient_magnitude(x)", e))?;
+    isa::run(#[inline(always)] || gradient::gradient_magnitude(&values, height, width, &mut out))
+        .map_err(|e| kernel_error("gradient_magnitude(x)", e))?;
     let array = Array2::from_shape_vec((height, width), out).expect("shape matches length");
     Ok(array.into_pyarray(py))
 }
@@ -216,7 +217,8 @@ fn solve_tau(a: PyArrayLikeDyn<'_, f64, AllowTypeChange>, count: i64, solver: &s
     let solver = parse_solver(solver)?;
     let iterations = parse_iterations(iterations)?;
     let mut scratch = vec![0u64; values.len()];
-    let t = tau::solve_tau(&values, count, solver, iterations, &mut scratch).map_err(|e| kernel_error("solve_tau(a)", e))?;
+    let t = isa::run(#[inline(always)] || tau::solve_tau(&values, count, solver, iterations, &mut scratch))
+        .map_err(|e| kernel_error("solve_tau(a)", e))?;
     Ok((t.tau, t.iterations))
 }
 
@@ -415,7 +417,7 @@ fn instruction_sets() -> Vec<&'static str> {
     isa::InstructionSet::ALL.into_iter().filter(|set| set.supported()).map(|set| set.name()).collect()
 }
 
-/// The variant `refine_knn` and `select_representatives` run: the widest this processor runs, unless
+/// The variant `refine_knn`, `select_representatives`, `solve_tau` and `gradient_magnitude` run: the widest this processor runs, unless
 /// `use_instruction_set` chose another.
 #[pyfunction]
 fn instruction_set() -> &'static str {
