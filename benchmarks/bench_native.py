@@ -173,7 +173,52 @@ def bench_callgrind(quick: bool) -> list[dict]:
                                 per_pilot_pixel=instructions / pilot_pixels))
             print(f"{shape:>7} {solver:>10} {instructions:13,d} {instructions / pilot_pixels:13.1f} "
                   f"{instructions / 100:22.0f}")
-    return results
+    return results + callgrind_binding()
+
+
+#: One refinement through the binding, as a child process: argv = instruction set, calls. The
+#: synthetic 463x370 map of bench_sampling.py when SPARSESCAN_DATA has no Art.
+_BINDING_CALLS = """
+import sys
+sys.path.insert(0, {benchmarks!r})
+from bench_sampling import ALPHA, art_scene
+from sparsescan import _native
+from sparsescan.sampling.kernel.grid import grid_axes, grid_indices
+scene, label = art_scene()
+rows, cols = grid_axes(scene.shape, ALPHA * 0.2, minimum=2)
+x1 = scene.depth.ravel()[grid_indices(rows, cols, scene.shape[1])].reshape(rows.size, cols.size)
+_native.use_instruction_set(sys.argv[1])
+for _ in range(int(sys.argv[2])):
+    _native.refine_knn(x1, rows, cols, *scene.shape, count=4271, neighbourhood="square", seed=7)
+"""
+
+
+def callgrind_binding() -> list[dict]:
+    """Instructions of one ``sparsescan._native.refine_knn`` call on the Art pilot (xi = 0.2,
+    K = 4271) under each instruction set valgrind runs (it has no AVX-512, so not x86-64-v4):
+    six calls less one, over five, so that the first call's growth of the working memory is left
+    out."""
+    script = _BINDING_CALLS.format(benchmarks=str(Path(__file__).resolve().parent))
+    counted = {}
+    for name in _native.instruction_sets():
+        totals = []
+        for calls in (1, 6):
+            out_file = Path("/tmp") / f"sparsescan-callgrind-binding-{os.getpid()}-{name}-{calls}.out"
+            run = subprocess.run(["valgrind", "--tool=callgrind", "--toggle-collect=_native::refine_knn",
+                                  f"--callgrind-out-file={out_file}", sys.executable, "-c", script, name, str(calls)],
+                                 capture_output=True, text=True)
+            out_file.unlink(missing_ok=True)
+            collected = [line for line in run.stderr.splitlines() if "Collected" in line]
+            if run.returncode != 0 or not collected:
+                break  # the set is not one valgrind's processor model has
+            totals.append(int(collected[-1].split(":")[-1].strip().replace(",", "")))
+        if len(totals) == 2:
+            counted[name] = (totals[1] - totals[0]) // 5
+    print("\n## callgrind: instructions of one _native.refine_knn call through Python (Art pilot, xi = 0.2, "
+          "square, exact), by instruction set")
+    for name, instructions in counted.items():
+        print(f"{name:>10} {instructions:13,d}")
+    return [dict(instruction_set=name, instructions=n) for name, n in counted.items()]
 
 
 def bench_streaming(quick: bool) -> list[dict]:
