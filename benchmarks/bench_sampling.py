@@ -1,6 +1,6 @@
 """Sampling at kernel speed (issue 9 item 1): the whole `sparsescan.sample` call against the kernel.
 
-    .venv/bin/python benchmarks/bench_sampling.py [--repeats N] [--ratio XI]
+    .venv/bin/python benchmarks/bench_sampling.py [--repeats N] [--ratio XI] [--before LIB]
 
 On the 463x370 Middlebury Art map (from $SPARSESCAN_DATA; a synthetic map of the same size when
 it is missing, said so in the output) at xi = 0.2, for each engine (native Rust kernel, numpy
@@ -9,6 +9,11 @@ reference):
 - knn: the median whole `sparsescan.sample(scene, "knn", ratio=xi, rng=seed,
   engine=...)` call, the kernel's `refine_knn` alone on the same pilot image, and their ratio
   (target <= 1.5x: sample() and the simulated sensor add at most half the kernel's own time);
+- the native engine under each instruction set the processor runs (``_native.instruction_sets()``,
+  native/python/src/isa.rs): ``refine_knn`` and the whole call, their ratio, and each set's
+  ``refine_knn`` against the baseline's (the unlabelled native lines run the widest);
+- ``--before LIB``: another build of the module (a worktree's ``native/target/release/lib_native.so``,
+  e.g. of 71f03fa, the kernel when issue 22 was filed), its ``refine_knn`` timed in the same rounds;
 - grid: the median whole `sparsescan.sample(scene, "grid", ratio=xi)` call (target
   <= 100 us; the grid has no kernel stage, so it is the same for both engines);
 - where the rest goes (the native engine's k-NN run measures S2 inside the kernel's call,
