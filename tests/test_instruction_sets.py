@@ -141,3 +141,73 @@ def test_every_variant_gives_the_reference_gradient_and_tau(height, width, unkno
                 assert _native.solve_tau(a, count, solver=solver) == expected_tau, name
     finally:
         _native.use_instruction_set(chosen)
+
+
+def _under_each_set(call):
+    """``call()`` under every variant, the chosen one restored after: the results by set."""
+    chosen = _native.instruction_set()
+    try:
+        results = {}
+        for name in SETS:
+            _native.use_instruction_set(name)
+            results[name] = call()
+        return results
+    finally:
+        _native.use_instruction_set(chosen)
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, np.ndarray):
+        return a.dtype == b.dtype and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+    return a == b or (a != a and b != b)  # NaN results compare as the same
+
+
+@settings(max_examples=20, deadline=None)
+@given(height=st.integers(1, 60), width=st.integers(1, 90), density=st.floats(0.01, 0.5),
+       near_far=st.booleans(), blur=st.booleans(), extrapolate=st.booleans(), data_seed=st.integers(0, 2**32 - 1))
+def test_every_variant_completes_depth_with_the_same_bits(height, width, density, near_far, blur, extrapolate,
+                                                          data_seed):
+    # The reconstructors' cores: the same code compiled for each set gives the same map (their
+    # agreement with numpy is tests/test_completion_protocol.py's, test_biharmonic.py's, ...).
+    rng = np.random.default_rng(data_seed)
+    n = height * width
+    indices = np.flatnonzero(rng.uniform(size=n) < density)
+    if indices.size == 0:
+        return
+    values = 2.0 + 60.0 * rng.uniform(size=indices.size)
+    size = (height, width)
+    # A depth map with no-returns for the visibility step.
+    depth = np.full(size, np.nan)
+    depth.ravel()[indices] = values
+    runs = {
+        "morphological": lambda: _native.morphological_fill(indices, values, size, extrapolate=extrapolate,
+                                                            blur=blur, near_far=near_far),
+        "biharmonic": lambda: _native.biharmonic_fill(indices, values / 62.0, size),
+        "harmonic": lambda: _native.harmonic_fill(indices, values / 62.0, size, max_iterations=20),
+        "visibility": lambda: _native.hidden_returns(depth, reach=3, tolerance=0.1, tolerance_m=0.5),
+    }
+    for method, call in runs.items():
+        results = _under_each_set(call)
+        assert all(_same(results[name], results["baseline"]) for name in SETS), method
+
+
+@settings(max_examples=15, deadline=None)
+@given(height=st.integers(3, 30), width=st.integers(3, 30), variant=st.sampled_from(["L1", "L1-diag"]),
+       ratio=st.floats(0.05, 0.6), data_seed=st.integers(0, 2**32 - 1))
+def test_every_variant_iterates_l1_tv2_with_the_same_bits(height, width, variant, ratio, data_seed):
+    from sparsescan.reconstruct.l1_tv2 import L1TV2Solver
+
+    rng = np.random.default_rng(data_seed)
+    count = max(1, int(ratio * height * width))
+    indices = rng.choice(height * width, count, replace=False)
+    values, start = rng.random(count), rng.random((height, width))
+
+    def iterate():
+        solver = L1TV2Solver((height, width), indices, values, variant=variant, initial=start, engine="native")
+        records = tuple(tuple(sorted(solver.step().items())) for _ in range(5))
+        return (solver.z.copy(), *(part.copy() for part in solver.dual), records)
+
+    results = _under_each_set(iterate)
+    assert all(_same(results[name], results["baseline"]) for name in SETS)

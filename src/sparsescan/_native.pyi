@@ -46,10 +46,11 @@ DRAWS: Final[tuple[str, str]]
 
 def grid_positions(length: int, ratio: float) -> NDArray[np.int64]: ...
 def instruction_sets() -> list[str]:
-    """The variants of the refinement this processor runs, the widest first ("x86-64-v4",
+    """The variants of the kernel's computations this processor runs, the widest first ("x86-64-v4",
     "x86-64-v3", "baseline"; "baseline" alone off x86-64). All give the same bits."""
 def instruction_set() -> str:
-    """The variant refine_knn and select_representatives run now (the widest, unless chosen)."""
+    """The variant the kernel's computations run now (the widest, unless chosen): the refinement's
+    stages and the reconstructors' cores (morphological, biharmonic, harmonic, L1-TV2, visibility)."""
 def use_instruction_set(name: str) -> str:
     """Run them with ``name`` (one of instruction_sets()) from now on, in every thread; returns
     the variant used before. For benchmarks and tests that compare the variants."""

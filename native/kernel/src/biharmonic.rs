@@ -29,6 +29,7 @@ fn levels(height: usize, width: usize, mut visit: impl FnMut(usize, usize, usize
 }
 
 /// Pixels over every pyramid level of a `height` x `width` image.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn pyramid_len(height: usize, width: usize) -> usize {
     let mut total = 0usize;
     levels(height, width, |_, h, w| total += h * w);
@@ -53,6 +54,7 @@ pub struct FillEnd {
 
 /// `out = L u` on an `h` x `w` image (forward differences, free borders). Row by row, each term
 /// a straight loop over a row, so that it vectorises.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn laplacian(u: &[f32], h: usize, w: usize, out: &mut [f32]) {
     for r in 0..h {
         let row = &u[r * w..(r + 1) * w];
@@ -91,6 +93,7 @@ fn laplacian(u: &[f32], h: usize, w: usize, out: &mut [f32]) {
 }
 
 /// `second = L W L u`.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn energy_gradient(u: &[f32], weights: &[f32], h: usize, w: usize, first: &mut [f32], second: &mut [f32]) {
     laplacian(u, h, w, first);
     for (f, &wt) in first.iter_mut().zip(weights) {
@@ -100,6 +103,7 @@ fn energy_gradient(u: &[f32], weights: &[f32], h: usize, w: usize, first: &mut [
 }
 
 /// Dot product in f64 with eight partial sums (one chain of dependent adds would bound it).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn dot(a: &[f32], b: &[f32]) -> f64 {
     let mut lanes = [0.0f64; 8];
     let (a_chunks, b_chunks) = (a.chunks_exact(8), b.chunks_exact(8));
@@ -122,6 +126,7 @@ struct Work<'a> {
 }
 
 /// `iterations` CG steps on the level's energy over its free pixels (`counts == 0`), in place.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn conjugate_gradient(z: &mut [f32], counts: &[f32], h: usize, w: usize, iterations: u32, work: &mut Work<'_>) -> f64 {
     let n = h * w;
     let weights = &work.weights[..n];
@@ -164,6 +169,7 @@ fn conjugate_gradient(z: &mut [f32], counts: &[f32], h: usize, w: usize, iterati
 }
 
 /// Curvature weights of a level into `weights` (1 on free pixels).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn curvature_weights(z: &[f32], counts: &[f32], h: usize, w: usize, edge: f32, weights: &mut [f32]) {
     for r in 0..h {
         for c in 0..w {
@@ -201,6 +207,7 @@ fn curvature_weights(z: &[f32], counts: &[f32], h: usize, w: usize, edge: f32, w
 /// sample 1. `scratch` holds [`biharmonic_scratch_len`] f32 values. A repeated index is averaged
 /// in the pyramid; the caller refuses repeats where that matters.
 #[allow(clippy::too_many_arguments)]
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn biharmonic_fill(
     height: usize,
     width: usize,

@@ -67,6 +67,7 @@ pub const SCRATCH_ROWS: usize = 7;
 /// [`SCRATCH_ROWS`] x W values (its contents on entry do not matter). `sigma` and `tau` are the
 /// dual and primal steps.
 #[allow(clippy::too_many_arguments)]
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn pdhg_step(
     height: usize,
     width: usize,
@@ -234,17 +235,20 @@ const LANES: usize = 8;
 struct Lanes([f64; LANES]);
 
 impl Lanes {
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     fn add(&mut self, sums: [f32; LANES]) {
         for (total, sum) in self.0.iter_mut().zip(sums) {
             *total += f64::from(sum);
         }
     }
 
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     fn sum(&self) -> f64 {
         self.0.iter().sum()
     }
 }
 
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn row(z: &[f32], r: usize, width: usize) -> &[f32] {
     &z[r * width..][..width]
 }
@@ -257,6 +261,7 @@ fn row(z: &[f32], r: usize, width: usize) -> &[f32] {
 /// `zeros` (W zeros): the sum starts at +0, so it is never -0 (a rounded sum is -0 only from
 /// -0), and x + 0 = x - 0 = x for every other x, the same bits as leaving the term out.
 #[allow(clippy::too_many_arguments)]
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn adjoint_row(r: usize, height: usize, width: usize, vertical: &[f32], horizontal: &[f32], mixed: Option<&[f32]>,
                line: &mut [f32], across: &mut [f32], zeros: &[f32]) {
     let inner = width - 2;
@@ -348,6 +353,7 @@ fn across_row(current: Option<&[f32]>, previous: Option<&[f32]>, across: &mut [f
     }
 }
 
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn check_shapes(
     height: usize,
     width: usize,

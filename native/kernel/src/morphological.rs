@@ -103,6 +103,7 @@ fn smaller(a: f32, b: f32) -> f32 {
 /// `out[x] = order over line[x - r ..= x + r]` (clipped to the line), by van Herk /
 /// Gil-Werman on the line padded with its end values: `padded`, `forward`, `backward` hold at
 /// least `len + 2 r` values.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn filter_line(line: &[f32], out: &mut [f32], radius: usize, order: Order, padded: &mut [f32], forward: &mut [f32],
                backward: &mut [f32]) {
     let len = line.len();
@@ -149,6 +150,7 @@ const DENSE_HOLE_ROW: usize = 16;
 const DIRECT_RADIUS: usize = 3;
 
 /// `out[x] = pick over line[x - r ..= x + r]` (clipped), one shift at a time each way.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn shifted_line(line: &[f32], out: &mut [f32], radius: usize, pick: impl Fn(f32, f32) -> f32 + Copy) {
     let len = line.len();
     out.copy_from_slice(line);
@@ -166,6 +168,7 @@ fn shifted_line(line: &[f32], out: &mut [f32], radius: usize, pick: impl Fn(f32,
 /// / Gil-Werman, through three of the line buffers of `lines`), then columns into `out`, whole
 /// rows at a time (each output row the order of 2 r + 1 rows of `temp`, which vectorises).
 #[allow(clippy::too_many_arguments)]
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn box_filter(image: &[f32], out: &mut [f32], temp: &mut [f32], h: usize, w: usize, radius: usize, order: Order,
               lines: &mut [f32]) {
     let span = line_len(h, w);
@@ -188,6 +191,7 @@ fn box_filter(image: &[f32], out: &mut [f32], temp: &mut [f32], h: usize, w: usi
 }
 
 /// Dilation by the 3 x 3 cross, `image` into `out`, row by row.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn dilate_cross(image: &[f32], out: &mut [f32], h: usize, w: usize) {
     for r in 0..h {
         let row = &image[r * w..(r + 1) * w];
@@ -208,6 +212,7 @@ fn dilate_cross(image: &[f32], out: &mut [f32], h: usize, w: usize) {
 
 /// Per row of `image` (h x w), its count of empty pixels (<= 0) into `holes` (exact in f32 below
 /// 2^24); whether there is any.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn count_holes(image: &[f32], h: usize, w: usize, holes: &mut [f32]) -> bool {
     let mut any = false;
     for (count, row) in holes[..h].iter_mut().zip(image.chunks_exact(w)) {
@@ -222,6 +227,7 @@ fn count_holes(image: &[f32], h: usize, w: usize, holes: &mut [f32]) -> bool {
 /// (2 r + 1)-box dilation's value. Only the rows that hold an empty pixel are filtered down the
 /// columns, and only the rows within `radius` of one along them (`dilated` holds the row pass),
 /// so a few holes cost a few rows. `lines` holds three line buffers and a row.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn fill_empty(image: &mut [f32], dilated: &mut [f32], h: usize, w: usize, radius: usize, holes: &[f32],
               lines: &mut [f32]) {
     let span = line_len(h, w);
@@ -272,6 +278,7 @@ fn fill_empty(image: &mut [f32], dilated: &mut [f32], h: usize, w: usize, radius
 }
 
 /// Mirrored index (d c b | a b c d | c b a) of `i` in a line of `len`.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn mirror(i: isize, len: usize) -> usize {
     if len == 1 {
         return 0;
@@ -283,6 +290,7 @@ fn mirror(i: isize, len: usize) -> usize {
 
 /// The 5-tap Gaussian down the columns (`src` into `dst`), mirrored border, whole rows at a
 /// time (in f32, which vectorises; scipy accumulates in f64: the two agree to f32 rounding).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn gaussian_columns(src: &[f32], dst: &mut [f32], h: usize, w: usize, weights: &[f64; 5]) {
     for r in 0..h {
         let target = &mut dst[r * w..(r + 1) * w];
@@ -298,6 +306,7 @@ fn gaussian_columns(src: &[f32], dst: &mut [f32], h: usize, w: usize, weights: &
 }
 
 /// The 5-tap Gaussian along the rows, `src` into `dst`, through `line` (w + 4 values).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn gaussian_rows(src: &[f32], dst: &mut [f32], h: usize, w: usize, line: &mut [f32], weights: &[f64; 5]) {
     let taps = weights.map(|weight| weight as f32);
     for r in 0..h {
@@ -328,6 +337,7 @@ fn gaussian_rows(src: &[f32], dst: &mut [f32], h: usize, w: usize, line: &mut [f
 /// indices and values differ in length; [`Error::InvalidArgument`] for no sample, an index
 /// outside the image, or a value that is not finite; [`Error::BufferTooShort`].
 #[allow(clippy::too_many_arguments)]
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn morphological_fill(height: usize, width: usize, indices: &[u32], values: &[f64], extrapolate: bool, blur: bool,
                           scratch: &mut [f32], out: &mut [f64]) -> Result<()> {
     let n = check_fill(height, width, indices, values, out)?;
@@ -364,6 +374,7 @@ pub fn morphological_near_far_scratch_len(height: usize, width: usize) -> Result
 ///
 /// Errors: those of [`morphological_fill`].
 #[allow(clippy::too_many_arguments)]
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn morphological_near_far(height: usize, width: usize, indices: &[u32], values: &[f64], extrapolate: bool,
                               blur: bool, scratch: &mut [f32], out: &mut [f64]) -> Result<()> {
     let n = check_fill(height, width, indices, values, out)?;
@@ -403,6 +414,7 @@ pub fn morphological_near_far(height: usize, width: usize, indices: &[u32], valu
 }
 
 /// The pixel count after the checks both entries share (module notes, "Errors").
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn check_fill(height: usize, width: usize, indices: &[u32], values: &[f64], out: &[f64]) -> Result<usize> {
     let n = pixel_count(height, width)?;
     if indices.len() != values.len() {
@@ -415,6 +427,7 @@ fn check_fill(height: usize, width: usize, indices: &[u32], values: &[f64], out:
     Ok(n)
 }
 
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn value_range(values: &[f64]) -> (f64, f64) {
     let low = values.iter().copied().fold(f64::INFINITY, f64::min);
     let high = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -422,6 +435,7 @@ fn value_range(values: &[f64]) -> (f64, f64) {
 }
 
 /// The 5-tap Gaussian of `weights`, columns then rows as scipy does, `image` in place through `temp`.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn gaussian(image: &mut [f32], temp: &mut [f32], h: usize, w: usize, lines: &mut [f32], weights: &[f64; 5]) {
     gaussian_columns(image, temp, h, w, weights);
     gaussian_rows(temp, image, h, w, lines, weights);
@@ -442,6 +456,7 @@ struct Surface<'a> {
 /// the same for every surface; the per-row hole counts, each column's topmost filled row and
 /// the test for pixels left empty are taken once, on the first surface, for all of them.
 #[allow(clippy::too_many_arguments)]
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn fill_surfaces(h: usize, w: usize, indices: &[u32], values: &[f64], extrapolate: bool, surfaces: &mut [Surface<'_>],
                  second: &mut [f32], temp: &mut [f32], lines: &mut [f32]) {
     let (low, high) = value_range(values);
@@ -522,6 +537,7 @@ fn fill_surfaces(h: usize, w: usize, indices: &[u32], values: &[f64], extrapolat
 /// rule, only the columns with no filled pixel at all (marked 2 in `holed` on the way);
 /// `distance` (h values) holds a column's distance to the nearest filled pixel below each of its
 /// empty pixels (f32, exact below 2^24), and -1 at a filled one.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn fill_left_empty(image: &mut [f32], h: usize, w: usize, holed: &mut [f32], distance: &mut [f32]) {
     const ALL_EMPTY: f32 = 2.0;
     let distance = &mut distance[..h];
@@ -591,6 +607,7 @@ fn fill_left_empty(image: &mut [f32], h: usize, w: usize, holed: &mut [f32], dis
 
 /// Per column of `image` (h x w): 1 where it holds an empty pixel (<= 0), else 0, into `holed`;
 /// whether any column does.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn holed_columns(image: &[f32], w: usize, holed: &mut [f32]) -> bool {
     let holed = &mut holed[..w];
     holed.fill(0.0);

@@ -60,6 +60,7 @@ struct Layout {
     total: usize,
 }
 
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn layout(height: usize, width: usize) -> Result<Layout> {
     let n = pixel_count(height, width)?;
     let mut layout = Layout { levels: 0, dims: [(0, 0); MAX_LEVELS], offsets: [0; MAX_LEVELS + 1], total: 0 };
@@ -105,11 +106,13 @@ pub struct HarmonicEnd {
 }
 
 /// Level `l` of the level blocks `levels` (the scratch's first `layout.offsets[layout.levels]`).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn single<'a>(levels: &'a mut [f64], layout: &Layout, l: usize) -> Level<'a> {
     level_view(&mut levels[layout.offsets[l]..layout.offsets[l + 1]], layout.dims[l])
 }
 
 /// Levels `l` and `l + 1`, both mutable.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn pair<'a>(levels: &'a mut [f64], layout: &Layout, l: usize) -> (Level<'a>, Level<'a>) {
     let region = &mut levels[layout.offsets[l]..layout.offsets[l + 2]];
     let (fine, coarse) = region.split_at_mut(layout.offsets[l + 1] - layout.offsets[l]);
@@ -117,6 +120,7 @@ fn pair<'a>(levels: &'a mut [f64], layout: &Layout, l: usize) -> (Level<'a>, Lev
 }
 
 /// One V-cycle over the first `used` levels: level 0's `error` = M^-1 (level 0's `rhs`).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn v_cycle(levels: &mut [f64], layout: &Layout, used: usize, factor: &[f64], vector: &mut [f64], count: usize) {
     for l in 0..used - 1 {
         let (mut fine, mut coarse) = pair(levels, layout, l);
@@ -130,6 +134,7 @@ fn v_cycle(levels: &mut [f64], layout: &Layout, used: usize, factor: &[f64], vec
 }
 
 /// Dot product with four partial sums (one chain of dependent adds would bound it).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut lanes = [0.0f64; 4];
     let (a_chunks, b_chunks) = (a.chunks_exact(4), b.chunks_exact(4));
@@ -143,6 +148,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// `z += step * p` and `r -= step * K p` in one pass; returns the new `r . r`.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn step_along(z: &mut [f64], p: &[f64], r: &mut [f64], product: &[f64], step: f64) -> f64 {
     let mut lanes = [0.0f64; 4];
     let mut tail = 0.0;
@@ -168,6 +174,7 @@ fn step_along(z: &mut [f64], p: &[f64], r: &mut [f64], product: &[f64], step: f6
 /// Level 0 from the samples marked in `out`, coarsened until at most [`COARSEST_UNKNOWNS`]
 /// pixels are active, and the coarsest level's factor in `dense`: returns (levels used, the
 /// coarsest level's active pixel count).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn build_hierarchy(levels: &mut [f64], layout: &Layout, out: &[f64], dense: &mut [f64]) -> Result<(usize, usize)> {
     let mut active = fine_level(&mut single(levels, layout, 0), out);
     let mut used = 1;
@@ -196,6 +203,7 @@ fn build_hierarchy(levels: &mut [f64], layout: &Layout, out: &[f64], dense: &mut
 /// ([`Error::InvalidArgument`]); `max_iterations` 0 or too large ([`Error::InvalidIterations`]);
 /// short buffers ([`Error::BufferTooShort`]). On an error `out` may be partly written.
 #[allow(clippy::too_many_arguments)]
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn harmonic_fill(
     height: usize,
     width: usize,

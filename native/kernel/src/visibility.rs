@@ -27,6 +27,7 @@ pub const MAX_REACH: usize = 64;
 /// [`Error::SizeMismatch`] when `depth` is not `height * width` long; [`Error::BufferTooShort`]
 /// when `hidden` is shorter; [`Error::InvalidArgument`] for `reach` outside 1..=[`MAX_REACH`],
 /// `tolerance` outside [0, 1) or `tolerance_m` not a finite number > 0.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn hidden_returns(
     height: usize,
     width: usize,

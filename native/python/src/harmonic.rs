@@ -80,7 +80,9 @@ pub(crate) fn harmonic_fill<'py>(
     let guess = start.as_deref();
     let end = py
         .allow_threads(|| {
-            kernel_harmonic(height, width, &flat_indices, &values, guess, tolerance, max_iterations as u32, &mut scratch, &mut out)
+            crate::isa::run(#[inline(always)] || {
+                kernel_harmonic(height, width, &flat_indices, &values, guess, tolerance, max_iterations as u32, &mut scratch, &mut out)
+            })
         })
         .map_err(|e| kernel_error("harmonic_fill", e))?;
     let array = Array2::from_shape_vec((height, width), out).expect("shape matches length");

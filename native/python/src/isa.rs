@@ -1,22 +1,25 @@
-//! Instruction-set variants: the kernel's refinement compiled again for x86-64-v3 (AVX2) and
-//! x86-64-v4 (AVX-512), and chosen when the module loads by what the processor has.
+//! Instruction-set variants: the kernel's computations (the refinement's stages and the
+//! reconstructors' cores this module binds) compiled again for x86-64-v3 (AVX2) and x86-64-v4
+//! (AVX-512), and chosen on the first call by what the processor has.
 //!
 //! A wheel is built for the x86-64 baseline (SSE2), which every such processor runs; the
 //! refinement's passes over the pilot (the gradient's binary32 square roots, the exact tau's
-//! conversions to 63-bit integers and its sums, the draw's 64-bit multiplies) vectorise two or
-//! four times wider with AVX2 or AVX-512, and AVX-512DQ converts between binary64 and 64-bit
-//! integers in vector lanes, which SSE2 and AVX2 cannot. The kernel crate stays free of
+//! conversions to 63-bit integers and its sums, the draw's 64-bit multiplies) and the
+//! reconstructors' passes over the image vectorise two or four times wider with AVX2 or AVX-512,
+//! and AVX-512DQ converts between binary64 and 64-bit integers in vector lanes, which SSE2 and
+//! AVX2 cannot. The kernel crate stays free of
 //! `unsafe`: its stages are inlined into the caller (its feature `inline-stages`), and this
 //! module compiles that caller, a closure, inside a function with the set's `#[target_feature]`.
 //!
 //! The variants compute the same bits: the kernel's arithmetic is integer or IEEE 754 binary32
 //! and binary64 operations in an order its code fixes, which no instruction set changes (Rust
 //! contracts no multiply and add into a fused one, and reassociates no sum). Tests run every
-//! variant the machine has against the numpy reference (tests/test_instruction_sets.py).
+//! variant the machine has: the refinement against the numpy reference, the reconstructors'
+//! cores against the baseline variant (tests/test_instruction_sets.py).
 
 use std::sync::atomic::{AtomicU8, Ordering};
 
-/// An instruction set the kernel's refinement is compiled for.
+/// An instruction set the kernel's computations are compiled for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum InstructionSet {
     /// The target's baseline (SSE2 on x86-64): what the wheel is built for.

@@ -75,7 +75,9 @@ pub(crate) fn l1_tv2_step<'py>(
     let constraints = Constraints { indices, low, high };
     let mut scratch = vec![0.0f32; SCRATCH_ROWS * width];
     let record = py
-        .allow_threads(|| pdhg_step(height, width, z, dual, &constraints, &mut scratch, sigma as f32, tau as f32))
+        .allow_threads(|| {
+            crate::isa::run(#[inline(always)] || pdhg_step(height, width, z, dual, &constraints, &mut scratch, sigma as f32, tau as f32))
+        })
         .map_err(|e| kernel_error("l1_tv2_step (the shapes of z and dual)", e))?;
     let relative_change = record.change_squared.sqrt() / record.norm_squared.sqrt().max(1e-30);
     Ok((record.objective, relative_change))

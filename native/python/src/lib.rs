@@ -410,22 +410,22 @@ fn refine_knn<'py>(
     })
 }
 
-/// The instruction-set variants of the refinement this processor runs, the widest first
-/// ("x86-64-v4", "x86-64-v3", "baseline"; only "baseline" off x86-64).
+/// The instruction-set variants of the kernel's computations this processor runs, the widest
+/// first ("x86-64-v4", "x86-64-v3", "baseline"; only "baseline" off x86-64).
 #[pyfunction]
 fn instruction_sets() -> Vec<&'static str> {
     isa::InstructionSet::ALL.into_iter().filter(|set| set.supported()).map(|set| set.name()).collect()
 }
 
-/// The variant `refine_knn`, `select_representatives`, `solve_tau` and `gradient_magnitude` run: the widest this processor runs, unless
-/// `use_instruction_set` chose another.
+/// The variant the kernel's computations run (the refinement's bindings and the reconstructors'):
+/// the widest this processor runs, unless `use_instruction_set` chose another.
 #[pyfunction]
 fn instruction_set() -> &'static str {
     isa::chosen().name()
 }
 
-/// Run the refinement with the variant `name` (one of `instruction_sets()`) from now on, in every
-/// thread, and return the one used before. Every variant gives the same bits; this is for
+/// Run the kernel's computations with the variant `name` (one of `instruction_sets()`) from now
+/// on, in every thread, and return the one used before. Every variant gives the same bits; this is for
 /// benchmarks and tests that compare them.
 #[pyfunction]
 fn use_instruction_set(name: &str) -> PyResult<&'static str> {
@@ -722,7 +722,9 @@ fn biharmonic_fill<'py>(
     let mut scratch: Vec<f32> = zeroed("biharmonic_fill", scratch_len)?;
     let mut out: Vec<f64> = zeroed("biharmonic_fill", n)?;
     let end = py
-        .allow_threads(|| kernel_biharmonic(height, width, &flat_indices, &values, iterations, edge, &mut scratch, &mut out))
+        .allow_threads(|| {
+            isa::run(#[inline(always)] || kernel_biharmonic(height, width, &flat_indices, &values, iterations, edge, &mut scratch, &mut out))
+        })
         .map_err(|e| kernel_error("biharmonic_fill", e))?;
     let array = Array2::from_shape_vec((height, width), out).expect("shape matches length");
     Ok((array.into_pyarray(py), end.levels, end.residual))

@@ -38,9 +38,16 @@ pub(crate) fn morphological_fill<'py>(
         .map_err(|e| kernel_error("morphological_fill(size)", e))?;
     let mut scratch: Vec<f32> = zeroed("morphological_fill", scratch_len)?;
     let mut out: Vec<f64> = zeroed("morphological_fill", n)?;
-    let fill = if near_far { morphological_near_far } else { kernel_fill };
-    py.allow_threads(|| fill(height, width, &flat_indices, &values, extrapolate, blur, &mut scratch, &mut out))
-        .map_err(|e| kernel_error("morphological_fill", e))?;
+    py.allow_threads(|| {
+        crate::isa::run(#[inline(always)] || {
+            if near_far {
+                morphological_near_far(height, width, &flat_indices, &values, extrapolate, blur, &mut scratch, &mut out)
+            } else {
+                kernel_fill(height, width, &flat_indices, &values, extrapolate, blur, &mut scratch, &mut out)
+            }
+        })
+    })
+    .map_err(|e| kernel_error("morphological_fill", e))?;
     let array = Array2::from_shape_vec((height, width), out).expect("shape matches length");
     Ok(array.into_pyarray(py))
 }

@@ -40,7 +40,9 @@ pub(crate) fn hidden_returns<'py>(
     let (height, width) = (depth.shape()[0], depth.shape()[1]);
     let values = flat(&depth);
     let mut hidden: Vec<bool> = zeroed("hidden_returns", height * width)?;
-    py.allow_threads(|| kernel_hidden(height, width, &values, reach as usize, tolerance, tolerance_m, &mut hidden))
+    py.allow_threads(|| {
+        crate::isa::run(#[inline(always)] || kernel_hidden(height, width, &values, reach as usize, tolerance, tolerance_m, &mut hidden))
+    })
         .map_err(|e| kernel_error("hidden_returns", e))?;
     let array = Array2::from_shape_vec((height, width), hidden).expect("shape matches length");
     Ok(array.into_pyarray(py))

@@ -8,6 +8,7 @@ use crate::{Error, Result};
 /// The coarsest level's matrix on its `count` active pixels (raster order; at most
 /// `COARSEST_UNKNOWNS`, which the coarsening ensures), factored in place into its lower Cholesky
 /// factor (the level's work vector maps a pixel to its row). Returns `count`.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(super) fn factor_coarsest(level: &mut Level<'_>, dense: &mut [f64]) -> Result<usize> {
     let (h, w) = (level.h, level.w);
     let mut count = 0usize;
@@ -52,6 +53,7 @@ pub(super) fn factor_coarsest(level: &mut Level<'_>, dense: &mut [f64]) -> Resul
 }
 
 /// `error = K^-1 rhs` on the coarsest level's active pixels (0 elsewhere), by the factor.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(super) fn solve_coarsest(level: &mut Level<'_>, factor: &[f64], vector: &mut [f64], count: usize) {
     let y = &mut vector[..count];
     let mut k = 0;

@@ -38,6 +38,7 @@ pub(super) struct Level<'a> {
 }
 
 /// The arrays of a level's block of 8 x `h * w` values.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(super) fn level_view(block: &mut [f64], (h, w): (usize, usize)) -> Level<'_> {
     let m = h * w;
     let (wx, rest) = block.split_at_mut(m);
@@ -60,6 +61,7 @@ struct Rows<'a> {
     w_down: &'a [f64],
 }
 
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn rows<'a>(u: &'a [f64], wx: &'a [f64], wy: &'a [f64], (h, w): (usize, usize), r: usize) -> Rows<'a> {
     let row = |k: usize| k * w..(k + 1) * w;
     let x = &u[row(r)];
@@ -74,6 +76,7 @@ fn rows<'a>(u: &'a [f64], wx: &'a [f64], wy: &'a [f64], (h, w): (usize, usize), 
 }
 
 /// `out = (K u)` on one row.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn apply_row(n: &Rows<'_>, diagonal: &[f64], out: &mut [f64]) {
     let w = n.x.len();
     let at = |c: usize| {
@@ -105,6 +108,7 @@ fn apply_row(n: &Rows<'_>, diagonal: &[f64], out: &mut [f64]) {
 
 /// `out = K u` on an `h` x `w` level. Inactive pixels have no weight and no diagonal, so their
 /// `out` is 0 whatever (finite) `u` holds there.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(super) fn apply(h: usize, w: usize, wx: &[f64], wy: &[f64], diagonal: &[f64], u: &[f64], out: &mut [f64]) {
     for r in 0..h {
         let row = r * w..(r + 1) * w;
@@ -113,6 +117,7 @@ pub(super) fn apply(h: usize, w: usize, wx: &[f64], wy: &[f64], diagonal: &[f64]
 }
 
 /// `out = K u` and returns `u . K u`, each row's dot taken while it is in cache.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(super) fn apply_dot(h: usize, w: usize, wx: &[f64], wy: &[f64], diagonal: &[f64], u: &[f64], out: &mut [f64]) -> f64 {
     let mut total = 0.0;
     for r in 0..h {
@@ -127,6 +132,7 @@ pub(super) fn apply_dot(h: usize, w: usize, wx: &[f64], wy: &[f64], diagonal: &[
 /// `e = (rhs + sum_j w_ij e_j) / degree`. A pixel has no neighbour of its own colour, so the
 /// order of the pixels of a colour does not matter. `UP` / `DOWN`: whether the row has a
 /// neighbour row there (a constant, so the strided loop has no branch for it).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn relax_row<const UP: bool, const DOWN: bool>(level: &mut Level<'_>, r: usize, colour: usize) {
     let w = level.w;
     let row = r * w..(r + 1) * w;
@@ -169,6 +175,7 @@ fn relax_row<const UP: bool, const DOWN: bool>(level: &mut Level<'_>, r: usize, 
     }
 }
 
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn relax(level: &mut Level<'_>, r: usize, colour: usize) {
     match (r > 0, r + 1 < level.h) {
         (true, true) => relax_row::<true, true>(level, r, colour),
@@ -179,6 +186,7 @@ fn relax(level: &mut Level<'_>, r: usize, colour: usize) {
 }
 
 /// The first red sweep of a row from a zero error: `rhs / degree` on red pixels, 0 on black.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn red_from_zero(level: &mut Level<'_>, r: usize) {
     let row = r * level.w..(r + 1) * level.w;
     let target = &mut level.error[row.clone()];
@@ -191,6 +199,7 @@ fn red_from_zero(level: &mut Level<'_>, r: usize) {
 
 /// Row `r` of the residual `rhs - K error`, computed into the first row of `work` (it stays in
 /// cache) and summed over the row's 2 x 1 blocks into the coarse right-hand side (P^T).
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn restrict_residual(fine: &mut Level<'_>, r: usize, coarse: &mut Level<'_>) {
     let (h, w) = (fine.h, fine.w);
     let row = r * w..(r + 1) * w;
@@ -206,6 +215,7 @@ fn restrict_residual(fine: &mut Level<'_>, r: usize, coarse: &mut Level<'_>) {
 /// `error += scale * P coarse.error` on row `r`: each coarse value repeated over its block. The
 /// inactive pixels get a value too, but no weight joins them to an active one and the two sweeps
 /// that follow reset them to 0 (their degree's inverse is 0), as the reference's masking would.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn prolong_row(coarse: &Level<'_>, fine: &mut Level<'_>, r: usize, scale: f64) {
     let w = fine.w;
     let source = &coarse.error[(r / 2) * coarse.w..(r / 2 + 1) * coarse.w];
@@ -224,6 +234,7 @@ fn prolong_row(coarse: &Level<'_>, fine: &mut Level<'_>, r: usize, scale: f64) {
 /// `coarse.rhs`, in one pass over the rows: red of row t, black of row t - 1 (its red neighbours
 /// are final), the residual of row t - 2 (its rows t - 3 to t - 1 are final). The same values
 /// as the three passes one after another, with each row read from memory once.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(super) fn smooth_and_restrict(fine: &mut Level<'_>, coarse: &mut Level<'_>) {
     let h = fine.h;
     for t in 0..h + 2 {
@@ -241,6 +252,7 @@ pub(super) fn smooth_and_restrict(fine: &mut Level<'_>, coarse: &mut Level<'_>) 
 
 /// The coarse correction (`scale` times the prolonged coarse error) and post-smoothing (black,
 /// then red), in one pass over the rows: prolong row t, black of row t - 1, red of row t - 2.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(super) fn correct_and_smooth(coarse: &Level<'_>, fine: &mut Level<'_>, scale: f64) {
     let h = fine.h;
     for t in 0..h + 2 {
@@ -262,6 +274,7 @@ pub(super) const BLACK: usize = 1;
 
 /// `out[c] (+)= row[2c] + row[2c + 1]` (a lone last value alone): a fine row summed over the
 /// 2 x 1 blocks of a coarse one, assigned (`add` false) or added.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 fn pair_sums(row: &[f64], out: &mut [f64], add: bool) {
     let pairs = row.chunks_exact(2);
     let lone = pairs.remainder().first().copied();
@@ -277,6 +290,7 @@ fn pair_sums(row: &[f64], out: &mut [f64], add: bool) {
 /// The coarse level's operator, `P^T K P` of the fine one; returns its active pixel count.
 /// Edges inside a block cancel; the fine edges leaving a block on the right (column 2c + 1 to
 /// 2c + 2) and at the bottom (row 2r + 1 to 2r + 2) add up, and so do the diagonals.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(super) fn coarsen(fine: &Level<'_>, coarse: &mut Level<'_>) -> usize {
     let (fh, fw, h, w) = (fine.h, fine.w, coarse.h, coarse.w);
     let mut active = 0;
@@ -308,6 +322,7 @@ pub(super) fn coarsen(fine: &Level<'_>, coarse: &mut Level<'_>) -> usize {
 }
 
 /// K's diagonal at row `r`, column `c`: `d` plus the weights of the pixel's edges.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(super) fn degree(level: &Level<'_>, r: usize, c: usize) -> f64 {
     let i = r * level.w + c;
     let mut total = level.diagonal[i] + level.wx[i] + level.wy[i];
@@ -321,6 +336,7 @@ pub(super) fn degree(level: &Level<'_>, r: usize, c: usize) -> f64 {
 }
 
 /// The reciprocal of K's diagonal on active pixels, else 0.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(super) fn set_inverse_degrees(level: &mut Level<'_>) {
     let w = level.w;
     for r in 0..level.h {
@@ -351,6 +367,7 @@ pub(super) fn set_inverse_degrees(level: &mut Level<'_>) {
 /// Level 0 from the samples marked in `marks` (NaN on free pixels, the value on sampled ones):
 /// unit edges between free pixels, each free pixel's sampled neighbours in its diagonal and their
 /// values in `rhs` (b). Returns the free pixel count.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub(super) fn fine_level(level: &mut Level<'_>, marks: &[f64]) -> usize {
     let (h, w) = (level.h, level.w);
     // Straight loops over rows (a random pattern would mispredict per-pixel branches). First the
