@@ -211,3 +211,26 @@ def test_every_variant_iterates_l1_tv2_with_the_same_bits(height, width, variant
 
     results = _under_each_set(iterate)
     assert all(_same(results[name], results["baseline"]) for name in SETS)
+
+
+@pytest.mark.parametrize("tau", [None, 0.05])
+def test_every_variant_streams_as_the_numpy_reference(tau):
+    from sparsescan.sampling.kernel import streaming as kernel_streaming
+
+    rng = np.random.default_rng(5)
+    height, width = 90, 130
+    rows, cols = grid_positions(height, 0.12), grid_positions(width, 0.12)
+    x1 = _pilot(rng, rows, cols, levels=9, unknown=0.02)
+    options = dict(count=x1.size // 4, neighbourhood="square", seed=11, tau=tau)
+    expected = kernel_streaming.stream_refine(x1, rows, cols, height, width, engine="numpy", **options)
+
+    def streamed():
+        whole = _native.stream_refine(x1, rows, cols, height, width, **options)
+        streamer = _native.Streamer(rows, cols, height, width, **options)
+        by_row = np.concatenate([streamer.push_row(row) for row in x1] + [streamer.finish()])
+        return whole, by_row
+
+    for name, (whole, by_row) in _under_each_set(streamed).items():
+        assert np.array_equal(whole[0], expected[0]) and np.array_equal(whole[1], expected[1]), name
+        assert whole[2] == expected[2], name
+        assert np.array_equal(by_row, expected[1]), name

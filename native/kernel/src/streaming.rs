@@ -71,6 +71,7 @@ pub struct StreamState {
 
 impl StreamState {
     /// Pilot rows pushed so far.
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     pub fn rows_in(&self) -> usize {
         self.rows_in
     }
@@ -99,6 +100,7 @@ pub struct Streamer<'a, 'g> {
 
 impl<'a, 'g> Streamer<'a, 'g> {
     /// Starts a frame; `scratch` holds [`stream_scratch_len`] values, `selected` the S_eta bitmap.
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     pub fn new(grid: &'a Grid<'g>, options: StreamOptions, scratch: &'a mut [f64], selected: &'a mut [u8]) -> Result<Self> {
         let (nh, nw) = (grid.rows.len(), grid.cols.len());
         if nh < 2 || nw < 2 {
@@ -136,6 +138,7 @@ impl<'a, 'g> Streamer<'a, 'g> {
 
     /// The next pilot row (nw values, NaN = no return); emits the refinement positions that
     /// became known.
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     pub fn push_row(&mut self, values: &[f64], emit: &mut impl FnMut(u32)) -> Result<()> {
         let nw = self.grid.cols.len();
         if values.len() != nw {
@@ -162,6 +165,7 @@ impl<'a, 'g> Streamer<'a, 'g> {
 
     /// Ends the borrows and keeps the frame's progress, for a caller that cannot hold them
     /// between rows (the Python binding owns its buffers); continue with [`Streamer::resume`].
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     pub fn suspend(self) -> StreamState {
         StreamState {
             rows_in: self.rows_in,
@@ -175,6 +179,7 @@ impl<'a, 'g> Streamer<'a, 'g> {
 
     /// Continues a suspended frame on the same grid, options and buffers (their contents are the
     /// frame's: the last pilot rows and the S_eta drawn so far).
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     pub fn resume(
         grid: &'a Grid<'g>,
         options: StreamOptions,
@@ -192,6 +197,7 @@ impl<'a, 'g> Streamer<'a, 'g> {
     }
 
     /// Ends the frame once every pilot row was pushed: draws and expands the last row.
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     pub fn finish(mut self, emit: &mut impl FnMut(u32)) -> Result<StreamEnd> {
         let nh = self.grid.rows.len();
         if self.rows_in != nh {
@@ -201,6 +207,7 @@ impl<'a, 'g> Streamer<'a, 'g> {
         Ok(StreamEnd { tau: self.tau, expected: self.expected, selected: self.selected_count, emitted: self.emitted })
     }
 
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     fn row(&self, r: usize) -> &[f64] {
         let nw = self.grid.cols.len();
         let slot = r % 3;
@@ -210,6 +217,7 @@ impl<'a, 'g> Streamer<'a, 'g> {
 
     /// Gradient of pilot row `r` into the fourth scratch row (the differences of
     /// [`crate::gradient::gradient_magnitude`], so the values are bit-identical to it).
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     fn row_gradient(&mut self, r: usize) {
         let (nh, nw) = (self.grid.rows.len(), self.grid.cols.len());
         // A row of nw samples (`row`), read by `get`: outside the image, and outside the row,
@@ -231,6 +239,7 @@ impl<'a, 'g> Streamer<'a, 'g> {
         }
     }
 
+    #[cfg_attr(feature = "inline-stages", inline(always))]
     fn draw_row(&mut self, r: usize, emit: &mut impl FnMut(u32)) -> Result<()> {
         let (nh, nw) = (self.grid.rows.len(), self.grid.cols.len());
         let m = nh * nw;
@@ -281,6 +290,7 @@ impl<'a, 'g> Streamer<'a, 'g> {
 
 /// Streams a whole pilot image `x1` (nh x nw, raster order) row by row; `emit` receives each
 /// refinement position as soon as it is known.
+#[cfg_attr(feature = "inline-stages", inline(always))]
 pub fn stream_refine(
     x1: &[f64],
     grid: &Grid<'_>,

@@ -499,9 +499,11 @@ fn stream_refine<'py>(
     let mut s2 = vec![0u32; m * neighbourhood.k()];
     let mut emitted = 0usize;
     let mut scratch = vec![0.0f64; stream_scratch_len(cols.len())];
-    let end = kernel_stream(&values, &grid, &options, &mut scratch, &mut bits, |index| {
-        s2[emitted] = index;
-        emitted += 1;
+    let end = isa::run(#[inline(always)] || {
+        kernel_stream(&values, &grid, &options, &mut scratch, &mut bits, |index| {
+            s2[emitted] = index;
+            emitted += 1;
+        })
     })
     .map_err(|e| kernel_error("stream_refine", e))?;
     Ok((unpack_bits(py, &bits, m), widen(py, &s2[..emitted]), end.tau))
@@ -536,7 +538,7 @@ impl Streamer {
         let grid = Grid::new(&self.rows, &self.cols, self.height, self.width)?;
         let mut streamer = KernelStreamer::resume(&grid, self.options, &mut self.scratch, &mut self.selected, self.state)?;
         self.emitted.clear();
-        let result = step(&mut streamer, &mut self.emitted);
+        let result = isa::run(#[inline(always)] || step(&mut streamer, &mut self.emitted));
         self.state = streamer.suspend();
         result
     }
@@ -598,7 +600,7 @@ impl Streamer {
             Some(slice) => Cow::Borrowed(slice),
             None => Cow::Owned(view.iter().copied().collect()),
         };
-        self.step(|streamer, out| streamer.push_row(&row, &mut |index| out.push(index as i64)))
+        self.step(#[inline(always)] |streamer, out| streamer.push_row(&row, &mut |index| out.push(index as i64)))
             .map_err(|e| kernel_error("Streamer.push_row(values)", e))?;
         Ok(PyArray1::from_slice(py, &self.emitted))
     }
@@ -617,7 +619,8 @@ impl Streamer {
         let streamer = KernelStreamer::resume(&grid, self.options, &mut self.scratch, &mut self.selected, self.state)
             .map_err(|e| kernel_error("Streamer.finish", e))?;
         let mut out = Vec::with_capacity(self.cols.len() * self.options.neighbourhood.k());
-        let end = streamer.finish(&mut |index| out.push(index as i64)).map_err(|e| kernel_error("Streamer.finish", e))?;
+        let end = isa::run(#[inline(always)] || streamer.finish(&mut |index| out.push(index as i64)))
+            .map_err(|e| kernel_error("Streamer.finish", e))?;
         self.end = Some(end);
         Ok(out.into_pyarray(py))
     }
