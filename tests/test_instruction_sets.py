@@ -48,6 +48,27 @@ def test_an_unknown_or_unsupported_set_is_refused_naming_the_choices(name, resto
     assert _native.instruction_set() == before
 
 
+def _under_each_set(call):
+    """``call()`` under every variant, the chosen one restored after: the results by set."""
+    chosen = _native.instruction_set()
+    try:
+        results = {}
+        for name in SETS:
+            _native.use_instruction_set(name)
+            results[name] = call()
+        return results
+    finally:
+        _native.use_instruction_set(chosen)
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, np.ndarray):
+        return a.dtype == b.dtype and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+    return a == b or (a != a and b != b)  # NaN results compare as the same
+
+
 def _pilot(rng, rows, cols, levels, unknown):
     x1 = rng.uniform(0, 1, (rows.size, cols.size))
     if levels:
@@ -74,16 +95,11 @@ def test_every_variant_refines_as_the_numpy_reference(height, width, ratio, leve
         expected = pipeline.refine_knn(x1, rows, cols, height, width, **options)
     except ValueError:
         return  # refused by the reference (a gradient the solver cannot weigh): test_native's case
-    chosen = _native.instruction_set()
-    try:
-        for name in SETS:
-            _native.use_instruction_set(name)
-            selected, s2, tau, used = _native.refine_knn(x1, rows, cols, height, width, **options)
-            assert np.array_equal(selected, expected[0]), name
-            assert np.array_equal(s2, expected[1]), name
-            assert (tau, used) == tuple(expected[2:]), name
-    finally:
-        _native.use_instruction_set(chosen)
+    results = _under_each_set(lambda: _native.refine_knn(x1, rows, cols, height, width, **options))
+    for name, (selected, s2, tau, used) in results.items():
+        assert np.array_equal(selected, expected[0]), name
+        assert np.array_equal(s2, expected[1]), name
+        assert (tau, used) == tuple(expected[2:]), name
 
 
 @settings(max_examples=30, deadline=None)
@@ -103,15 +119,10 @@ def test_every_variant_selects_as_the_numpy_reference(size, spread, flat, fracti
         expected = kernel_draw.select_representatives(a, count, **options)
     except ValueError:
         return
-    chosen = _native.instruction_set()
-    try:
-        for name in SETS:
-            _native.use_instruction_set(name)
-            selected, tau, used = _native.select_representatives(a, count, **options)
-            assert np.array_equal(selected, expected[0]), name
-            assert (tau, used) == tuple(expected[1:]), name
-    finally:
-        _native.use_instruction_set(chosen)
+    results = _under_each_set(lambda: _native.select_representatives(a, count, **options))
+    for name, (selected, tau, used) in results.items():
+        assert np.array_equal(selected, expected[0]), name
+        assert (tau, used) == tuple(expected[1:]), name
 
 
 @settings(max_examples=30, deadline=None)
@@ -129,39 +140,16 @@ def test_every_variant_gives_the_reference_gradient_and_tau(height, width, unkno
         expected_tau = kernel_tau.solve_tau(a, count, solver=solver)
     except ValueError:
         expected_tau = None  # a gradient no solver can weigh: the kernel refuses it too
-    chosen = _native.instruction_set()
-    try:
-        for name in SETS:
-            _native.use_instruction_set(name)
-            assert np.array_equal(_native.gradient_magnitude(x), expected), name
-            if expected_tau is None:
-                with pytest.raises(ValueError):
-                    _native.solve_tau(a, count, solver=solver)
-            else:
-                assert _native.solve_tau(a, count, solver=solver) == expected_tau, name
-    finally:
-        _native.use_instruction_set(chosen)
+    def gradient_and_tau():
+        if expected_tau is None:
+            with pytest.raises(ValueError):
+                _native.solve_tau(a, count, solver=solver)
+            return _native.gradient_magnitude(x), None
+        return _native.gradient_magnitude(x), _native.solve_tau(a, count, solver=solver)
 
-
-def _under_each_set(call):
-    """``call()`` under every variant, the chosen one restored after: the results by set."""
-    chosen = _native.instruction_set()
-    try:
-        results = {}
-        for name in SETS:
-            _native.use_instruction_set(name)
-            results[name] = call()
-        return results
-    finally:
-        _native.use_instruction_set(chosen)
-
-
-def _same(a, b) -> bool:
-    if isinstance(a, tuple):
-        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
-    if isinstance(a, np.ndarray):
-        return a.dtype == b.dtype and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
-    return a == b or (a != a and b != b)  # NaN results compare as the same
+    for name, (magnitude, tau) in _under_each_set(gradient_and_tau).items():
+        assert np.array_equal(magnitude, expected), name
+        assert tau == expected_tau, name
 
 
 @settings(max_examples=20, deadline=None)
