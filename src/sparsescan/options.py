@@ -138,8 +138,8 @@ _REAL_RANGES = {"fraction": " in (0, 1)", "positive": " > 0", "nonnegative": " >
 
 #: Records made from plain values (:func:`_plain_key`), kept: a record is frozen and its checks
 #: depend on nothing but the values, so a loop that samples or reconstructs with the same
-#: keywords on every frame pays for the checks once (8 us of a k-NN ``sample()`` call on the
-#: Art map; benchmarks/bench_sampling.py). At most this many are kept; then they are dropped.
+#: keywords on every frame pays for the checks once (the k-NN dispatch 4.0-4.1 -> 1.2 us:
+#: benchmarks/bench_sample_dispatch.py). At most this many are kept; then they are dropped.
 _CHECKED_RECORDS: dict[tuple[Any, ...], Any] = {}
 _CHECKED_RECORDS_KEPT = 256
 _PLAIN_TYPES = (bool, int, float, str, type(None))
