@@ -222,3 +222,11 @@ def test_every_variant_streams_as_the_numpy_reference(tau):
         assert np.array_equal(whole[0], expected[0]) and np.array_equal(whole[1], expected[1]), name
         assert whole[2] == expected[2], name
         assert np.array_equal(by_row, expected[1]), name
+
+
+def test_the_version_line_names_the_set_that_runs():
+    import subprocess
+    import sys
+
+    result = subprocess.run([sys.executable, "-m", "sparsescan", "--version"], capture_output=True, text=True, check=True)
+    assert f"(native kernel, {SETS[0]} refinement)" in result.stdout
