@@ -21,6 +21,7 @@ BENCHMARKS = {
     "native": ("bench_native.py", ["--quick"], []),
     "sampling": ("bench_sampling.py", ["--quick"], []),
     "kernel_stages": ("bench_kernel_stages.py", ["--repeat", "101"], []),
+    "instruction_sets": ("bench_instruction_sets.py", ["--rounds", "10"], []),
     "no_returns": ("bench_no_returns.py", ["--quick"], []),
     "contourlet": ("bench_contourlet.py", ["--repeats", "5"], []),
     "reconstruct": ("bench_reconstruct.py", ["--quick"], []),
