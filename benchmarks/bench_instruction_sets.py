@@ -28,19 +28,16 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_sampling import ALPHA, SEED, art_scene  # noqa: E402
+from bench_sampling import SEED, art_scene, knn_pilot  # noqa: E402
 
 from sparsescan.engine import native_available  # noqa: E402
 from sparsescan.reconstruct.l1_tv2 import L1TV2Solver  # noqa: E402
-from sparsescan.sampling.kernel.grid import grid_axes, grid_indices  # noqa: E402
 
 
 def calls(native) -> tuple[dict, str]:
     scene, label = art_scene()
-    rows, cols = grid_axes(scene.shape, ALPHA * 0.2, minimum=2)
-    x1 = scene.depth.ravel()[grid_indices(rows, cols, scene.shape[1])].reshape(rows.size, cols.size)
+    rows, cols, _, x1, count, _ = knn_pilot(scene, 0.2)
     gradient = native.gradient_magnitude(x1).ravel()
-    count = int(np.floor((1 - ALPHA) / (4 * ALPHA) * x1.size + 0.5))  # eta * M_alpha (eq. 29), k = 4
     h, w = 352, 1216
     yy, xx = np.mgrid[0:h, 0:w]
     depth = 5.0 + 40.0 * yy / h + 3.0 * np.sin(xx / 37.0)

@@ -19,10 +19,8 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_sampling import ALPHA, art_scene  # noqa: E402
+from bench_sampling import art_scene, knn_pilot  # noqa: E402
 
-import sparsescan  # noqa: E402
-from sparsescan.sampling.kernel.grid import grid_axes, grid_indices  # noqa: E402
 
 NATIVE = Path(__file__).resolve().parent.parent / "native"
 
@@ -39,10 +37,7 @@ def main(argv=None) -> int:
         print("cargo is not on PATH: nothing to time")
         return 0
     scene, label = art_scene()
-    rows, cols = grid_axes(scene.shape, ALPHA * args.ratio, minimum=2)
-    pilot = grid_indices(rows, cols, scene.shape[1])
-    x1 = scene.depth.ravel()[pilot]
-    count = sparsescan.sample(scene, "knn", ratio=args.ratio, rng=7, engine="numpy").info["representatives_target"]
+    rows, cols, _, x1, count, _ = knn_pilot(scene, args.ratio)
     print(f"scene: {label}; xi = {args.ratio}; pilot {rows.size}x{cols.size}, K = {count}; kernel {args.kernel}")
     with tempfile.TemporaryDirectory() as folder:
         files = [Path(folder) / name for name in ("x1.f64", "rows.u32", "cols.u32")]

@@ -181,21 +181,19 @@ def bench_callgrind(quick: bool) -> list[dict]:
 _BINDING_CALLS = """
 import sys
 sys.path.insert(0, {benchmarks!r})
-from bench_sampling import ALPHA, art_scene
+from bench_sampling import SEED, art_scene, knn_pilot
 from sparsescan import _native
-from sparsescan.sampling.kernel.grid import grid_axes, grid_indices
 scene, label = art_scene()
-rows, cols = grid_axes(scene.shape, ALPHA * 0.2, minimum=2)
-x1 = scene.depth.ravel()[grid_indices(rows, cols, scene.shape[1])].reshape(rows.size, cols.size)
+rows, cols, _, x1, count, _ = knn_pilot(scene, 0.2)
 _native.use_instruction_set(sys.argv[1])
 for _ in range(int(sys.argv[2])):
-    _native.refine_knn(x1, rows, cols, *scene.shape, count=4271, neighbourhood="square", seed=7)
+    _native.refine_knn(x1, rows, cols, *scene.shape, count=count, neighbourhood="square", seed=SEED)
 """
 
 
 def callgrind_binding() -> list[dict]:
-    """Instructions of one ``sparsescan._native.refine_knn`` call on the Art pilot (xi = 0.2,
-    K = 4271) under each instruction set valgrind runs (it has no AVX-512, so not x86-64-v4):
+    """Instructions of one ``sparsescan._native.refine_knn`` call on the Art pilot (xi = 0.2)
+    under each instruction set valgrind runs (it has no AVX-512, so not x86-64-v4):
     six calls less one, over five, so that the first call's growth of the working memory is left
     out."""
     script = _BINDING_CALLS.format(benchmarks=str(Path(__file__).resolve().parent))

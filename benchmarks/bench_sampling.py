@@ -39,6 +39,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -64,6 +65,29 @@ def art_scene() -> tuple[Scene, str]:
     yy, xx = np.mgrid[0:370, 0:463] / np.array([370, 463])[:, None, None]
     depth = np.where((yy - 0.5) ** 2 + (xx - 0.4) ** 2 < 0.04, 0.8, 0.2 + 0.3 * xx)
     return sparsescan.scene_from_array(np.floor(depth * 255) / 255), "synthetic 463x370 (SPARSESCAN_DATA has no Art)"
+
+
+class KnnPilot(NamedTuple):
+    """The k-NN sampler's frame as the kernel takes it: the pilot grid's ``rows`` and ``cols``,
+    its flat ``indices``, the values ``x1`` there (nh, nw), K = ``count`` and the refinement
+    S2 the sampler measured (the numpy engine's, seed SEED)."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    indices: np.ndarray
+    x1: np.ndarray
+    count: int
+    refinement: np.ndarray
+
+
+def knn_pilot(scene: Scene, ratio: float) -> KnnPilot:
+    """The k-NN sampler's pilot of ``scene`` at the budget ``ratio`` (alpha 0.5), for the
+    benchmarks that time the kernel alone on what the sampler would hand it."""
+    rows, cols = grid_axes(scene.shape, ALPHA * ratio, minimum=2)
+    indices = grid_indices(rows, cols, scene.shape[1])
+    x1 = np.ascontiguousarray(scene.depth.ravel()[indices].reshape(rows.size, cols.size))
+    probe = sparsescan.sample(scene, "knn", ratio=ratio, rng=SEED, engine="numpy")
+    return KnnPilot(rows, cols, indices, x1, probe.info["representatives_target"], probe.indices[indices.size:])
 
 
 def load_build(path: Path):
@@ -124,12 +148,7 @@ def main(argv=None) -> int:
     print(f"scene: {label}, {width}x{height}; xi = {xi}; {rounds} rounds, interleaved; median (p10)")
 
     # The pilot stage as the k-NN sampler takes it, to time the kernel alone on the same input.
-    rows, cols = grid_axes(scene.shape, ALPHA * xi, minimum=2)
-    pilot = grid_indices(rows, cols, width)
-    x1 = np.ascontiguousarray(scene.depth.ravel()[pilot].reshape(rows.size, cols.size))
-    probe = sparsescan.sample(scene, "knn", ratio=xi, rng=SEED, engine="numpy")
-    count = probe.info["representatives_target"]
-    s2 = probe.indices[pilot.size:]
+    rows, cols, pilot, x1, count, s2 = knn_pilot(scene, xi)
 
     def sensor_alone():
         lidar = SimulatedLidar(scene)
@@ -164,6 +183,7 @@ def main(argv=None) -> int:
 
         variants["knn: the sensor's kernel pass"] = kernel_pass
     sets: list[str] = []
+    labels: dict[str, tuple[str, str]] = {}  # instruction set -> its refine_knn and whole-call variants
     for engine in engines:
         under = lambda name, function: function  # noqa: E731
         if engine == "native":
@@ -192,9 +212,11 @@ def main(argv=None) -> int:
         variants[f"{engine}: run(record)"] = under(
             widest, lambda record=record: SAMPLERS["knn"].run(SimulatedLidar(scene), record, SEED))
         if engine == "native":
+            labels[sets[0]] = ("native: refine_knn alone", "native: whole sample(knn)")
             for name in sets[1:]:
-                variants[f"native [{name}]: refine_knn"] = under(name, kernel)
-                variants[f"native [{name}]: whole sample"] = under(name, whole_call)
+                labels[name] = (f"native [{name}]: refine_knn", f"native [{name}]: whole sample")
+                variants[labels[name][0]] = under(name, kernel)
+                variants[labels[name][1]] = under(name, whole_call)
     if args.before is not None:
         before = load_build(args.before)
         variants["before: refine_knn alone"] = lambda: before.refine_knn(x1, rows, cols, height, width, count=count,
@@ -216,10 +238,8 @@ def main(argv=None) -> int:
         print(f"knn sensor: {sensor * 1e6:.0f} us, of which the kernel's pass over both stages (mask included) "
               f"{kernel_pass_s * 1e6:.0f} us and Python {(sensor - kernel_pass_s) * 1e6:.0f} us")
     if sets:
-        kernel_of = {name: results[f"native [{name}]: refine_knn" if name != sets[0] else "native: refine_knn alone"][0]
-                     for name in sets}
-        whole_of = {name: results[f"native [{name}]: whole sample" if name != sets[0] else "native: whole sample(knn)"][0]
-                    for name in sets}
+        kernel_of = {name: results[kernel_label][0] for name, (kernel_label, _) in labels.items()}
+        whole_of = {name: results[whole_label][0] for name, (_, whole_label) in labels.items()}
         print("native refine_knn by instruction set (native/python/src/isa.rs; the native lines above run "
               f"{sets[0]}): " + "; ".join(
                   f"{name} {kernel_of[name] * 1e6:.1f} us ({kernel_of[name] / kernel_of['baseline']:.2f}x of baseline), "

@@ -85,16 +85,13 @@ static CHOSEN: AtomicU8 = AtomicU8::new(UNCHOSEN);
 
 /// The variant in use: the widest this processor runs, unless [`choose`] said otherwise.
 pub(crate) fn chosen() -> InstructionSet {
-    match CHOSEN.load(Ordering::Relaxed) {
-        0 => InstructionSet::Baseline,
-        1 => InstructionSet::X86_64V3,
-        2 => InstructionSet::X86_64V4,
-        _ => {
-            let widest = InstructionSet::ALL.into_iter().find(|set| set.supported()).unwrap_or(InstructionSet::Baseline);
-            CHOSEN.store(widest as u8, Ordering::Relaxed);
-            widest
-        }
+    let stored = CHOSEN.load(Ordering::Relaxed);
+    if let Some(set) = InstructionSet::ALL.into_iter().find(|&set| set as u8 == stored) {
+        return set;
     }
+    let widest = InstructionSet::ALL.into_iter().find(|set| set.supported()).unwrap_or(InstructionSet::Baseline);
+    CHOSEN.store(widest as u8, Ordering::Relaxed);
+    widest
 }
 
 /// Use `set` from now on; false (nothing changed) when this processor does not run it.

@@ -43,7 +43,7 @@ pub(crate) fn hidden_returns<'py>(
     py.allow_threads(|| {
         crate::isa::run(#[inline(always)] || kernel_hidden(height, width, &values, reach as usize, tolerance, tolerance_m, &mut hidden))
     })
-        .map_err(|e| kernel_error("hidden_returns", e))?;
+    .map_err(|e| kernel_error("hidden_returns", e))?;
     let array = Array2::from_shape_vec((height, width), hidden).expect("shape matches length");
     Ok(array.into_pyarray(py))
 }
