@@ -102,8 +102,11 @@ def load_build(path: Path):
     spec = importlib.util.spec_from_file_location("_native", str(path), loader=loader)
     if spec is None:
         raise SystemExit(f"--before: {path} is not an extension module")
-    module = importlib.util.module_from_spec(spec)
-    loader.exec_module(module)
+    try:  # the shared object is loaded by module_from_spec, initialised by exec_module
+        module = importlib.util.module_from_spec(spec)
+        loader.exec_module(module)
+    except ImportError as error:
+        raise SystemExit(f"--before: {path} does not load as sparsescan._native: {error}") from None
     return module
 
 
@@ -142,6 +145,7 @@ def main(argv=None) -> int:
     rounds = 20 if args.quick else args.repeats
     if rounds < 1:
         parser.error("--repeats must be at least 1")
+    before = None if args.before is None else load_build(args.before)  # refused before any timing
     scene, label = art_scene()
     xi = args.ratio
     height, width = scene.shape
@@ -217,8 +221,7 @@ def main(argv=None) -> int:
                 labels[name] = (f"native [{name}]: refine_knn", f"native [{name}]: whole sample")
                 variants[labels[name][0]] = under(name, kernel)
                 variants[labels[name][1]] = under(name, whole_call)
-    if args.before is not None:
-        before = load_build(args.before)
+    if before is not None:
         variants["before: refine_knn alone"] = lambda: before.refine_knn(x1, rows, cols, height, width, count=count,
                                                                           neighbourhood="square", seed=SEED)
     results = interleaved(variants, rounds, inner=10)
